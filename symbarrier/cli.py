@@ -1,0 +1,246 @@
+"""The ``symbarrier`` command.  The only module that configures logging.
+
+Exit codes: 0 success / certified safe, 1 ran but not certified (or a re-check failed),
+2 bad input or usage, 3 requested backend unavailable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import logging
+import sys
+from pathlib import Path
+
+from .errors import BackendUnavailableError, SymbarrierError
+
+#: modules that add their own subcommands with ``register(subparsers)``
+PLUGIN_COMMANDS = ("symbarrier.export.cli", "symbarrier.train.cli", "symbarrier.batch.cli")
+
+
+def _load_model(path):
+    from .model.loader import load_model
+    return load_model(path)
+
+
+def cmd_check_model(args) -> int:
+    from .graph.instructions import read
+    from .system.closed_loop import build_closed_loop
+    spec = _load_model(args.model)
+    loop = build_closed_loop(spec)
+    n_instr = len(read(loop.f).nodes)
+    lines = [f"model       {spec.name}  ({spec.path})", f"description {spec.description}",
+             f"states      {', '.join(spec.states)}",
+             f"inputs      {', '.join(spec.inputs) or '(none: autonomous)'}",
+             f"parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in spec.parameters) or "-")]
+    for s, text in zip(spec.states, spec.dynamics):
+        lines.append(f"  d{s}/dt = {text}")
+    c = spec.controller
+    if c.network is not None:
+        net = c.network
+        sizes = " -> ".join([str(len(net.inputs))] + [str(L.bias.size) for L in net.layers])
+        acts = ", ".join(L.activation for L in net.layers)
+        lines.append(f"controller  network {Path(net.source).name}: {sizes} "
+                     f"({net.hidden_neurons} hidden neurons, {net.parameter_count} parameters; "
+                     f"activations {acts})")
+    elif c.expressions:
+        lines.append("controller  " + "; ".join(f"{u} = {e}" for u, e in c.expressions))
+    else:
+        lines.append("controller  none")
+    lines += [f"initial     {spec.initial.describe(spec.states)}",
+              f"unsafe      {spec.unsafe.describe(spec.states)}",
+              f"domain      {spec.domain.describe(spec.states)}",
+              f"closed loop {n_instr} SSA nodes in the expanded graph",
+              f"synthesis   template={spec.synthesis.template} verifier={spec.synthesis.verifier}"
+              f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
+              f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
+              f" max_iterations={spec.synthesis.max_iterations}", "OK"]
+    print("\n".join(lines))
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .simulate import simulate
+    from .synth.cegis import seed_states
+    from .system.closed_loop import build_closed_loop
+    spec = _load_model(args.model)
+    if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
+        raise SymbarrierError("--traces must be >= 1, --horizon and --time-step > 0")
+    loop = build_closed_loop(spec)
+    x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
+    tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
+    final = tr.states[:, :, -1]
+    print(f"simulated {len(x0)} traces of {spec.name} for {args.horizon:g} s "
+          f"({len(tr.timepts)} time points, {args.method})")
+    print(f"final |x| median {np.nanmedian(np.linalg.norm(final, axis=1)):.4g}, "
+          f"max {np.nanmax(np.linalg.norm(final, axis=1)):.4g}; "
+          f"{int(np.sum(~np.isfinite(final).all(axis=1)))} blew up")
+    if args.out:
+        tr.save(args.out)
+        print(f"traces written to {args.out}")
+    if args.plot:
+        from .plot import plot_phase
+        print(f"plot written to {plot_phase(spec, tr, args.plot)}")
+    return 0
+
+
+def _overrides(pairs: list[str]) -> dict:
+    import yaml
+    out = {}
+    for p in pairs or []:
+        if "=" not in p:
+            raise SymbarrierError(f"--set expects KEY=VALUE, got '{p}'")
+        k, v = p.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def print_certificate(cert) -> None:
+    t = cert.timings
+    verdict = "SAFE: barrier certificate proved" if cert.safe else \
+        f"NOT CERTIFIED ({cert.reason})"
+    print(f"{Path(cert.model).name}: {verdict}")
+    if cert.generator is not None:
+        print(f"  W(x) = {cert.generator.expression}")
+    if cert.level is not None:
+        print(f"  level l = {cert.level!r}   B(x) = W(x) - l")
+    print(f"  iterations {cert.iterations}, verifier {cert.verifier}, seed {cert.seed}, "
+          f"lie region {cert.lie_region}")
+    for name, c in cert.conditions.items():
+        extra = f", {c['boxes']} boxes, {c['seconds']:.3f} s" if "boxes" in c else ""
+        print(f"  {name:8s} {c['verdict']}{extra}")
+    it = max(cert.iterations, 1)
+    print(f"  time (s): LP/iter {t['lp_s'] / it:.4f}  query/iter {t['query_s'] / it:.4f}  "
+          f"generator {t['generator_s']:.3f}  other {t['other_s']:.3f}  total {t['total_s']:.3f}")
+
+
+def cmd_verify(args) -> int:
+    from .api import verify
+    spec = _load_model(args.model)
+    cert = verify(spec, seed=args.seed, verifier=args.verifier, certificate=args.certificate,
+                  smt2_dir=args.smt2_dir, **_overrides(args.set))
+    if args.json:
+        print(json.dumps(cert.to_dict()))
+    else:
+        print_certificate(cert)
+        if args.certificate:
+            print(f"  certificate written to {args.certificate}")
+        if args.smt2_dir and cert.safe:
+            print(f"  dReal queries written to {args.smt2_dir}/")
+    if args.plot:
+        _plot_certificate(spec, cert, args.plot, args.seed)
+        if not args.json:
+            print(f"  plot written to {args.plot}")
+    return 0 if cert.safe else 1
+
+
+def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
+    import numpy as np
+
+    from .plot import plot_phase
+    from .simulate import simulate
+    from .synth.cegis import seed_states
+    from .synth.conditions import template_for_certificate, w_function
+    from .system.closed_loop import build_closed_loop
+    loop = build_closed_loop(spec)
+    x0 = seed_states(spec, traces, np.random.default_rng(seed))
+    tr = simulate(loop, x0, spec.synthesis.horizon, spec.synthesis.time_step)
+    W = None
+    if cert.generator is not None:
+        W = w_function(template_for_certificate(spec, loop, cert),
+                       np.array(cert.generator.coefficients))
+    title = f"{spec.name}: {'safe' if cert.safe else 'not certified'}"
+    plot_phase(spec, tr, out, w_function=W, level=cert.level, title=title)
+
+
+def cmd_plot(args) -> int:
+    from .certificate import Certificate
+    spec = _load_model(args.model)
+    _plot_certificate(spec, Certificate.load(args.certificate), args.out, args.seed)
+    print(f"plot written to {args.out}")
+    return 0
+
+
+def cmd_recheck(args) -> int:
+    from .api import recheck
+    from .certificate import Certificate
+    spec = _load_model(args.model)
+    cert = Certificate.load(args.certificate)
+    report = recheck(spec, cert, max_boxes=args.max_boxes)
+    print(report.text())
+    return 0 if report.ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="symbarrier", description=__doc__.splitlines()[0])
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser("check-model", help="validate a model file and print a summary")
+    s.add_argument("model")
+    s.set_defaults(func=cmd_check_model)
+    s = sub.add_parser("simulate", help="simulate random initial states of the closed loop")
+    s.add_argument("model")
+    s.add_argument("--traces", type=int, default=20)
+    s.add_argument("--horizon", type=float, default=10.0)
+    s.add_argument("--time-step", type=float, default=0.1)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
+    s.add_argument("--plot", metavar="PNG")
+    s.add_argument("--out", metavar="NPZ")
+    s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("verify", help="synthesize and prove a barrier certificate")
+    s.add_argument("model")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--verifier", default=None)
+    s.add_argument("--certificate", metavar="OUT.json")
+    s.add_argument("--plot", metavar="PNG")
+    s.add_argument("--json", action="store_true", help="print the certificate JSON")
+    s.add_argument("--smt2-dir", metavar="DIR", help="also export the dReal queries there")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a synthesis option, e.g. --set max_iterations=5")
+    s.set_defaults(func=cmd_verify)
+    s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals")
+    s.add_argument("model")
+    s.add_argument("certificate")
+    s.add_argument("--max-boxes", type=int, default=200000)
+    s.set_defaults(func=cmd_recheck)
+    s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
+    s.add_argument("model")
+    s.add_argument("certificate")
+    s.add_argument("--out", required=True, metavar="PNG")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=cmd_plot)
+    for name in PLUGIN_COMMANDS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if not (err.name and name.startswith(err.name)):
+                raise
+            continue
+        module.register(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except BackendUnavailableError as err:
+        print(f"symbarrier: {err}", file=sys.stderr)
+        return 3
+    except (SymbarrierError, ValueError, OSError) as err:
+        print(f"symbarrier: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("symbarrier: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""Exceptions raised by symbarrier.
+
+Every user-facing error derives from :class:`SymbarrierError` and also from the builtin
+exception it specialises, so ``except ValueError`` keeps working for callers who do not
+know symbarrier.  Messages say what was given, what is allowed, and what to do.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class SymbarrierError(Exception):
+    """Base class of every error symbarrier raises on purpose."""
+
+
+class ModelFileError(SymbarrierError, ValueError):
+    """A model, network, template, batch or certificate file is malformed.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and how to fix it.
+    file : str, optional
+        The file the problem is in.
+    key : str, optional
+        The YAML key path, for example ``sets.initial.box.d_err``.
+    line : int, optional
+        1-based line number in ``file`` when known.
+    """
+
+    def __init__(self, message: str, *, file: str | None = None, key: str | None = None,
+                 line: int | None = None) -> None:
+        self.file, self.key, self.line, self.detail = file, key, line, message
+        where = []
+        if file:
+            where.append(f"{file}" + (f":{line}" if line else ""))
+        if key:
+            where.append(f"key '{key}'")
+        prefix = (", ".join(where) + ": ") if where else ""
+        super().__init__(prefix + message)
+
+
+class ExpressionError(ModelFileError):
+    """An expression uses syntax, a name or a function outside the grammar."""
+
+
+class UnsupportedOperatorError(SymbarrierError, NotImplementedError):
+    """A CasADi graph contains an operation that has no rule in the op table."""
+
+
+class BackendUnavailableError(SymbarrierError, RuntimeError):
+    """An optional verifier/engine backend is not installed; the message says how to get it."""
+
+
+class VerificationError(SymbarrierError, RuntimeError):
+    """A verifier failed in a way that is not a verdict (bad query, solver crash)."""
+
+
+def did_you_mean(given: str, allowed: Iterable[str]) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest allowed word, or ``""``."""
+    close = difflib.get_close_matches(given, list(allowed), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""

@@ -1,0 +1,117 @@
+"""Simulation of many initial states at once on a fixed time grid.
+
+Two integrators, both driven by the closed loop's own CasADi Function:
+
+* ``cvodes`` (default): CasADi's SUNDIALS integrator, mapped over the batch;
+* ``rk4``: fixed-step classical Runge-Kutta written in SX and mapped with ``Function.map``,
+  much faster for large batches and exact-same graph semantics.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .system.closed_loop import ClosedLoop
+
+log = logging.getLogger(__name__)
+METHODS = ("cvodes", "rk4")
+
+
+@dataclass(frozen=True, eq=False)
+class Traces:
+    """Simulated trajectories.
+
+    Attributes
+    ----------
+    timepts : ndarray, shape (T,)
+    states : ndarray, shape (traces, n, T)  -- ``[trace, state, time]``
+    labels : tuple of str, the state names
+    """
+
+    timepts: np.ndarray
+    states: np.ndarray
+    labels: tuple[str, ...]
+
+    @property
+    def initial(self) -> np.ndarray:
+        return self.states[:, :, 0]
+
+    def points(self, finite_only: bool = True) -> np.ndarray:
+        """All trace points as ``(N, n)``."""
+        P = np.transpose(self.states, (0, 2, 1)).reshape(-1, self.states.shape[1])
+        return P[np.all(np.isfinite(P), axis=1)] if finite_only else P
+
+    def concat(self, other: Traces) -> Traces:
+        if other.states.shape[2] != self.states.shape[2]:
+            raise ValueError("cannot join traces on different time grids")
+        return Traces(self.timepts, np.concatenate([self.states, other.states]), self.labels)
+
+    def save(self, path: str) -> None:
+        np.savez(path, timepts=self.timepts, states=self.states, labels=np.array(self.labels))
+
+
+def _rk4_step(loop: ClosedLoop, dt: float) -> ca.Function:
+    x = loop.x
+    f = loop.f
+    k1 = f(x)
+    k2 = f(x + dt / 2 * k1)
+    k3 = f(x + dt / 2 * k2)
+    k4 = f(x + dt * k3)
+    return ca.Function("rk4_step", [x], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                       ["x"], ["x_next"])
+
+
+def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float = 0.1,
+             method: str = "cvodes", substeps: int = 4) -> Traces:
+    """Simulate from each row of ``x0`` (shape ``(N, n)``) on ``t = 0, dt, ..., horizon``.
+
+    A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
+    from that time on; callers use :meth:`Traces.points` to keep the finite points.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown integration method '{method}'; use one of {METHODS}")
+    x0 = np.atleast_2d(np.asarray(x0, float))
+    steps = max(1, int(round(horizon / time_step)))
+    timepts = np.linspace(0.0, steps * time_step, steps + 1)
+    if method == "rk4":
+        step = _rk4_step(loop, time_step / substeps)
+        F = step.mapaccum("rk4_grid", substeps)  # one grid step = `substeps` RK4 steps
+        grid = ca.Function("rk4_grid_step", [loop.x], [F(loop.x)[:, -1]]).mapaccum(steps)
+        out = np.asarray(grid.map(len(x0))(x0.T))  # (n, N*steps)
+        X = out.reshape(loop.n, len(x0), steps)
+    else:
+        X = _cvodes(loop, x0, timepts)
+    states = np.concatenate([x0[:, :, None], np.transpose(X, (1, 0, 2))], axis=2)
+    states = _mask_blowups(states)
+    return Traces(timepts, states, loop.states)
+
+
+def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray) -> np.ndarray:
+    dae = {"x": loop.x, "ode": loop.f_sx}
+    opts = {"abstol": 1e-9, "reltol": 1e-8, "max_num_steps": 20000}
+    integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:], opts)
+    try:
+        res = integ.map(len(x0))(x0=x0.T)["xf"]
+        return np.asarray(res).reshape(loop.n, len(x0), len(timepts) - 1)
+    except RuntimeError:
+        log.info("batched cvodes failed; simulating traces one by one")
+    out = np.full((loop.n, len(x0), len(timepts) - 1), np.nan)
+    for k, row in enumerate(x0):
+        try:
+            out[:, k, :] = np.asarray(integ(x0=row)["xf"])
+        except RuntimeError:
+            log.info("trace %d from %s failed to integrate; padded with NaN", k, row)
+    return out
+
+
+def _mask_blowups(states: np.ndarray, limit: float = 1e12) -> np.ndarray:
+    bad = ~np.all(np.isfinite(states) & (np.abs(states) < limit), axis=1)  # (N, T)
+    first = np.where(bad.any(axis=1), bad.argmax(axis=1), states.shape[2])
+    mask = np.arange(states.shape[2])[None, :] >= first[:, None]
+    states = states.copy()
+    states[np.repeat(mask[:, None, :], states.shape[1], axis=1)] = np.nan
+    return states

@@ -1,0 +1,229 @@
+"""Feed-forward network controllers: the ``symbarrier-network: 1`` file format.
+
+``u = output_gain * sigma_L(W_L ... sigma_1(W_1 y' + b_1) ... + b_L) + output_offset`` with
+``y' = (y - input_offset) * input_gain`` (MATLAB ``mapminmax`` style).  Weights are
+``d_l x d_(l-1)`` as in the paper.  Files are YAML, JSON, or ``.npz`` with arrays
+``W1 b1 W2 b2 ...`` and a string array ``activations`` (plus optional ``inputs``, ``outputs``,
+``input_offset``, ``input_gain``, ``output_gain``, ``output_offset``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import yaml
+
+from ..errors import ModelFileError
+from ..model.yamlio import YamlDoc
+
+#: activation name -> canonical name
+ACTIVATIONS = {"tansig": "tanh", "tanh": "tanh", "logsig": "sigmoid", "sigmoid": "sigmoid",
+               "relu": "relu", "purelin": "linear", "linear": "linear", "softplus": "softplus"}
+
+
+def activation_sx(name: str, z: ca.SX) -> ca.SX:
+    """Apply an activation elementwise to SX ``z``."""
+    kind = ACTIVATIONS[name]
+    if kind == "tanh":
+        return ca.tanh(z)
+    if kind == "sigmoid":
+        return 1.0 / (1.0 + ca.exp(-z))
+    if kind == "relu":
+        return ca.fmax(z, 0.0)
+    if kind == "softplus":
+        return ca.log(1.0 + ca.exp(z))
+    return z
+
+
+def activation_np(name: str, z: np.ndarray) -> np.ndarray:
+    """Numpy reference of :func:`activation_sx`."""
+    kind = ACTIVATIONS[name]
+    if kind == "tanh":
+        return np.tanh(z)
+    if kind == "sigmoid":
+        return 1.0 / (1.0 + np.exp(-z))
+    if kind == "relu":
+        return np.maximum(z, 0.0)
+    if kind == "softplus":
+        return np.log(1.0 + np.exp(z))
+    return z
+
+
+@dataclass(frozen=True, eq=False)
+class Layer:
+    weights: np.ndarray   # (d_l, d_(l-1))
+    bias: np.ndarray      # (d_l,)
+    activation: str
+
+
+@dataclass(frozen=True, eq=False)
+class Network:
+    """A dense feed-forward network with optional input/output scaling."""
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    layers: tuple[Layer, ...]
+    input_offset: np.ndarray
+    input_gain: np.ndarray
+    output_gain: np.ndarray
+    output_offset: np.ndarray
+    source: str | None = None
+
+    @property
+    def hidden_neurons(self) -> int:
+        return int(sum(layer.bias.size for layer in self.layers[:-1]))
+
+    @property
+    def parameter_count(self) -> int:
+        return int(sum(layer.weights.size + layer.bias.size for layer in self.layers))
+
+    def sx(self, y: ca.SX) -> ca.SX:
+        """The network output as SX of the input vector ``y``."""
+        v = (y - ca.DM(self.input_offset)) * ca.DM(self.input_gain)
+        for layer in self.layers:
+            v = activation_sx(layer.activation, ca.mtimes(ca.DM(layer.weights), v)
+                              + ca.DM(layer.bias))
+        return v * ca.DM(self.output_gain) + ca.DM(self.output_offset)
+
+    def forward(self, Y: np.ndarray) -> np.ndarray:
+        """Numpy forward pass for inputs ``Y`` of shape ``(N, inputs)``; returns ``(N, outputs)``."""
+        v = (np.atleast_2d(Y) - self.input_offset) * self.input_gain
+        for layer in self.layers:
+            v = activation_np(layer.activation, v @ layer.weights.T + layer.bias)
+        return v * self.output_gain + self.output_offset
+
+    def to_dict(self) -> dict:
+        """The ``symbarrier-network: 1`` mapping (floats as Python floats, exact)."""
+        return {"symbarrier-network": 1, "inputs": list(self.inputs),
+                "outputs": list(self.outputs),
+                "input_offset": self.input_offset.tolist(), "input_gain": self.input_gain.tolist(),
+                "layers": [{"weights": layer.weights.tolist(), "bias": layer.bias.tolist(),
+                            "activation": layer.activation} for layer in self.layers],
+                "output_gain": self.output_gain.tolist(),
+                "output_offset": self.output_offset.tolist()}
+
+    def save(self, path: str | Path) -> None:
+        """Write YAML (or JSON for ``.json``); doubles round-trip exactly."""
+        path = Path(path)
+        if path.suffix == ".json":
+            import json
+            path.write_text(json.dumps(self.to_dict()))
+        else:
+            path.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False, width=1 << 30))
+
+
+_KEYS = ("symbarrier-network", "inputs", "outputs", "input_offset", "input_gain", "layers",
+         "output_gain", "output_offset")
+
+
+def _vector(doc: YamlDoc, value, path, size: int, default: float) -> np.ndarray:
+    if value is None:
+        return np.full(size, default)
+    arr = _finite_array(doc, value, path)
+    if arr.shape != (size,):
+        raise doc.error(f"expected a list of {size} numbers, got shape {arr.shape}", path)
+    return arr
+
+
+def _finite_array(doc: YamlDoc, value, path) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise doc.error("expected numbers (a list, or a list of rows)", path) from err
+    if not np.all(np.isfinite(arr)):
+        raise doc.error("weights must be finite numbers (found NaN or inf)", path)
+    return arr
+
+
+def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
+    if not isinstance(raw, list) or not raw:
+        raise doc.error("expected a non-empty list of layers", ("layers",))
+    layers, width = [], n_in
+    for i, item in enumerate(raw):
+        path = ("layers", i)
+        doc.mapping(item, path, ("weights", "bias", "activation"), ("weights", "bias"))
+        W = _finite_array(doc, item["weights"], (*path, "weights"))
+        if W.ndim != 2 or W.shape[1] != width:
+            raise doc.error(f"layer {i + 1} weights must be a {'?'} x {width} matrix "
+                            f"(rows = neurons, columns = {'inputs' if i == 0 else 'previous layer'} "
+                            f"size {width}), got shape {W.shape}", (*path, "weights"))
+        b = _vector(doc, item["bias"], (*path, "bias"), W.shape[0], 0.0)
+        act = item.get("activation", "purelin")
+        if act not in ACTIVATIONS:
+            from ..errors import did_you_mean
+            raise doc.error(f"unknown activation '{act}'{did_you_mean(str(act), ACTIVATIONS)}; "
+                            f"allowed: {', '.join(ACTIVATIONS)}", (*path, "activation"))
+        layers.append(Layer(W, b, act))
+        width = W.shape[0]
+    return tuple(layers)
+
+
+def _from_npz(path: Path) -> dict:
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise ModelFileError(f"cannot read network .npz: {err}", file=str(path)) from err
+    acts = [str(a) for a in data["activations"]] if "activations" in data else None
+    layers, k = [], 1
+    while f"W{k}" in data:
+        layers.append({"weights": data[f"W{k}"].tolist(), "bias": data[f"b{k}"].tolist(),
+                       "activation": acts[k - 1] if acts and k <= len(acts) else "purelin"})
+        k += 1
+    out = {"symbarrier-network": 1, "layers": layers}
+    for key in ("inputs", "outputs"):
+        if key in data:
+            out[key] = [str(v) for v in data[key]]
+    for key in ("input_offset", "input_gain", "output_gain", "output_offset"):
+        if key in data:
+            out[key] = data[key].tolist()
+    return out
+
+
+def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None) -> Network:
+    """Read a network file (YAML, JSON or NPZ) and check its shapes.
+
+    Parameters
+    ----------
+    path : path
+        The network file.
+    expected_inputs : sequence of str, optional
+        The model outputs the controller reads; used as ``inputs`` when the file has none,
+        and checked against the file's ``inputs`` otherwise.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ModelFileError("network file not found; the path is relative to the model file",
+                             file=str(path))
+    if path.suffix == ".npz":
+        doc = YamlDoc.__new__(YamlDoc)
+        doc.path, doc.file, doc.what, doc.lines, doc.data = path, str(path), "network file", {}, \
+            _from_npz(path)
+    else:
+        doc = YamlDoc(path, "network file")
+    doc.version("symbarrier-network", 1)
+    data = doc.mapping(doc.data, (), _KEYS, ("layers",))
+    inputs = data.get("inputs", list(expected_inputs) if expected_inputs else None)
+    if inputs is None:
+        raise doc.error("missing 'inputs' (the model outputs the network reads, in order)")
+    inputs = doc.name_list(inputs, ("inputs",))
+    if expected_inputs is not None and tuple(expected_inputs) != inputs:
+        raise doc.error(f"the network reads {list(inputs)} but the model's outputs are "
+                        f"{list(expected_inputs)}; make them the same, in the same order",
+                        ("inputs",))
+    layers = _layers(doc, data["layers"], len(inputs))
+    n_out = layers[-1].bias.size
+    outputs = doc.name_list(data.get("outputs", [f"u{i + 1}" for i in range(n_out)]),
+                            ("outputs",))
+    if len(outputs) != n_out:
+        raise doc.error(f"'outputs' lists {len(outputs)} names but the last layer has "
+                        f"{n_out} neurons", ("outputs",))
+    return Network(inputs, outputs, layers,
+                   _vector(doc, data.get("input_offset"), ("input_offset",), len(inputs), 0.0),
+                   _vector(doc, data.get("input_gain"), ("input_gain",), len(inputs), 1.0),
+                   _vector(doc, data.get("output_gain"), ("output_gain",), n_out, 1.0),
+                   _vector(doc, data.get("output_offset"), ("output_offset",), n_out, 0.0),
+                   source=str(path))
