@@ -1,0 +1,304 @@
+"""Compile an SSA graph into a vectorized interval program.
+
+Two rewrites make naive interval evaluation of neural-network graphs fast and tight:
+
+* **Affine nodes.** Chains of ``+ - neg twice`` and multiplications by constants are merged
+  into n-ary affine nodes ``sum_j a_j v_j + a_0``; linear cancellation (``x - x``) is then
+  exact, and the dense layers of a network become sparse matrices.  Merged coefficients are
+  products/sums of doubles; when such a product is not exact, its exact rounding error
+  ``e_j`` is kept and added to the enclosure as ``sum_j e_j |v_j|``.
+* **Levels.** Nodes are grouped by depth and op, so a level of 1000 ``tanh`` neurons is one
+  numpy call over ``(1000, boxes)`` and a layer is one sparse matrix product.
+
+Affine enclosure (outward): with ``A = A+ + A-``, ``lo = A+ lo_v + A- hi_v + a_0`` and
+``hi = A+ hi_v + A- lo_v + a_0``, widened by ``2 (k + 2) u (|A| m + |a_0|) + E m`` where
+``m = max(|lo_v|, |hi_v|)``, ``k`` the row length, ``u = 2^-53`` (the classic bound
+``gamma_k sum |a_j v_j|`` on floating-point dot products, doubled to cover the rounding
+of ``|A| m`` itself), then one more ulp outward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from .. import interval as iv
+from .instructions import SSAGraph, read
+from .ops import OPS
+
+U = 2.0 ** -53
+_AFFINE_CODES = {ca.OP_ADD, ca.OP_SUB, ca.OP_NEG, ca.OP_TWICE, ca.OP_MUL}
+_INLINE_TERMS = 4
+
+
+def _exact_mul(a: float, b: float) -> tuple[float, float]:
+    """``(fl(a*b), |a*b - fl(a*b)|)`` (error rounded up)."""
+    p = a * b
+    if a in (1.0, -1.0) or b in (1.0, -1.0) or a == 0.0 or b == 0.0:
+        return p, 0.0
+    err = abs(Fraction(a) * Fraction(b) - Fraction(p))
+    return p, (np.nextafter(float(err), np.inf) if err else 0.0)
+
+
+def _exact_add(a: float, b: float) -> tuple[float, float]:
+    s = a + b
+    if a == 0.0 or b == 0.0:
+        return s, 0.0
+    err = abs(Fraction(a) + Fraction(b) - Fraction(s))
+    return s, (np.nextafter(float(err), np.inf) if err else 0.0)
+
+
+class _Affine:
+    """``sum terms[v] * v + c0`` with accumulated coefficient errors ``errs[v]``, ``e0``."""
+
+    __slots__ = ("terms", "errs", "c0", "e0")
+
+    def __init__(self, terms=None, c0=0.0):
+        self.terms: dict[int, float] = terms or {}
+        self.errs: dict[int, float] = {}
+        self.c0, self.e0 = c0, 0.0
+
+    def scale(self, c: float) -> _Affine:
+        for v, a in self.terms.items():
+            self.terms[v], e = _exact_mul(a, c)
+            self.errs[v] = self.errs.get(v, 0.0) * abs(c) + e
+        self.c0, e = _exact_mul(self.c0, c)
+        self.e0 = self.e0 * abs(c) + e
+        return self
+
+    def absorb(self, other: _Affine) -> _Affine:
+        for v, a in other.terms.items():
+            if v in self.terms:
+                self.terms[v], e = _exact_add(self.terms[v], a)
+                self.errs[v] = self.errs.get(v, 0.0) + other.errs.get(v, 0.0) + e
+            else:
+                self.terms[v] = a
+                if v in other.errs:
+                    self.errs[v] = other.errs[v]
+        self.c0, e = _exact_add(self.c0, other.c0)
+        self.e0 += other.e0 + e
+        return self
+
+
+@dataclass(frozen=True, eq=False)
+class _OpGroup:
+    rule: str
+    out: np.ndarray        # (k,)
+    args: np.ndarray       # (arity, k)
+
+
+@dataclass(frozen=True, eq=False)
+class _AffineGroup:
+    out: np.ndarray
+    pos: sp.csr_matrix     # A+ (k, n_nodes)
+    neg: sp.csr_matrix     # A-
+    mag: sp.csr_matrix     # 2 (k+2) u |A| + E
+    c0: np.ndarray         # (k,)
+    c0_err: np.ndarray     # 2 (k+2) u |c0| + e0
+
+
+class Program:
+    """A compiled SX Function, evaluable over many boxes at once (see module docstring)."""
+
+    def __init__(self, graph: SSAGraph) -> None:
+        self.graph = graph
+        self._build(graph)
+
+    # -- compilation -------------------------------------------------------------------
+    def _affine_forms(self, graph: SSAGraph) -> dict[int, _Affine]:
+        uses = np.zeros(len(graph.nodes), int)
+        for node in graph.nodes:
+            for a in node.args:
+                uses[a] += 1
+        for out in graph.outputs:
+            for v in out:
+                if v is not None:
+                    uses[v] += 1
+        forms: dict[int, _Affine] = {}
+
+        def term(v: int) -> _Affine:
+            node = graph.nodes[v]
+            if node.kind == "const":
+                return _Affine({}, node.payload)
+            f = forms.get(v)
+            if f is not None and uses[v] == 1:
+                return f                       # single use: steal it (linear chains stay O(n))
+            if f is not None and len(f.terms) <= _INLINE_TERMS:
+                g = _Affine(dict(f.terms), f.c0)
+                g.errs, g.e0 = dict(f.errs), f.e0
+                return g
+            return _Affine({v: 1.0})
+
+        for i, node in enumerate(graph.nodes):
+            if node.kind != "op" or node.code not in _AFFINE_CODES:
+                continue
+            a = node.args
+            if node.code == ca.OP_MUL:
+                consts = [graph.nodes[x].payload for x in a if graph.nodes[x].kind == "const"]
+                if not consts:
+                    continue
+                other = a[1] if graph.nodes[a[0]].kind == "const" else a[0]
+                forms[i] = term(other).scale(consts[0]) if len(consts) == 1 else \
+                    _Affine({}, 0.0).absorb(_Affine({}, consts[0])).scale(consts[1])
+            elif node.code == ca.OP_ADD:
+                forms[i] = term(a[0]).absorb(term(a[1]))
+            elif node.code == ca.OP_SUB:
+                forms[i] = term(a[0]).absorb(term(a[1]).scale(-1.0))
+            elif node.code == ca.OP_NEG:
+                forms[i] = term(a[0]).scale(-1.0)
+            else:  # TWICE
+                forms[i] = term(a[0]).scale(2.0)
+        return forms
+
+    def _build(self, graph: SSAGraph) -> None:
+        forms = self._affine_forms(graph)
+        needed = np.zeros(len(graph.nodes), bool)
+        stack = [v for out in graph.outputs for v in out if v is not None]
+        while stack:
+            v = stack.pop()
+            if needed[v]:
+                continue
+            needed[v] = True
+            deps = forms[v].terms if v in forms else graph.nodes[v].args
+            stack.extend(d for d in deps if not needed[d])
+        order = np.flatnonzero(needed)
+        self.index = {int(v): k for k, v in enumerate(order)}   # graph node -> row
+        self.n_rows = len(order)
+        level = np.zeros(len(graph.nodes), int)
+        groups: dict[tuple[int, str], list[int]] = {}
+        self.inputs: list[tuple[int, int, int]] = []   # (row, input, element)
+        self.consts: list[tuple[int, float]] = []
+        for v in order:
+            node = graph.nodes[v]
+            deps = list(forms[v].terms) if v in forms else list(node.args)
+            level[v] = 1 + max((level[d] for d in deps), default=-1) if deps else 0
+            if node.kind == "input":
+                self.inputs.append((self.index[v], *node.payload))
+            elif node.kind == "const":
+                self.consts.append((self.index[v], node.payload))
+            else:
+                key = "affine" if v in forms else OPS[node.code].rule
+                groups.setdefault((level[v], key), []).append(int(v))
+        self.steps = [self._group(key, members, forms, graph)
+                      for (_, key), members in sorted(groups.items(), key=lambda kv: kv[0][0])]
+        self.forms = {self.index[v]: f for v, f in forms.items() if needed[v]}
+        self.outputs = [[None if v is None else self.index[v] for v in out]
+                        for out in graph.outputs]
+
+    def _group(self, key, members, forms, graph):
+        out = np.array([self.index[v] for v in members])
+        if key != "affine":
+            args = np.array([[self.index[a] for a in graph.nodes[v].args] for v in members]).T
+            return _OpGroup(key, out, args)
+        rows, cols, vals, errs, c0, e0 = [], [], [], [], [], []
+        for r, v in enumerate(members):
+            f = forms[v]
+            k = len(f.terms) + 1
+            for d, a in f.terms.items():
+                rows.append(r)
+                cols.append(self.index[d])
+                vals.append(a)
+                errs.append(2 * (k + 2) * U * abs(a) + f.errs.get(d, 0.0))
+            c0.append(f.c0)
+            e0.append(2 * (k + 2) * U * abs(f.c0) + f.e0)
+        shape = (len(members), self.n_rows)
+        A = sp.csr_matrix((vals, (rows, cols)), shape=shape)
+        pos, neg = A.maximum(0), A.minimum(0)
+        pos.eliminate_zeros()
+        neg.eliminate_zeros()
+        mag = sp.csr_matrix((errs, (rows, cols)), shape=shape)
+        return _AffineGroup(out, pos.tocsr(), neg.tocsr(), mag, np.array(c0), np.array(e0))
+
+    # -- evaluation --------------------------------------------------------------------
+    def interval(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray]) -> list[tuple]:
+        """Enclose every output over boxes.
+
+        Parameters
+        ----------
+        lo_in, hi_in : list of arrays, one per Function input, each ``(numel, B)``
+            (or ``(numel, 1)`` to broadcast one value over all boxes).
+
+        Returns
+        -------
+        list of ``(lo, hi)``, one per output, each ``(numel, B)``.
+        """
+        B = max(np.shape(a)[1] for a in lo_in) if lo_in else 1
+        LO = np.empty((self.n_rows, B))
+        HI = np.empty((self.n_rows, B))
+        for row, i, e in self.inputs:
+            LO[row], HI[row] = lo_in[i][e], hi_in[i][e]
+        for row, value in self.consts:
+            LO[row] = HI[row] = value
+        for step in self.steps:
+            if isinstance(step, _OpGroup):
+                rule = iv.RULES[step.rule]
+                lo, hi = rule(*[(LO[a], HI[a]) for a in step.args])
+            else:
+                lo, hi = _affine_eval(step, LO, HI)
+            LO[step.out], HI[step.out] = lo, hi
+        return [self._collect(out, LO, HI, B) for out in self.outputs]
+
+    def _affine_arb(self, f: _Affine, vals: list, rg):
+        """``sum a_j v_j + c0`` in arb, plus the exact coefficient errors as balls."""
+        from flint import arb
+        acc = rg.const(f.c0) + arb(0, f.e0)
+        for d, a in f.terms.items():
+            v = vals[self.index[d]]
+            acc = acc + rg.const(a) * v
+            e = f.errs.get(d, 0.0)
+            if e:
+                acc = acc + arb(0, e) * v
+        return acc
+
+    @staticmethod
+    def _collect(out, LO, HI, B):
+        lo, hi = np.zeros((len(out), B)), np.zeros((len(out), B))
+        for k, row in enumerate(out):
+            if row is not None:
+                lo[k], hi[k] = LO[row], HI[row]
+        return lo, hi
+
+    def rigorous(self, boxes: list[list[tuple[float, float]]]) -> list[list]:
+        """Enclose the outputs over ONE box with arbitrary-precision ``arb`` balls.
+
+        ``boxes[i][e]`` is the ``(lo, hi)`` of element ``e`` of input ``i``.
+        Returns per output a list of ``arb`` balls.
+        """
+        from ..interval import rigorous as rg
+        vals: list = [None] * self.n_rows
+        for row, i, e in self.inputs:
+            vals[row] = rg.to_arb(*boxes[i][e])
+        for row, value in self.consts:
+            vals[row] = rg.const(value)
+        for step in self.steps:
+            if isinstance(step, _OpGroup):
+                rule = rg.RULES[step.rule]
+                for k, row in enumerate(step.out):
+                    vals[row] = rule(*[vals[a] for a in step.args[:, k]])
+            else:
+                for row in step.out:
+                    vals[row] = self._affine_arb(self.forms[row], vals, rg)
+        return [[rg.const(0.0) if row is None else vals[row] for row in out]
+                for out in self.outputs]
+
+
+def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):
+    with np.errstate(invalid="ignore", over="ignore"):
+        lo = step.pos @ LO + step.neg @ HI
+        hi = step.pos @ HI + step.neg @ LO
+        m = np.maximum(np.abs(LO), np.abs(HI))
+        err = step.mag @ m + step.c0_err[:, None]
+        lo = lo + step.c0[:, None] - err
+        hi = hi + step.c0[:, None] + err
+    lo = np.where(np.isnan(lo), -np.inf, lo)
+    hi = np.where(np.isnan(hi), np.inf, hi)
+    return np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+
+
+def compile_function(f: ca.Function) -> Program:
+    """Read and compile an SX Function (see :class:`Program`)."""
+    return Program(read(f))

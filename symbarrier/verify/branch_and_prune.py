@@ -1,0 +1,228 @@
+"""The built-in sound verifier: vectorized interval branch-and-prune (registered as ``interval``).
+
+For a :class:`~symbarrier.verify.query.Query` "goal(x) < 0 on the region" it keeps a stack of
+boxes and, a batch at a time:
+
+1. prunes boxes that lie entirely outside the region (``include`` sets certainly missed,
+   an ``exclude`` set certainly containing the box, or ``0`` outside the interval of the band);
+2. bounds the goal on each box twice, by the compiled interval program (naive form) and by
+   the mean-value form ``g(c) + sum_i J_i(X) (X_i - c_i)`` with the interval Jacobian
+   ``J(X)``, and keeps the tighter upper bound; ``ub < 0`` proves the box;
+3. evaluates the goal in floating point at the centre of every undecided box; a centre in
+   the region with ``goal >= 0`` (or NaN) is a counterexample;
+4. stops with ``delta-sat`` on an undecided box narrower than ``delta``, else bisects the
+   side with the largest bound sensitivity ``width_i * |J_i(X)|``.
+
+Before the search it evaluates the goal at random points of the region: a violation there is
+a real counterexample found for the price of one vectorized evaluation.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import interval as iv
+from ..graph.program import Program, compile_function
+from ..model.spec import VerifierBudget
+from .base import QueryResult, Verdict, Verifier
+from .query import Query
+
+
+class _Compiled:
+    """The programs and point functions of one query."""
+
+    def __init__(self, query: Query) -> None:
+        self.query = query
+        self.program: Program = compile_function(query.goal_and_gradient())
+        self.goal = query.goal()
+        band = query.band()
+        self.band_f = band
+        self.band: Program | None = compile_function(band) if band is not None else None
+
+    def point_goal(self, X: np.ndarray) -> np.ndarray:
+        return np.asarray(self.goal(X.T)).reshape(-1)
+
+    def in_region(self, X: np.ndarray) -> np.ndarray:
+        ok = np.ones(len(X), bool)
+        for s in self.query.include:
+            ok &= s.contains(X)
+        for s in self.query.exclude:
+            ok &= ~s.contains(X)
+        return ok
+
+
+class BranchAndPrune(Verifier):
+    """Sound interval branch-and-prune over the CasADi graph (see module docstring)."""
+
+    name = "interval"
+    description = "built-in vectorized interval branch-and-prune (sound, outward rounded)"
+    capabilities = frozenset({"band", "counterexample", "cover", "delta-sat"})
+
+    def __init__(self, batch: int = 512, presample: int = 2048, save_cover: bool = False,
+                 seed: int = 0) -> None:
+        self.batch, self.presample, self.save_cover, self.seed = batch, presample, save_cover, seed
+
+    def check(self, query: Query, budget: VerifierBudget = VerifierBudget(), *,
+              want: int = 1) -> QueryResult:
+        t0 = time.perf_counter()
+        comp = _Compiled(query)
+        hit = self._presample(comp, want)
+        if hit is not None:
+            return QueryResult(query.name, Verdict.COUNTEREXAMPLE, 0, time.perf_counter() - t0,
+                               hit[0], hit[1], verifier=self.name,
+                               message="found by sampling the region")
+        return _Search(self, comp, budget, want, t0).run()
+
+    def _presample(self, comp: _Compiled, want: int):
+        if self.presample <= 0 or comp.band is not None:
+            return None
+        rng = np.random.default_rng(self.seed)
+        pts = []
+        for lo, hi in comp.query.search:
+            pts.append(rng.uniform(lo, hi, size=(self.presample // len(comp.query.search) + 1,
+                                                 lo.size)))
+        X = np.concatenate(pts)
+        X = X[comp.in_region(X)]
+        if not len(X):
+            return None
+        g = comp.point_goal(X)
+        bad = ~(g < 0)
+        if not bad.any():
+            return None
+        order = np.argsort(-np.nan_to_num(g[bad], nan=np.inf))[:want]
+        return X[bad][order], g[bad][order]
+
+
+class _Search:
+    """State of one branch-and-prune run."""
+
+    def __init__(self, owner: BranchAndPrune, comp: _Compiled, budget: VerifierBudget,
+                 want: int, t0: float) -> None:
+        self.owner, self.comp, self.budget, self.want, self.t0 = owner, comp, budget, want, t0
+        q = comp.query
+        self.LO = np.array([lo for lo, _ in q.search], float)
+        self.HI = np.array([hi for _, hi in q.search], float)
+        span = np.max(self.HI - self.LO, axis=0)
+        self.scale = np.where(span > 0, span, 1.0)
+        self.boxes = 0
+        self.cex: list[np.ndarray] = []
+        self.cex_values: list[np.ndarray] = []
+        self.cover: list[tuple] = []
+        rows = max(comp.program.n_rows, 1)
+        self.batch = int(np.clip(2e7 / (rows * 2), 16, owner.batch))
+
+    def result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
+        cover = None
+        if self.owner.save_cover and verdict is Verdict.PROVED and self.cover:
+            cover = {k: np.concatenate([c[i] for c in self.cover])
+                     for i, k in enumerate(("lo", "hi", "bound"))}
+        cex = np.concatenate(self.cex)[: self.want] if self.cex else np.zeros((0, self.LO.shape[1]))
+        vals = np.concatenate(self.cex_values)[: self.want] if self.cex else np.zeros(0)
+        if len(cex):
+            verdict = Verdict.COUNTEREXAMPLE
+        return QueryResult(self.comp.query.name, verdict, self.boxes,
+                           time.perf_counter() - self.t0, cex, vals, box, message,
+                           self.owner.name, cover)
+
+    def run(self) -> QueryResult:
+        while len(self.LO):
+            if time.perf_counter() - self.t0 > self.budget.seconds:
+                return self.result(Verdict.TIMEOUT, message=f"{self.budget.seconds} s spent")
+            if self.boxes >= self.budget.max_boxes:
+                return self.result(Verdict.UNKNOWN, message=f"{self.boxes} boxes spent")
+            k = min(self.batch, len(self.LO))
+            lo, hi = self.LO[-k:], self.HI[-k:]
+            self.LO, self.HI = self.LO[:-k], self.HI[:-k]
+            self.boxes += k
+            outcome = self.step(lo, hi)
+            if outcome is not None:
+                return outcome
+            if len(self.cex) and sum(len(c) for c in self.cex) >= self.want:
+                return self.result(Verdict.COUNTEREXAMPLE)
+        return self.result(Verdict.PROVED)
+
+    def prune(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Mask of boxes that may meet the region (False = certainly outside)."""
+        q = self.comp.query
+        keep = np.ones(len(lo), bool)
+        for s in q.include:
+            keep &= ~s.classify(lo, hi)[1]
+        for s in q.exclude:
+            keep &= ~s.classify(lo, hi)[0]
+        if self.comp.band is not None and keep.any():
+            blo, bhi = self.comp.band.interval([lo.T], [hi.T])[0]
+            keep &= (blo[0] <= 0) & (bhi[0] >= 0)
+        return keep
+
+    def bound(self, lo: np.ndarray, hi: np.ndarray):
+        """Upper bound of the goal on each box (min of naive and mean-value forms), and J."""
+        c = 0.5 * (lo + hi)
+        both_lo = np.concatenate([lo, c]).T
+        both_hi = np.concatenate([hi, c]).T
+        (g_lo, g_hi), (j_lo, j_hi) = self.comp.program.interval([both_lo], [both_hi])
+        b = len(lo)
+        naive = g_hi[0, :b]
+        dx = iv.sub((lo.T, hi.T), (c.T, c.T))
+        t_lo, t_hi = iv.mul((j_lo[:, :b], j_hi[:, :b]), dx)
+        acc = (g_lo[0, b:], g_hi[0, b:])
+        for i in range(lo.shape[1]):
+            acc = iv.add(acc, (t_lo[i], t_hi[i]))
+        ub = np.fmin(naive, acc[1])
+        ub = np.where(np.isnan(naive) | np.isnan(acc[1]), np.inf, ub)
+        sens = np.maximum(np.abs(j_lo[:, :b]), np.abs(j_hi[:, :b])).T * (hi - lo)
+        return ub, sens, c
+
+    def step(self, lo: np.ndarray, hi: np.ndarray) -> QueryResult | None:
+        keep = self.prune(lo, hi)
+        lo, hi = lo[keep], hi[keep]
+        if not len(lo):
+            return None
+        ub, sens, c = self.bound(lo, hi)
+        proved = ub < 0
+        if self.owner.save_cover and proved.any():
+            self.cover.append((lo[proved], hi[proved], ub[proved]))
+        lo, hi, sens, c = lo[~proved], hi[~proved], sens[~proved], c[~proved]
+        if not len(lo):
+            return None
+        self.check_points(c)
+        width = hi - lo
+        small = np.max(width, axis=1) <= self.budget.delta
+        if small.any() and not self.cex:
+            i = int(np.flatnonzero(small)[0])
+            return self.result(Verdict.DELTA_SAT, (lo[i].copy(), hi[i].copy()),
+                               f"undecided box of width <= {self.budget.delta}")
+        lo, hi, sens, width = lo[~small], hi[~small], sens[~small], width[~small]
+        self.bisect(lo, hi, sens, width)
+        return None
+
+    def check_points(self, c: np.ndarray) -> None:
+        """Record box centres in the region that violate the goal in floating point."""
+        if self.comp.band is not None:
+            from .band import project_to_band
+            c, on = project_to_band(self.comp, c)
+        else:
+            on = np.ones(len(c), bool)
+        inside = on & self.comp.in_region(c)
+        if not inside.any():
+            return
+        g = self.comp.point_goal(c[inside])
+        bad = ~(g < 0)
+        if bad.any():
+            self.cex.append(c[inside][bad])
+            self.cex_values.append(g[bad])
+
+    def bisect(self, lo, hi, sens, width) -> None:
+        score = np.where(np.isfinite(sens), sens, 0.0)
+        fallback = width / self.scale
+        score = np.where(score.max(axis=1, keepdims=True) > 0, score, fallback)
+        score = np.where(width > 0, score, -1.0)
+        dim = np.argmax(score, axis=1)
+        rows = np.arange(len(lo))
+        mid = 0.5 * (lo[rows, dim] + hi[rows, dim])
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[rows, dim] = mid
+        right_lo[rows, dim] = mid
+        self.LO = np.concatenate([self.LO, lo, right_lo])
+        self.HI = np.concatenate([self.HI, left_hi, hi])

@@ -1,0 +1,158 @@
+"""``symbarrier recheck``: re-prove a certificate with rigorous arbitrary-precision intervals.
+
+Independent of the float verifier's rounding: a fresh branch-and-prune in which every bound
+is an ``arb`` ball (python-flint, 128-bit working precision) computed by
+:meth:`Program.rigorous`, every region test is exact (box comparisons of doubles) or done in
+``arb`` (balls, inequality sets, the band), and a box counts as proved only when the arb
+comparison ``goal < 0`` is certain, in the naive or the mean-value form.  It is slower than
+the float verifier, and that is fine.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from flint import arb
+
+from ..certificate import Certificate
+from ..graph.program import compile_function
+from ..interval import rigorous as rg
+from ..model.spec import ModelSpec
+from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
+from .query import Query
+
+
+@dataclass(frozen=True)
+class RecheckResult:
+    query: str
+    ok: bool
+    boxes: int
+    seconds: float
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class RecheckReport:
+    ok: bool
+    results: tuple[RecheckResult, ...]
+    message: str = ""
+
+    def text(self) -> str:
+        lines = [f"recheck: {'all conditions re-proved' if self.ok else 'FAILED'}"
+                 + (f" ({self.message})" if self.message else "")]
+        for r in self.results:
+            lines.append(f"  {r.query:8s} {'proved' if r.ok else 'NOT proved'} "
+                         f"({r.boxes} boxes, {r.seconds:.2f} s){' ' + r.message if r.message else ''}")
+        return "\n".join(lines)
+
+
+def _box_arb(lo, hi):
+    return [rg.to_arb(a, b) for a, b in zip(lo, hi)]
+
+
+def _classify(s: StateSet, lo: np.ndarray, hi: np.ndarray) -> tuple[bool, bool]:
+    """Rigorous ``(all_inside, all_outside)`` for one box."""
+    if isinstance(s, (Box, OutsideBox)):   # comparisons of doubles are exact
+        inside, outside = s.classify(lo[None, :], hi[None, :])
+        return bool(inside[0]), bool(outside[0])
+    if isinstance(s, Ball):
+        d = arb(0)
+        for x, c in zip(_box_arb(lo, hi), s.center):
+            d = d + (x - rg.const(c)) ** 2
+        r2 = rg.const(s.radius) ** 2
+        return bool(d <= r2), bool(d > r2)
+    if isinstance(s, Inequalities):
+        if not s._program:
+            s._program.append(compile_function(s.g))
+        g = s._program[0].rigorous([list(zip(lo, hi))])[0]
+        inside = all((gk < 0) if strict else (gk <= 0) for gk, strict in zip(g, s.strict))
+        outside = any((gk >= 0) if strict else (gk > 0) for gk, strict in zip(g, s.strict))
+        return inside, outside
+    if isinstance(s, Union):
+        parts = [_classify(m, lo, hi) for m in s.members]
+        return any(p[0] for p in parts), all(p[1] for p in parts)
+    raise TypeError(f"recheck cannot classify boxes of a {type(s).__name__} set")
+
+
+class _Rigorous:
+    def __init__(self, query: Query) -> None:
+        self.q = query
+        self.gg = compile_function(query.goal_and_gradient())
+        self.g = compile_function(query.goal())
+        band = query.band()
+        self.band = compile_function(band) if band is not None else None
+
+    def outside_region(self, lo, hi) -> bool:
+        for s in self.q.include:
+            if _classify(s, lo, hi)[1]:
+                return True
+        for s in self.q.exclude:
+            if _classify(s, lo, hi)[0]:
+                return True
+        if self.band is not None:
+            b = self.band.rigorous([list(zip(lo, hi))])[0][0]
+            return bool(b > 0) or bool(b < 0)
+        return False
+
+    def proves(self, lo, hi) -> tuple[bool, np.ndarray]:
+        """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
+        (g,), J = self.gg.rigorous([list(zip(lo, hi))])
+        sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
+        if g < 0:
+            return True, sens
+        c = 0.5 * (lo + hi)
+        (gc,), = self.g.rigorous([list(zip(c, c))])
+        acc = gc
+        for j, x, ci in zip(J, _box_arb(lo, hi), c):
+            acc = acc + j * (x - rg.const(ci))
+        return bool(acc < 0), sens
+
+
+def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12) -> RecheckResult:
+    """Fresh rigorous branch-and-prune of one query (see module docstring)."""
+    t0 = time.perf_counter()
+    rig = _Rigorous(query)
+    stack = [(np.array(lo, float), np.array(hi, float)) for lo, hi in query.search]
+    span = np.max([hi - lo for lo, hi in stack], axis=0)
+    scale = np.where(span > 0, span, 1.0)
+    boxes = 0
+    while stack:
+        lo, hi = stack.pop()
+        boxes += 1
+        if boxes > max_boxes:
+            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
+                                 f"box budget {max_boxes} spent")
+        if rig.outside_region(lo, hi):
+            continue
+        ok, sens = rig.proves(lo, hi)
+        if ok:
+            continue
+        width = hi - lo
+        if np.max(width / scale) < min_width:
+            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
+                                 f"cannot prove the box {lo.tolist()}..{hi.tolist()}")
+        score = np.where(np.isfinite(sens) & (sens.max() > 0), sens, width / scale)
+        score = np.where(width > 0, score, -1)
+        d = int(np.argmax(score))
+        mid = 0.5 * (lo[d] + hi[d])
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[d], right_lo[d] = mid, mid
+        stack.append((lo, left_hi))
+        stack.append((right_lo, hi))
+    return RecheckResult(query.name, True, boxes, time.perf_counter() - t0)
+
+
+def recheck_certificate(spec: ModelSpec, cert: Certificate,
+                        max_boxes: int = 200_000) -> RecheckReport:
+    """Re-prove every condition of ``cert`` for ``spec`` (see module docstring)."""
+    from ..synth.conditions import certificate_queries
+    if cert.model_sha256 != spec.sha256:
+        return RecheckReport(False, (), "the model file changed since the certificate was "
+                             f"made (sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…)")
+    if not cert.safe or cert.generator is None or cert.level is None:
+        return RecheckReport(False, (), f"the certificate's status is {cert.status} "
+                             f"({cert.reason}); there is nothing to re-prove")
+    results = tuple(recheck_query(q, max_boxes) for q in certificate_queries(spec, cert))
+    return RecheckReport(all(r.ok for r in results), results)
