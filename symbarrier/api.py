@@ -1,0 +1,120 @@
+"""The Python API: ``load_model``, ``verify``, ``recheck``.
+
+>>> import symbarrier
+>>> cert = symbarrier.verify("models/dubins/dubins_tanh_expr.yaml", seed=0)
+>>> cert.status, cert.level, cert.generator.expression        # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .certificate import Certificate, Generator
+from .errors import ModelFileError, did_you_mean
+from .model.loader import load_model
+from .model.spec import ModelSpec, SynthesisOptions
+from .synth.cegis import LoopOutcome, Synthesizer
+
+log = logging.getLogger(__name__)
+__all__ = ["load_model", "verify", "recheck", "synthesis_options"]
+
+
+def synthesis_options(spec: ModelSpec, overrides: dict[str, Any]) -> SynthesisOptions:
+    """The model's ``synthesis:`` options with keyword overrides applied (checked by name)."""
+    allowed = [f.name for f in fields(SynthesisOptions)]
+    for key in overrides:
+        if key not in allowed:
+            raise ModelFileError(f"unknown synthesis option '{key}'{did_you_mean(key, allowed)};"
+                                 f" allowed: {', '.join(allowed)}", key=key)
+    return spec.synthesis.with_overrides(**overrides)
+
+
+def _versions() -> dict[str, str]:
+    import casadi
+    import highspy  # noqa: F401
+    from importlib.metadata import version
+    return {"symbarrier": __version__, "casadi": casadi.__version__,
+            "highspy": version("highspy"), "numpy": np.__version__}
+
+
+def _certificate(spec: ModelSpec, out: LoopOutcome, opts: SynthesisOptions, seed: int,
+                 verifier: str, t0: float) -> Certificate:
+    rec = out.record
+    conditions: dict[str, dict] = {}
+    if out.lie is not None:
+        conditions["lie"] = out.lie.summary()
+    if out.level is not None:
+        for r in out.level.results:
+            conditions[r.query] = r.summary()
+    generator = None
+    if out.coefficients is not None:
+        t = out.template
+        generator = Generator(t.expression(out.coefficients),
+                              tuple(float(v) for v in out.coefficients),
+                              t.exponents, None if t.exponents else t.labels)
+    total = time.perf_counter() - t0
+    timings = {"lp_s": rec.lp_s, "query_s": rec.query_s, "generator_s": rec.generator_s,
+               "other_s": max(total - rec.generator_s, 0.0), "total_s": total}
+    level = out.level.level if out.level is not None and out.level.ok else None
+    return Certificate(
+        model=spec.path, model_sha256=spec.sha256, status=out.status, reason=out.reason,
+        states=spec.states, generator=generator, level=level, gamma=opts.gamma,
+        lie_region=opts.lie_region, verifier=verifier, seed=seed, iterations=rec.iterations,
+        conditions=conditions, timings={k: round(v, 6) for k, v in timings.items()},
+        versions=_versions(), template=out.template.name)
+
+
+def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None = None,
+           certificate: str | Path | None = None, smt2_dir: str | Path | None = None,
+           method: str = "cvodes", **overrides: Any) -> Certificate:
+    """Synthesize and prove a barrier certificate (the paper's Fig. 1).
+
+    Parameters
+    ----------
+    model : ModelSpec or path
+    seed : int
+        Seed of the random initial states of the seed traces.
+    verifier : str, optional
+        Verifier name (default: the model's ``synthesis.verifier``).
+    certificate : path, optional
+        Where to write the certificate JSON.
+    smt2_dir : path, optional
+        Also export the dReal ``.smt2`` queries of a safe certificate there.
+    **overrides
+        Any ``synthesis:`` option, e.g. ``max_iterations=5``.
+
+    Returns
+    -------
+    Certificate
+        ``status == "safe"`` only when every condition was proved.
+    """
+    t0 = time.perf_counter()
+    spec = model if isinstance(model, ModelSpec) else load_model(model)
+    opts = synthesis_options(spec, overrides)
+    if verifier is not None:
+        opts = opts.with_overrides(verifier=verifier)
+    from .verify.registry import get_verifier
+    engine = get_verifier(opts.verifier, seed=seed)
+    out = Synthesizer(spec, engine, seed, opts, method).run()
+    cert = _certificate(spec, out, opts, seed, engine.name, t0)
+    if certificate is not None:
+        cert.save(certificate)
+    if smt2_dir is not None and cert.safe:
+        from .export.smt2 import export_certificate
+        export_certificate(spec, cert, smt2_dir, certificate_path=certificate)
+    return cert
+
+
+def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, **kw: Any):
+    """Re-prove every condition of ``cert`` with rigorous arb interval arithmetic."""
+    from .verify.recheck import recheck_certificate
+    spec = model if isinstance(model, ModelSpec) else load_model(model)
+    cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
+    return recheck_certificate(spec, cert, **kw)

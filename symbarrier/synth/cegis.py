@@ -1,0 +1,147 @@
+"""The counterexample-guided loop of the paper's Fig. 1.
+
+1. Seed traces from ``seed_traces`` random initial states in ``domain \\ (X0 ∪ U)`` (seeded).
+2. LP on all trace points inside the domain -> candidate ``W`` (infeasible: stop, no conclusion).
+3. Lie check with the verifier.  Counterexamples ``x*`` (several per iteration) start new
+   simulations whose points, and ``x*`` themselves, join the LP; back to 2.  A ``delta-sat``
+   box contributes its centre the same way.  Stop after ``max_iterations``.
+4. Level set (``levelset.choose_level``) and its two proofs.
+
+Timings follow the paper's Table 1: ``lp_s`` (all LP solves), ``query_s`` (all Lie queries),
+``generator_s`` (steps 1-3), ``other_s`` (everything else: level set, bookkeeping), ``total_s``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model.spec import ModelSpec, SynthesisOptions
+from ..simulate import Traces, simulate
+from ..system.closed_loop import ClosedLoop, build_closed_loop
+from ..template.basis import Template, build_template
+from ..verify.base import QueryResult, Verdict, Verifier
+from .conditions import lie_condition
+from .levelset import LevelResult, choose_level
+from .lp import LPResult, solve_lp
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class LoopRecord:
+    """What the loop did (mutable while running; frozen into the Certificate at the end)."""
+
+    iterations: int = 0
+    lp_s: float = 0.0
+    query_s: float = 0.0
+    generator_s: float = 0.0
+    total_s: float = 0.0
+    lp: list[LPResult] = field(default_factory=list)
+    lie: list[QueryResult] = field(default_factory=list)
+    traces: Traces | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class LoopOutcome:
+    status: str                      # "safe" or "unknown"
+    reason: str | None
+    template: Template
+    coefficients: np.ndarray | None
+    level: LevelResult | None
+    lie: QueryResult | None
+    record: LoopRecord
+    loop: ClosedLoop
+
+
+def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` uniform points of ``domain \\ (X0 ∪ U)`` (rejection sampling)."""
+    D, found, total = spec.domain, [], 0
+    for _ in range(1000):
+        X = rng.uniform(D.lo, D.hi, size=(4 * count + 16, D.lo.size))
+        X = X[~spec.initial.contains(X) & ~spec.unsafe.contains(X)]
+        found.append(X)
+        total += len(X)
+        if total >= count:
+            break
+    X = np.concatenate(found)[:count]
+    if len(X) < count:
+        raise ValueError("domain \\ (X0 ∪ U) is empty or too thin to sample seed states")
+    return X
+
+
+class Synthesizer:
+    """Runs the loop for one model with one verifier and seed."""
+
+    def __init__(self, spec: ModelSpec, verifier: Verifier, seed: int = 0,
+                 options: SynthesisOptions | None = None, method: str = "cvodes") -> None:
+        self.spec, self.verifier, self.seed = spec, verifier, seed
+        self.opts = options or spec.synthesis
+        self.rng = np.random.default_rng(seed)
+        self.loop = build_closed_loop(spec)
+        self.template = build_template(spec, self.loop)
+        self.method = method
+        D = spec.domain
+        self.scale = np.maximum(np.abs(D.lo), np.abs(D.hi))
+
+    def simulate(self, x0: np.ndarray) -> Traces:
+        return simulate(self.loop, x0, self.opts.horizon, self.opts.time_step, self.method)
+
+    def lp_points(self, traces: Traces, extra: np.ndarray) -> np.ndarray:
+        P = np.concatenate([traces.points(), extra]) if len(extra) else traces.points()
+        return P[self.spec.domain.contains(P)]
+
+    def run(self) -> LoopOutcome:
+        t0 = time.perf_counter()
+        rec = LoopRecord()
+        o = self.opts
+        traces = self.simulate(seed_states(self.spec, o.seed_traces, self.rng))
+        extra = np.zeros((0, self.loop.n))
+        c, lie = None, None
+        for it in range(1, o.max_iterations + 1):
+            rec.iterations = it
+            lp = solve_lp(self.template, self.lp_points(traces, extra), self.scale, o.lp_epsilon)
+            rec.lp.append(lp)
+            rec.lp_s += lp.seconds
+            if not lp.ok:
+                return self.finish(rec, traces, t0, "lp_infeasible", None, None, lp.message)
+            c = lp.coefficients
+            q = lie_condition(self.loop, self.template, c, o.gamma)
+            t_q = time.perf_counter()
+            lie = self.verifier.check(q, o.verifier_budget, want=o.counterexamples_per_iteration)
+            rec.query_s += time.perf_counter() - t_q
+            rec.lie.append(lie)
+            log.info("iteration %d: LP margin %.3g, lie %s (%d boxes, %.3f s)", it, lp.margin,
+                     lie.verdict.value, lie.boxes, lie.seconds)
+            if lie.proved:
+                break
+            if lie.verdict is Verdict.COUNTEREXAMPLE:
+                new = lie.counterexamples
+            elif lie.verdict is Verdict.DELTA_SAT:
+                new = (0.5 * (lie.box[0] + lie.box[1]))[None, :]
+            else:
+                return self.finish(rec, traces, t0, "verifier_budget", c, lie, lie.message)
+            extra = np.concatenate([extra, new])
+            traces = traces.concat(self.simulate(new))
+        else:
+            return self.finish(rec, traces, t0, "max_iterations", c, lie)
+        rec.generator_s = time.perf_counter() - t0
+        level = choose_level(self.loop, self.template, c, self.verifier, o.verifier_budget,
+                             self.rng)
+        reason = None if level.ok else "level_set_not_found"
+        return self.finish(rec, traces, t0, reason, c, lie, level=level)
+
+    def finish(self, rec: LoopRecord, traces: Traces, t0: float, reason: str | None,
+               c: np.ndarray | None, lie: QueryResult | None, message: str = "",
+               level: LevelResult | None = None) -> LoopOutcome:
+        rec.traces = traces
+        rec.total_s = time.perf_counter() - t0
+        if not rec.generator_s:
+            rec.generator_s = rec.total_s
+        if message:
+            log.info("not certified (%s): %s", reason, message)
+        status = "safe" if reason is None else "unknown"
+        return LoopOutcome(status, reason, self.template, c, level, lie, rec, self.loop)

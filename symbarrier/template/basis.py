@@ -1,0 +1,178 @@
+"""Generator templates ``W(x) = sum_i c_i phi_i(x)``.
+
+Built-in: ``quadratic`` (all degree-2 monomials), ``polynomial`` (all monomials of degree
+``min_degree..degree``; ``constant_and_linear`` includes degrees 0 and 1), ``custom`` (a
+list of expressions).  A template file in ``templates/`` (or any path) has the form::
+
+    symbarrier-template: 1
+    kind: polynomial      # or custom
+    degree: 4
+    min_degree: 2
+    basis: []             # custom only: expressions in the state names
+
+``W``, ``grad W`` and ``grad W · f`` are named CasADi Functions of the closed loop's own
+graph: :meth:`Template.lie_basis` is the Function the LP rows evaluate, and
+:meth:`Template.lie_sx` the expression the verifier proves, built from the same SX.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ModelFileError
+from ..model.expr import to_sx
+from ..model.spec import ModelSpec
+from ..model.yamlio import YamlDoc
+from ..system.closed_loop import ClosedLoop
+
+TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
+BUILTIN = ("quadratic", "polynomial", "custom")
+
+
+def monomials(n: int, degree: int, min_degree: int = 0) -> list[tuple[int, ...]]:
+    """Exponent tuples of all monomials in ``n`` variables with ``min_degree <= deg <= degree``,
+    ordered by degree then lexicographically descending (``x1^2, x1 x2, x2^2``)."""
+    out = []
+    for d in range(min_degree, degree + 1):
+        combos = [c for c in itertools.product(range(d, -1, -1), repeat=n) if sum(c) == d]
+        out.extend(combos)
+    return out
+
+
+def monomial_text(exps: tuple[int, ...], states: tuple[str, ...]) -> str:
+    parts = [s if e == 1 else f"{s}^{e}" for s, e in zip(states, exps) if e]
+    return "*".join(parts) or "1"
+
+
+@dataclass(frozen=True, eq=False)
+class Template:
+    """A basis ``phi`` over the states of one closed loop."""
+
+    name: str
+    states: tuple[str, ...]
+    x: ca.SX
+    phi_sx: ca.SX                 # (m,)
+    lie_basis_sx: ca.SX           # (m,)  grad phi_i . f
+    labels: tuple[str, ...]       # grammar text of each phi_i
+    exponents: tuple[tuple[int, ...], ...] | None
+
+    @property
+    def size(self) -> int:
+        return int(self.phi_sx.numel())
+
+    def basis(self) -> ca.Function:
+        return ca.Function("template_basis", [self.x], [self.phi_sx], ["x"], ["phi"])
+
+    def lie_basis(self) -> ca.Function:
+        return ca.Function("template_lie_basis", [self.x], [self.lie_basis_sx], ["x"],
+                           ["dphi_f"])
+
+    def w_sx(self, c: np.ndarray) -> ca.SX:
+        """``W(x) = c . phi(x)``."""
+        return ca.dot(ca.DM(c), self.phi_sx)
+
+    def lie_sx(self, c: np.ndarray) -> ca.SX:
+        """``grad W(x) . f(x) = c . (grad phi(x) f(x))``."""
+        return ca.dot(ca.DM(c), self.lie_basis_sx)
+
+    def rows(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(phi(X), lie_basis(X))``, each ``(N, m)``, evaluated on the CasADi graph."""
+        X = np.atleast_2d(X)
+        phi = np.asarray(self.basis()(X.T)).reshape(self.size, -1).T
+        lie = np.asarray(self.lie_basis()(X.T)).reshape(self.size, -1).T
+        return phi, lie
+
+    def expression(self, c: np.ndarray) -> str:
+        """``W`` in the model grammar; floats printed with ``repr`` (exact round trip)."""
+        terms = []
+        for ci, label in zip(c, self.labels):
+            if ci == 0:
+                continue
+            terms.append(f"{float(ci)!r}" if label == "1" else f"{float(ci)!r}*({label})"
+                         if not _is_product(label) else f"{float(ci)!r}*{label}")
+        return " + ".join(terms).replace("+ -", "- ") or "0"
+
+    def quadratic_matrix(self, c: np.ndarray) -> np.ndarray | None:
+        """``P`` with ``W = x^T P x`` when the template is exactly the quadratic monomials."""
+        if self.exponents is None or any(sum(e) != 2 for e in self.exponents):
+            return None
+        n = len(self.states)
+        P = np.zeros((n, n))
+        for ci, e in zip(c, self.exponents):
+            idx = [i for i, k in enumerate(e) for _ in range(k)]
+            i, j = idx
+            if i == j:
+                P[i, i] += ci
+            else:
+                P[i, j] += ci / 2
+                P[j, i] += ci / 2
+        return P
+
+
+def _monomial_sx(x: ca.SX, exps: tuple[int, ...]) -> ca.SX:
+    out = ca.SX(1.0)
+    for i, k in enumerate(exps):
+        if k:
+            out = out * (x[i] if k == 1 else x[i] ** k)
+    return out
+
+
+def _is_product(label: str) -> bool:
+    return all(ch.isalnum() or ch in "_*^" for ch in label)
+
+
+def _template_spec(spec: ModelSpec) -> tuple[str, int, int, tuple[str, ...]]:
+    """Resolve the model's template option to ``(kind, degree, min_degree, basis)``."""
+    opts = spec.synthesis
+    name = opts.template
+    if name == "quadratic":
+        return "polynomial", 2, 2, ()
+    if name == "polynomial":
+        return "polynomial", opts.degree, 0 if opts.constant_and_linear else 2, ()
+    if name == "custom":
+        return "custom", 0, 0, opts.basis
+    path = Path(name)
+    if not path.suffix:
+        path = TEMPLATE_DIR / f"{name}.yaml"
+    elif not path.is_absolute():
+        path = Path(spec.path).parent / path
+    if not path.exists():
+        raise ModelFileError(f"unknown template '{name}': use quadratic, polynomial, custom, "
+                             f"a name in {TEMPLATE_DIR} or a path to a template file",
+                             file=spec.path, key="synthesis.template")
+    doc = YamlDoc(path, "template file")
+    doc.version("symbarrier-template", 1)
+    data = doc.mapping(doc.data, (), ("symbarrier-template", "kind", "degree", "min_degree",
+                                      "basis", "description"), ("kind",))
+    if data["kind"] not in ("polynomial", "custom"):
+        raise doc.error("kind must be 'polynomial' or 'custom'", ("kind",))
+    basis = tuple(data.get("basis") or ())
+    if data["kind"] == "custom" and not basis:
+        raise doc.error("a custom template needs 'basis: [expr, ...]'", ("basis",))
+    return data["kind"], int(data.get("degree", 2)), int(data.get("min_degree", 2)), basis
+
+
+def build_template(spec: ModelSpec, loop: ClosedLoop) -> Template:
+    """Build the model's template over the closed loop's state symbols."""
+    kind, degree, min_degree, basis = _template_spec(spec)
+    x, n = loop.x, loop.n
+    if kind == "polynomial":
+        exps = monomials(n, degree, min_degree)
+        phis = [_monomial_sx(x, e) for e in exps]
+        labels = tuple(monomial_text(e, spec.states) for e in exps)
+        exps_t: tuple | None = tuple(exps)
+        name = spec.synthesis.template if degree != 2 or min_degree != 2 else "quadratic"
+    else:
+        names = {s: x[i] for i, s in enumerate(spec.states)}
+        names.update({p: ca.SX(v) for p, v in spec.parameters})
+        phis = [to_sx(b, names, file=spec.path, key=f"synthesis.basis.{i}")
+                for i, b in enumerate(basis)]
+        labels, exps_t, name = tuple(basis), None, "custom"
+    phi = ca.vertcat(*phis)
+    lie = ca.mtimes(ca.jacobian(phi, x), loop.f_sx)
+    return Template(name, spec.states, x, phi, lie, labels, exps_t)
