@@ -16,10 +16,7 @@ def load_model(path):
     return _load(path)
 
 
-def verify(model, **options):
-    """Synthesize and prove a barrier certificate (see :func:`symbarrier.api.verify`)."""
-    from .api import verify as _verify
-    return _verify(model, **options)
+from . import verify  # noqa: E402  (a callable package: symbarrier.verify(model, ...))
 
 
 def recheck(model, certificate, **options):

@@ -68,7 +68,7 @@ def _certificate(spec: ModelSpec, out: LoopOutcome, opts: SynthesisOptions, seed
         states=spec.states, generator=generator, level=level, gamma=opts.gamma,
         lie_region=opts.lie_region, verifier=verifier, seed=seed, iterations=rec.iterations,
         conditions=conditions, timings={k: round(v, 6) for k, v in timings.items()},
-        versions=_versions(), template=out.template.name)
+        versions=_versions(), template=out.template.name, message=out.message or None)
 
 
 def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None = None,

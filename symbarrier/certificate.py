@@ -47,6 +47,7 @@ class Certificate:
     timings: dict[str, float] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
     template: str = "quadratic"
+    message: str | None = None        # why not certified, in words (format 1 extension)
 
     @property
     def safe(self) -> bool:

@@ -103,6 +103,8 @@ def print_certificate(cert) -> None:
     verdict = "SAFE: barrier certificate proved" if cert.safe else \
         f"NOT CERTIFIED ({cert.reason})"
     print(f"{Path(cert.model).name}: {verdict}")
+    if cert.message:
+        print(f"  {cert.message}")
     if cert.generator is not None:
         print(f"  W(x) = {cert.generator.expression}")
     if cert.level is not None:

@@ -40,9 +40,12 @@ class Traces:
     def initial(self) -> np.ndarray:
         return self.states[:, :, 0]
 
-    def points(self, finite_only: bool = True) -> np.ndarray:
-        """All trace points as ``(N, n)``."""
-        P = np.transpose(self.states, (0, 2, 1)).reshape(-1, self.states.shape[1])
+    def points(self, finite_only: bool = True, per_trace: int | None = None) -> np.ndarray:
+        """Trace points as ``(N, n)``: all, or ``per_trace`` evenly spaced times per trace."""
+        S = self.states
+        if per_trace is not None and per_trace < S.shape[2]:
+            S = S[:, :, np.unique(np.linspace(0, S.shape[2] - 1, per_trace).round().astype(int))]
+        P = np.transpose(S, (0, 2, 1)).reshape(-1, S.shape[1])
         return P[np.all(np.isfinite(P), axis=1)] if finite_only else P
 
     def concat(self, other: Traces) -> Traces:
@@ -54,15 +57,17 @@ class Traces:
         np.savez(path, timepts=self.timepts, states=self.states, labels=np.array(self.labels))
 
 
-def _rk4_step(loop: ClosedLoop, dt: float) -> ca.Function:
+def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int) -> ca.Function:
+    """One grid step ``x(t) -> x(t + substeps*dt)`` of classical RK4, unrolled in SX."""
+    f = ca.Function("f", [loop.x], [loop.f_sx])
     x = loop.x
-    f = loop.f
-    k1 = f(x)
-    k2 = f(x + dt / 2 * k1)
-    k3 = f(x + dt / 2 * k2)
-    k4 = f(x + dt * k3)
-    return ca.Function("rk4_step", [x], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
-                       ["x"], ["x_next"])
+    for _ in range(substeps):
+        k1 = f(x)
+        k2 = f(x + dt / 2 * k1)
+        k3 = f(x + dt / 2 * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("rk4_grid_step", [loop.x], [x], ["x"], ["x_next"])
 
 
 def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float = 0.1,
@@ -78,9 +83,7 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
     steps = max(1, int(round(horizon / time_step)))
     timepts = np.linspace(0.0, steps * time_step, steps + 1)
     if method == "rk4":
-        step = _rk4_step(loop, time_step / substeps)
-        F = step.mapaccum("rk4_grid", substeps)  # one grid step = `substeps` RK4 steps
-        grid = ca.Function("rk4_grid_step", [loop.x], [F(loop.x)[:, -1]]).mapaccum(steps)
+        grid = _rk4_grid_step(loop, time_step / substeps, substeps).mapaccum(steps)
         out = np.asarray(grid.map(len(x0))(x0.T))  # (n, N*steps)
         X = out.reshape(loop.n, len(x0), steps)
     else:
@@ -92,7 +95,7 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
 
 def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray) -> np.ndarray:
     dae = {"x": loop.x, "ode": loop.f_sx}
-    opts = {"abstol": 1e-9, "reltol": 1e-8, "max_num_steps": 20000}
+    opts = {"abstol": 1e-8, "reltol": 1e-6, "max_num_steps": 20000}
     integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:], opts)
     try:
         res = integ.map(len(x0))(x0=x0.T)["xf"]

@@ -125,3 +125,18 @@ def test_rigorous_program_encloses_point_values(g, seed):
         lo, hi = rg.from_arb(out[k])
         vk = V[k][np.isfinite(V[k])]
         assert np.all(lo <= vk) and np.all(vk <= hi)
+
+
+@settings(derandomize=True, max_examples=500, deadline=None)
+@given(st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False),
+       st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False))
+def test_merged_coefficient_errors_are_bounds(a, b):
+    from fractions import Fraction
+
+    from symbarrier.graph.program import _exact_add, _exact_mul
+    p, e = _exact_mul(a, b)
+    if np.isfinite(p):
+        assert abs(Fraction(a) * Fraction(b) - Fraction(p)) <= Fraction(e)
+    s, e = _exact_add(a, b)
+    if np.isfinite(s):
+        assert abs(Fraction(a) + Fraction(b) - Fraction(s)) <= Fraction(e)

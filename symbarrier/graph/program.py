@@ -35,20 +35,50 @@ _AFFINE_CODES = {ca.OP_ADD, ca.OP_SUB, ca.OP_NEG, ca.OP_TWICE, ca.OP_MUL}
 _INLINE_TERMS = 4
 
 
+_SPLIT = 134217729.0   # 2^27 + 1 (Veltkamp splitting)
+
+
+def _two_sum_err(a: float, b: float, s: float) -> float:
+    """Exact ``a + b - s`` for ``s = fl(a + b)`` (Knuth's TwoSum, no overflow)."""
+    bb = s - a
+    return (a - (s - bb)) + (b - bb)
+
+
+def _two_prod_err(a: float, b: float, p: float) -> float:
+    """Exact ``a * b - p`` for ``p = fl(a * b)`` (Dekker's TwoProduct with Veltkamp splits)."""
+    t = _SPLIT * a
+    ah = t - (t - a)
+    al = a - ah
+    t = _SPLIT * b
+    bh = t - (t - b)
+    bl = b - bh
+    return ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _safe(x: float) -> bool:
+    """Magnitudes where TwoSum/TwoProduct are exact (no overflow, no underflow)."""
+    return x == 0.0 or 1e-250 < abs(x) < 1e250
+
+
 def _exact_mul(a: float, b: float) -> tuple[float, float]:
-    """``(fl(a*b), |a*b - fl(a*b)|)`` (error rounded up)."""
+    """``(fl(a*b), e)`` with ``|a*b - fl(a*b)| <= e``."""
     p = a * b
     if a in (1.0, -1.0) or b in (1.0, -1.0) or a == 0.0 or b == 0.0:
         return p, 0.0
-    err = abs(Fraction(a) * Fraction(b) - Fraction(p))
+    if _safe(a) and _safe(b) and 1e-250 < abs(p) < 1e250:
+        return p, abs(_two_prod_err(a, b, p))
+    err = abs(Fraction(a) * Fraction(b) - Fraction(p)) if np.isfinite(p) else np.inf
     return p, (np.nextafter(float(err), np.inf) if err else 0.0)
 
 
 def _exact_add(a: float, b: float) -> tuple[float, float]:
+    """``(fl(a+b), e)`` with ``|a+b - fl(a+b)| <= e``."""
     s = a + b
     if a == 0.0 or b == 0.0:
         return s, 0.0
-    err = abs(Fraction(a) + Fraction(b) - Fraction(s))
+    if _safe(a) and _safe(b) and (s == 0.0 or 1e-250 < abs(s) < 1e250):
+        return s, abs(_two_sum_err(a, b, s))
+    err = abs(Fraction(a) + Fraction(b) - Fraction(s)) if np.isfinite(s) else np.inf
     return s, (np.nextafter(float(err), np.inf) if err else 0.0)
 
 

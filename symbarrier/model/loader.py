@@ -218,7 +218,7 @@ class _Loader:
                 raise d.error("expected true or false", path)
             return value
         integer = key in ("degree", "seed_traces", "max_iterations", "max_boxes",
-                          "counterexamples_per_iteration")
+                          "counterexamples_per_iteration", "lp_points_per_trace")
         number = to_number(value, **d.where(path)) if not isinstance(value, bool) else math.nan
         if not (number > 0) or (integer and number != int(number)):
             raise d.error(f"expected a positive {'integer' if integer else 'number'}, "

@@ -38,6 +38,7 @@ class SynthesisOptions:
     verifier_budget: VerifierBudget = field(default_factory=VerifierBudget)
     lie_region: str = "domain"        # "domain" (paper query (4)) or "level_set" (condition (d))
     counterexamples_per_iteration: int = 8
+    lp_points_per_trace: int = 25     # trace points (evenly spaced in time) that give LP rows
 
     def with_overrides(self, **changes: Any) -> SynthesisOptions:
         """A copy with some options changed (unknown names raise ``TypeError``)."""

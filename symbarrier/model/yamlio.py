@@ -12,6 +12,8 @@ import yaml
 from ..errors import ModelFileError, did_you_mean
 
 KeyPath = tuple[Any, ...]
+#: libyaml's C loader when PyYAML was built with it (10-20x faster on large network files)
+SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def _walk(node: yaml.Node, path: KeyPath, lines: dict[KeyPath, int]) -> None:
@@ -52,9 +54,11 @@ class YamlDoc:
             if self.path.suffix.lower() == ".json":
                 self.data = json.loads(self.text)
             else:
-                self.data = yaml.safe_load(self.text)
-                root = yaml.compose(self.text, Loader=yaml.SafeLoader)
-                if root is not None:
+                root = yaml.compose(self.text, Loader=SafeLoader)
+                if root is None:
+                    self.data = None
+                else:
+                    self.data = yaml.SafeLoader(self.text).construct_document(root)
                     _walk(root, (), self.lines)
         except (yaml.YAMLError, json.JSONDecodeError) as err:
             line = getattr(getattr(err, "problem_mark", None), "line", None)

@@ -1,7 +1,8 @@
 """The counterexample-guided loop of the paper's Fig. 1.
 
 1. Seed traces from ``seed_traces`` random initial states in ``domain \\ (X0 ∪ U)`` (seeded).
-2. LP on all trace points inside the domain -> candidate ``W`` (infeasible: stop, no conclusion).
+2. LP on the trace points inside the domain (decrease rows outside ``X0 ∪ U``, positivity rows
+   everywhere) -> candidate ``W`` (infeasible: stop, no conclusion).
 3. Lie check with the verifier.  Counterexamples ``x*`` (several per iteration) start new
    simulations whose points, and ``x*`` themselves, join the LP; back to 2.  A ``delta-sat``
    box contributes its centre the same way.  Stop after ``max_iterations``.
@@ -55,6 +56,7 @@ class LoopOutcome:
     lie: QueryResult | None
     record: LoopRecord
     loop: ClosedLoop
+    message: str = ""
 
 
 def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -91,19 +93,50 @@ class Synthesizer:
         return simulate(self.loop, x0, self.opts.horizon, self.opts.time_step, self.method)
 
     def lp_points(self, traces: Traces, extra: np.ndarray) -> np.ndarray:
-        P = np.concatenate([traces.points(), extra]) if len(extra) else traces.points()
+        P = traces.points(per_trace=self.opts.lp_points_per_trace)
+        P = np.concatenate([P, extra]) if len(extra) else P
         return P[self.spec.domain.contains(P)]
+
+    def decrease_weights(self, points: np.ndarray) -> np.ndarray:
+        """Decrease rows only where the Lie condition is checked: outside ``X0 ∪ U``
+        (``s_k = |x_k / r|^2``, 0 inside, so an equilibrium inside ``X0`` is no obstacle)."""
+        s = np.sum((points / self.scale) ** 2, axis=1)
+        inside = self.spec.initial.contains(points) | self.spec.unsafe.contains(points)
+        return np.where(inside, 0.0, s)
+
+    def precheck(self, samples: int = 20000) -> tuple[str, str] | None:
+        """``(reason, message)`` when no barrier certificate can exist: ``X0`` reaches
+        outside the domain, or a sampled initial state is unsafe."""
+        box = self.spec.initial.bounding_box()
+        D = self.spec.domain
+        if box is not None and not (np.all(box[0] >= D.lo) and np.all(box[1] <= D.hi)):
+            return ("initial_set_outside_domain",
+                    "the initial set must lie inside the domain box")
+        try:
+            X = self.spec.initial.sample(self.rng, samples, D)
+        except ValueError:
+            return None
+        bad = X[self.spec.unsafe.contains(X)]
+        if len(bad):
+            return ("initial_set_meets_unsafe",
+                    f"the initial state {bad[0].tolist()} is in the unsafe set")
+        return None
 
     def run(self) -> LoopOutcome:
         t0 = time.perf_counter()
         rec = LoopRecord()
         o = self.opts
+        problem = self.precheck()
+        if problem is not None:
+            return self.finish(rec, None, t0, problem[0], None, None, problem[1])
         traces = self.simulate(seed_states(self.spec, o.seed_traces, self.rng))
         extra = np.zeros((0, self.loop.n))
         c, lie = None, None
         for it in range(1, o.max_iterations + 1):
             rec.iterations = it
-            lp = solve_lp(self.template, self.lp_points(traces, extra), self.scale, o.lp_epsilon)
+            points = self.lp_points(traces, extra)
+            lp = solve_lp(self.template, points, self.scale, o.lp_epsilon,
+                          self.decrease_weights(points))
             rec.lp.append(lp)
             rec.lp_s += lp.seconds
             if not lp.ok:
@@ -127,7 +160,9 @@ class Synthesizer:
             extra = np.concatenate([extra, new])
             traces = traces.concat(self.simulate(new))
         else:
-            return self.finish(rec, traces, t0, "max_iterations", c, lie)
+            return self.finish(rec, traces, t0, "max_iterations", c, lie,
+                               f"the Lie condition still fails after {o.max_iterations} "
+                               "iterations")
         rec.generator_s = time.perf_counter() - t0
         level = choose_level(self.loop, self.template, c, self.verifier, o.verifier_budget,
                              self.rng)
@@ -144,4 +179,8 @@ class Synthesizer:
         if message:
             log.info("not certified (%s): %s", reason, message)
         status = "safe" if reason is None else "unknown"
-        return LoopOutcome(status, reason, self.template, c, level, lie, rec, self.loop)
+        if reason == "level_set_not_found" and level is not None and not message:
+            message = (f"no level separates X0 from U: window ({level.window[0]:.6g}, "
+                       f"{level.window[1]:.6g}) [{level.method}]")
+        return LoopOutcome(status, reason, self.template, c, level, lie, rec, self.loop,
+                           message)

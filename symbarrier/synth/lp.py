@@ -14,6 +14,9 @@ the same CasADi graph, and it does not depend on the integrator's step size.
 If the optimum has ``t <= epsilon`` no template function decreases on all points with a
 margin: the result is ``infeasible`` (a typed result, not an exception).
 
+Only a few rows are active at the optimum, so the LP is solved on a subset of rows and the
+most violated remaining rows are added until none is violated (exactly the full optimum).
+
 For a purely quadratic template, ``W = x^T P x``; when ``P`` is not positive definite the
 eigenvector ``v`` of its smallest eigenvalue gives the cutting plane ``phi(v) . c >= eps |v|^2``
 (``phi(v) . c = v^T P v``), and the LP is solved again.
@@ -97,6 +100,31 @@ def _solve(A_ub: np.ndarray, b_ub: np.ndarray, m: int) -> tuple[str, np.ndarray,
     return "optimal", x[:m], float(x[m])
 
 
+def _solve_active_set(A_ub: np.ndarray, b_ub: np.ndarray, m: int, start: int = 600,
+                      add: int = 600) -> tuple[str, np.ndarray, float]:
+    """Solve on a subset of rows, add the most violated of the others, repeat.
+
+    With a handful of unknowns and thousands of trace rows only a few rows are active; the
+    subset optimum is the full optimum once no other row is violated (it is a relaxation).
+    """
+    rows = A_ub.shape[0]
+    if rows <= start + add:
+        return _solve(A_ub, b_ub, m)
+    rng = np.random.default_rng(0)
+    active = np.zeros(rows, bool)
+    active[rng.choice(rows, start, replace=False)] = True
+    while True:
+        status, c, t = _solve(A_ub[active], b_ub[active], m)
+        if status != "optimal":
+            return status, c, t
+        slack = A_ub @ np.r_[c, t] - b_ub
+        tol = 1e-9 * (1.0 + np.abs(b_ub))
+        bad = np.flatnonzero(~active & (slack > tol))
+        if not len(bad):
+            return status, c, t
+        active[bad[np.argsort(-slack[bad])[:add]]] = True
+
+
 def solve_lp(template: Template, points: np.ndarray, scale: np.ndarray, epsilon: float,
              decrease_weights: np.ndarray | None = None, max_cuts: int = 20) -> LPResult:
     """Fit ``W`` to trace points (see module docstring).
@@ -120,7 +148,7 @@ def solve_lp(template: Template, points: np.ndarray, scale: np.ndarray, epsilon:
     cuts = 0
     while True:
         A_ub, b_ub = np.vstack(A), np.concatenate(b)
-        status, c, t = _solve(A_ub, b_ub, template.size)
+        status, c, t = _solve_active_set(A_ub, b_ub, template.size)
         if status != "optimal" or t <= epsilon:
             msg = (f"LP {status}" if status != "optimal" else
                    f"best decrease margin {t:.3g} <= epsilon {epsilon:g}: no W of this template "

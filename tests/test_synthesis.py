@@ -1,0 +1,102 @@
+"""The paper's loop end to end on the shipped models, with independent checks."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import symbarrier
+from symbarrier.cli import main
+from symbarrier.system.closed_loop import build_closed_loop
+
+from .certificate_check import sampled_violations
+from .conftest import DATA, MODELS
+
+SHIPPED = ["dubins/dubins_tanh_expr.yaml", "dubins/dubins_small_net.yaml",
+           "examples/polynomial_balls.yaml"]
+
+
+@pytest.mark.parametrize("model", SHIPPED)
+def test_shipped_models_are_certified(model, tmp_path):
+    path = MODELS / model
+    out = tmp_path / "cert.json"
+    cert = symbarrier.verify(path, seed=0, certificate=out)
+    assert cert.safe, cert.message
+    assert all(c["verdict"] == "proved" for c in cert.conditions.values())
+    assert {"lie", "initial", "unsafe"} <= set(cert.conditions)
+    spec = symbarrier.load_model(path)
+    assert sampled_violations(spec, build_closed_loop(spec), cert) == \
+        {"lie": 0, "initial": 0, "unsafe": 0}
+    report = symbarrier.recheck(spec, out)
+    assert report.ok, report.text()
+    back = symbarrier.certificate.Certificate.load(out)
+    assert back == cert                          # JSON round trip is exact
+
+
+def test_polynomial_example_uses_degree_four():
+    cert = symbarrier.verify(MODELS / "examples/polynomial_balls.yaml", seed=1)
+    assert cert.safe and len(cert.generator.coefficients) == 12   # monomials of degree 2..4
+    assert "x1^4" in cert.generator.expression
+
+
+def test_cli_verify_summary_and_json(tmp_path, capsys):
+    model = str(MODELS / "dubins/dubins_tanh_expr.yaml")
+    cert = tmp_path / "c.json"
+    assert main(["verify", model, "--certificate", str(cert), "--plot",
+                 str(tmp_path / "p.png")]) == 0
+    out = capsys.readouterr().out
+    assert "SAFE" in out and "W(x) =" in out and "level l =" in out and "LP/iter" in out
+    assert (tmp_path / "p.png").stat().st_size > 10_000
+    assert main(["verify", model, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)          # stdout is exactly one JSON object
+    assert data["symbarrier-certificate"] == 1 and data["status"] == "safe"
+    assert main(["recheck", model, str(cert)]) == 0
+    assert main(["plot", model, str(cert), "--out", str(tmp_path / "q.png")]) == 0
+
+
+def test_overlapping_sets_are_never_certified(capsys):
+    assert main(["verify", str(DATA / "overlap.yaml")]) == 1
+    assert "initial_set_meets_unsafe" in capsys.readouterr().out
+
+
+def test_overlap_without_the_precheck_still_fails(monkeypatch):
+    from symbarrier.synth.cegis import Synthesizer
+    monkeypatch.setattr(Synthesizer, "precheck", lambda self: None)
+    cert = symbarrier.verify(DATA / "overlap.yaml")
+    assert not cert.safe and cert.reason in ("level_set_not_found", "max_iterations")
+
+
+def test_destabilizing_controller_is_never_certified(capsys):
+    assert main(["verify", str(DATA / "dubins_destabilizing.yaml")]) == 1
+    out = capsys.readouterr().out
+    assert "NOT CERTIFIED" in out
+
+
+def test_tampered_certificate_fails_recheck(tmp_path):
+    model = MODELS / "dubins/dubins_tanh_expr.yaml"
+    out = tmp_path / "c.json"
+    cert = symbarrier.verify(model, certificate=out)
+    data = json.loads(out.read_text())
+    data["level"] = 50.0                   # far above the unsafe bound
+    out.write_text(json.dumps(data))
+    report = symbarrier.recheck(model, out)
+    assert not report.ok and any(not r.ok for r in report.results)
+    assert main(["recheck", str(model), str(out)]) == 1
+    data["level"] = cert.level
+    data["model_sha256"] = "0" * 64
+    out.write_text(json.dumps(data))
+    assert not symbarrier.recheck(model, out).ok
+
+
+def test_unknown_override_is_a_clear_error():
+    with pytest.raises(symbarrier.ModelFileError, match="did you mean 'max_iterations'"):
+        symbarrier.verify(MODELS / "dubins/dubins_tanh_expr.yaml", max_iteration=3)
+
+
+def test_verify_is_reproducible():
+    a = symbarrier.verify(MODELS / "dubins/dubins_small_net.yaml", seed=3)
+    b = symbarrier.verify(MODELS / "dubins/dubins_small_net.yaml", seed=3)
+    assert a.generator == b.generator and a.level == b.level
+    assert np.isfinite(a.level)
