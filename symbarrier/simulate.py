@@ -71,10 +71,12 @@ def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int) -> ca.Function:
 
 
 def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float = 0.1,
-             method: str = "cvodes", substeps: int = 4) -> Traces:
+             method: str = "cvodes", substeps: int = 4, rtol: float = 1e-6,
+             atol: float = 1e-8) -> Traces:
     """Simulate from each row of ``x0`` (shape ``(N, n)``) on ``t = 0, dt, ..., horizon``.
 
-    A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
+    ``rtol``/``atol`` are CVODES tolerances (traces only guide the LP; the proof does not
+    depend on their accuracy).  A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
     from that time on; callers use :meth:`Traces.points` to keep the finite points.
     """
     if method not in METHODS:
@@ -87,15 +89,16 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
         out = np.asarray(grid.map(len(x0))(x0.T))  # (n, N*steps)
         X = out.reshape(loop.n, len(x0), steps)
     else:
-        X = _cvodes(loop, x0, timepts)
+        X = _cvodes(loop, x0, timepts, rtol, atol)
     states = np.concatenate([x0[:, :, None], np.transpose(X, (1, 0, 2))], axis=2)
     states = _mask_blowups(states)
     return Traces(timepts, states, loop.states)
 
 
-def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray) -> np.ndarray:
+def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
+            atol: float) -> np.ndarray:
     dae = {"x": loop.x, "ode": loop.f_sx}
-    opts = {"abstol": 1e-8, "reltol": 1e-6, "max_num_steps": 20000}
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000}
     integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:], opts)
     try:
         res = integ.map(len(x0))(x0=x0.T)["xf"]

@@ -168,7 +168,7 @@ sets:
     A = np.array([[0, 1], [-2, -0.5]])
     x0 = np.random.default_rng(7).uniform(-1, 1, size=(6, 2))
     for method, tol in (("cvodes", 1e-6), ("rk4", 1e-5)):
-        tr = simulate(loop, x0, 5.0, 0.25, method=method)
+        tr = simulate(loop, x0, 5.0, 0.25, method=method, rtol=1e-10, atol=1e-12)
         assert tr.states.shape == (6, 2, 21)
         for k, t in enumerate(tr.timepts):
             want = x0 @ expm(A * t).T

@@ -129,6 +129,9 @@ class Synthesizer:
         problem = self.precheck()
         if problem is not None:
             return self.finish(rec, None, t0, problem[0], None, None, problem[1])
+        if o.lie_region == "level_set":
+            from .level_loop import run_level_set
+            return run_level_set(self, rec, t0)
         traces = self.simulate(seed_states(self.spec, o.seed_traces, self.rng))
         extra = np.zeros((0, self.loop.n))
         c, lie = None, None
