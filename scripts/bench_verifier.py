@@ -4,7 +4,7 @@ Rows: tanh networks of 10, 100, 1000 and 10000 hidden neurons (one hidden layer)
 (two hidden layers).  The networks are stabilizing by construction: every hidden neuron is
 ``tanh(k_j (0.5 d + 2 theta) + noise)`` with moderate random gains and perturbations, and the
 output is their mean (for 2x1000 the second layer is ``tanh(h1 + small noise)``).  ``W`` comes
-from the LP on samples of the closed loop.  Each row times ``verifier.check`` of the Lie
+from the LP on 3000 uniform samples of the domain.  Each row times ``verifier.check`` of the Lie
 condition on the Dubins domain (compile + search), median of ``--repeat`` runs.
 
     python scripts/bench_verifier.py [--sizes 10 100 1000 10000 2x1000] [--repeat 5] [--json]
@@ -59,20 +59,15 @@ def model_with_network(net: Network, folder: Path, name: str) -> Path:
 
 
 def lie_query_for(spec, coefficients=None, level=None, region="domain"):
-    from symbarrier.synth.cegis import seed_states
     from symbarrier.synth.conditions import lie_condition
     from symbarrier.synth.lp import solve_lp
-    from symbarrier.simulate import simulate
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
     loop = build_closed_loop(spec)
     template = build_template(spec, loop)
-    if coefficients is None:
+    if coefficients is None:   # W from the LP on uniform samples of domain \ X0 (no traces)
         rng = np.random.default_rng(0)
-        x0 = seed_states(spec, 100, rng)
-        tr = simulate(loop, x0, 10.0, 0.1, method="rk4")
-        P = tr.points()
-        P = P[spec.domain.contains(P)]
+        P = rng.uniform(spec.domain.lo, spec.domain.hi, size=(3000, spec.domain.lo.size))
         scale = np.maximum(np.abs(spec.domain.lo), np.abs(spec.domain.hi))
         s = np.sum((P / scale) ** 2, axis=1)
         outside = ~spec.initial.contains(P) & ~spec.unsafe.contains(P)

@@ -2,7 +2,8 @@
 
 Two integrators, both driven by the closed loop's own CasADi Function:
 
-* ``cvodes`` (default): CasADi's SUNDIALS integrator, mapped over the batch;
+* ``cvodes`` (default): CasADi's SUNDIALS integrator (Adams, functional iteration), mapped
+  over the batch;
 * ``rk4``: fixed-step classical Runge-Kutta written in SX and mapped with ``Function.map``,
   much faster for large batches and exact-same graph semantics.
 """
@@ -98,7 +99,10 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
 def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
             atol: float) -> np.ndarray:
     dae = {"x": loop.x, "ode": loop.f_sx}
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000}
+    # Adams with functional iteration: no Jacobian of the network per Newton step (the
+    # closed loops here are not stiff; CVODES reports failure if they are, see below)
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000,
+            "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
     integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:], opts)
     try:
         res = integ.map(len(x0))(x0=x0.T)["xf"]

@@ -55,13 +55,16 @@ def read(f: ca.Function) -> SSAGraph:
                                        for i in range(f.n_out())]
     nodes: list[Node] = []
     work: dict[int, int] = {}
+    ident, inputs, outputs_of = f.instruction_id, f.instruction_input, f.instruction_output
+    arity = {}
+    append = nodes.append
     for k in range(f.n_instructions()):
-        code = f.instruction_id(k)
-        ins, outs = f.instruction_input(k), f.instruction_output(k)
+        code = ident(k)
+        ins, outs = inputs(k), outputs_of(k)
         if code == ca.OP_INPUT:
-            nodes.append(Node("input", code, (), (ins[0], in_pos[ins[0]][ins[1]])))
+            append(Node("input", code, (), (ins[0], in_pos[ins[0]][ins[1]])))
         elif code == ca.OP_CONST:
-            nodes.append(Node("const", code, (), float(f.instruction_constant(k))))
+            append(Node("const", code, (), float(f.instruction_constant(k))))
         elif code == ca.OP_OUTPUT:
             outputs[outs[0]][out_pos[outs[0]][outs[1]]] = work[ins[0]]
             continue
@@ -72,8 +75,10 @@ def read(f: ca.Function) -> SSAGraph:
             raise UnsupportedOperatorError(f"free parameter in Function '{f.name()}': "
                                            "every symbol must be an input")
         else:
-            info = op_info(code)
-            nodes.append(Node("op", code, tuple(work[i] for i in ins[:info.arity])))
+            a = arity.get(code)
+            if a is None:
+                a = arity[code] = op_info(code).arity
+            append(Node("op", code, (work[ins[0]],) if a == 1 else (work[ins[0]], work[ins[1]])))
         work[outs[0]] = len(nodes) - 1
     return SSAGraph(tuple(nodes), tuple(tuple(o) for o in outputs),
                     tuple(f.sparsity_in(i).numel() for i in range(f.n_in())),

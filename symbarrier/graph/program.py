@@ -124,7 +124,8 @@ class _OpGroup:
 @dataclass(frozen=True, eq=False)
 class _AffineGroup:
     out: np.ndarray
-    pos: sp.csr_matrix     # A+ (k, n_nodes)
+    cols: np.ndarray       # the rows of the value arrays this group reads
+    pos: sp.csr_matrix     # A+ (k, len(cols))
     neg: sp.csr_matrix     # A-
     mag: sp.csr_matrix     # 2 (k+2) u |A| + E
     c0: np.ndarray         # (k,)
@@ -235,13 +236,15 @@ class Program:
                 errs.append(2 * (k + 2) * U * abs(a) + f.errs.get(d, 0.0))
             c0.append(f.c0)
             e0.append(2 * (k + 2) * U * abs(f.c0) + f.e0)
-        shape = (len(members), self.n_rows)
-        A = sp.csr_matrix((vals, (rows, cols)), shape=shape)
+        used, local = np.unique(np.array(cols, dtype=np.int64), return_inverse=True)
+        shape = (len(members), len(used))
+        A = sp.csr_matrix((vals, (rows, local)), shape=shape)
         pos, neg = A.maximum(0), A.minimum(0)
         pos.eliminate_zeros()
         neg.eliminate_zeros()
-        mag = sp.csr_matrix((errs, (rows, cols)), shape=shape)
-        return _AffineGroup(out, pos.tocsr(), neg.tocsr(), mag, np.array(c0), np.array(e0))
+        mag = sp.csr_matrix((errs, (rows, local)), shape=shape)
+        return _AffineGroup(out, used, pos.tocsr(), neg.tocsr(), mag, np.array(c0),
+                            np.array(e0))
 
     # -- evaluation --------------------------------------------------------------------
     def interval(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray]) -> list[tuple]:
@@ -317,10 +320,11 @@ class Program:
 
 
 def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):
+    lo_v, hi_v = LO[step.cols], HI[step.cols]
     with np.errstate(invalid="ignore", over="ignore"):
-        lo = step.pos @ LO + step.neg @ HI
-        hi = step.pos @ HI + step.neg @ LO
-        m = np.maximum(np.abs(LO), np.abs(HI))
+        lo = step.pos @ lo_v + step.neg @ hi_v
+        hi = step.pos @ hi_v + step.neg @ lo_v
+        m = np.maximum(np.abs(lo_v), np.abs(hi_v))
         err = step.mag @ m + step.c0_err[:, None]
         lo = lo + step.c0[:, None] - err
         hi = hi + step.c0[:, None] + err

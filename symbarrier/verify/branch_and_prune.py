@@ -79,9 +79,11 @@ class BranchAndPrune(Verifier):
         if self.presample <= 0 or comp.band is not None:
             return None
         rng = np.random.default_rng(self.seed)
+        # fewer points for huge graphs: the presample should cost less than a search step
+        count = int(min(self.presample, max(128, 4e8 / max(comp.goal.n_instructions(), 1))))
         pts = []
         for lo, hi in comp.query.search:
-            pts.append(rng.uniform(lo, hi, size=(self.presample // len(comp.query.search) + 1,
+            pts.append(rng.uniform(lo, hi, size=(count // len(comp.query.search) + 1,
                                                  lo.size)))
         X = np.concatenate(pts)
         X = X[comp.in_region(X)]
