@@ -49,8 +49,11 @@ def make_network(hidden: int, layers: int = 1, seed: int = 0) -> Network:
 
 
 def model_with_network(net: Network, folder: Path, name: str) -> Path:
-    net_path = folder / f"{name}.yaml"
-    net.save(net_path)
+    net_path = folder / f"{name}.npz"     # npz: a 10^6-weight layer loads in milliseconds
+    arrays = {f"W{k + 1}": L.weights for k, L in enumerate(net.layers)}
+    arrays.update({f"b{k + 1}": L.bias for k, L in enumerate(net.layers)})
+    np.savez(net_path, activations=np.array([L.activation for L in net.layers]),
+             inputs=np.array(net.inputs), outputs=np.array(net.outputs), **arrays)
     text = DUBINS.read_text().replace('  expression: {u: "tanh(0.5*d_err + 2*theta_err)"}',
                                       f"  network: {net_path.name}")
     path = folder / f"model_{name}.yaml"
@@ -71,7 +74,8 @@ def lie_query_for(spec, coefficients=None, level=None, region="domain"):
         scale = np.maximum(np.abs(spec.domain.lo), np.abs(spec.domain.hi))
         s = np.sum((P / scale) ** 2, axis=1)
         outside = ~spec.initial.contains(P) & ~spec.unsafe.contains(P)
-        lp = solve_lp(template, P, scale, 1e-6, np.where(outside, s, 0.0))
+        lp = solve_lp(template, P, scale, 1e-6, np.where(outside, s, 0.0),
+                      factor=loop.network_factor())
         if not lp.ok:
             raise RuntimeError(f"LP failed: {lp.message}")
         coefficients = lp.coefficients

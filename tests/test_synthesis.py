@@ -38,7 +38,7 @@ def test_shipped_models_are_certified(model, tmp_path):
 def test_polynomial_example_uses_degree_four():
     cert = symbarrier.verify(MODELS / "examples/polynomial_balls.yaml", seed=1)
     assert cert.safe and len(cert.generator.coefficients) == 12   # monomials of degree 2..4
-    assert "x1^4" in cert.generator.expression
+    assert (4, 0) in cert.generator.monomials and (0, 4) in cert.generator.monomials
 
 
 def test_cli_verify_summary_and_json(tmp_path, capsys):

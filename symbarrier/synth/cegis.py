@@ -139,7 +139,7 @@ class Synthesizer:
             rec.iterations = it
             points = self.lp_points(traces, extra)
             lp = solve_lp(self.template, points, self.scale, o.lp_epsilon,
-                          self.decrease_weights(points))
+                          self.decrease_weights(points), factor=self.loop.network_factor())
             rec.lp.append(lp)
             rec.lp_s += lp.seconds
             if not lp.ok:

@@ -21,8 +21,11 @@ def lie_condition(loop: ClosedLoop, template: Template, c: np.ndarray, gamma: fl
     band = None
     if region == "level_set":
         band = template.w_sx(c) - level
+    factor = None
+    if spec.controller.network is not None:   # bound the network in matrix form
+        factor = loop.network_factor()
     return lie_query(loop.x, template.lie_sx(c), gamma, spec.domain, spec.initial,
-                     spec.unsafe, band)
+                     spec.unsafe, band, factor, template.u, template.lie_xu_sx(c))
 
 
 def level_conditions(loop: ClosedLoop, template: Template, c: np.ndarray,

@@ -23,15 +23,22 @@ class ClosedLoop:
     f : casadi.Function
         ``f(x) -> xdot``, named ``closed_loop``.
     jacobian : casadi.Function
-        ``x -> df/dx``, named ``closed_loop_jacobian``.
+        ``x -> df/dx``, named ``closed_loop_jacobian`` (built on first use).
     """
 
     spec: ModelSpec
     x: ca.SX
     f_sx: ca.SX
     f: ca.Function
-    jacobian: ca.Function
     _batched: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def jacobian(self) -> ca.Function:
+        if "jacobian" not in self._batched:
+            self._batched["jacobian"] = ca.Function(
+                "closed_loop_jacobian", [self.x], [ca.jacobian(self.f_sx, self.x)],
+                ["x"], ["dfdx"])
+        return self._batched["jacobian"]
 
     @property
     def states(self) -> tuple[str, ...]:
@@ -40,6 +47,17 @@ class ClosedLoop:
     @property
     def n(self) -> int:
         return len(self.spec.states)
+
+    def network_factor(self):
+        """The network controller as a :class:`~symbarrier.verify.network_bound.NetworkFactor`
+        (cached), or ``None`` for expression controllers and autonomous systems."""
+        if self.spec.controller.network is None:
+            return None
+        if "factor" not in self._batched:
+            from ..verify.network_bound import NetworkFactor
+            self._batched["factor"] = NetworkFactor(self.spec.controller.network, self.x,
+                                                    self.spec.outputs_sx)
+        return self._batched["factor"]
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
         """``f`` at points ``X`` of shape ``(N, n)``; returns ``(N, n)``."""
@@ -53,6 +71,4 @@ def build_closed_loop(spec: ModelSpec) -> ClosedLoop:
     if spec.inputs:
         f_sx = ca.substitute(f_sx, spec.u, spec.controller_sx)
     f = ca.Function("closed_loop", [spec.x], [f_sx], ["x"], ["xdot"])
-    jac = ca.Function("closed_loop_jacobian", [spec.x], [ca.jacobian(f_sx, spec.x)],
-                      ["x"], ["dfdx"])
-    return ClosedLoop(spec, spec.x, f_sx, f, jac)
+    return ClosedLoop(spec, spec.x, f_sx, f)

@@ -60,6 +60,8 @@ class Template:
     lie_basis_sx: ca.SX           # (m,)  grad phi_i . f
     labels: tuple[str, ...]       # grammar text of each phi_i
     exponents: tuple[tuple[int, ...], ...] | None
+    u: ca.SX | None = None        # plant input symbols (models with a controller)
+    lie_basis_xu_sx: ca.SX | None = None   # grad phi_i . f_p(x, u): the same, u kept free
 
     @property
     def size(self) -> int:
@@ -72,6 +74,12 @@ class Template:
         return ca.Function("template_lie_basis", [self.x], [self.lie_basis_sx], ["x"],
                            ["dphi_f"])
 
+    def lie_xu_sx(self, c: np.ndarray) -> ca.SX | None:
+        """``grad W(x) . f_p(x, u)`` with the controller output ``u`` as a free symbol."""
+        if self.lie_basis_xu_sx is None:
+            return None
+        return ca.dot(ca.DM(c), self.lie_basis_xu_sx)
+
     def w_sx(self, c: np.ndarray) -> ca.SX:
         """``W(x) = c . phi(x)``."""
         return ca.dot(ca.DM(c), self.phi_sx)
@@ -80,11 +88,19 @@ class Template:
         """``grad W(x) . f(x) = c . (grad phi(x) f(x))``."""
         return ca.dot(ca.DM(c), self.lie_basis_sx)
 
-    def rows(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(phi(X), lie_basis(X))``, each ``(N, m)``, evaluated on the CasADi graph."""
+    def rows(self, X: np.ndarray, factor=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(phi(X), lie_basis(X))``, each ``(N, m)``, evaluated on the CasADi graph.
+
+        With a network ``factor`` the controller output ``u(X)`` is computed by the network's
+        matrix forward pass and ``grad phi . f_p(x, u)`` by the plant graph: the same function.
+        """
         X = np.atleast_2d(X)
         phi = np.asarray(self.basis()(X.T)).reshape(self.size, -1).T
-        lie = np.asarray(self.lie_basis()(X.T)).reshape(self.size, -1).T
+        if factor is not None and self.lie_basis_xu_sx is not None:
+            f = ca.Function("template_lie_basis_xu", [self.x, self.u], [self.lie_basis_xu_sx])
+            lie = np.asarray(f(X.T, factor.point(X).T)).reshape(self.size, -1).T
+        else:
+            lie = np.asarray(self.lie_basis()(X.T)).reshape(self.size, -1).T
         return phi, lie
 
     def expression(self, c: np.ndarray) -> str:
@@ -174,5 +190,8 @@ def build_template(spec: ModelSpec, loop: ClosedLoop) -> Template:
                 for i, b in enumerate(basis)]
         labels, exps_t, name = tuple(basis), None, "custom"
     phi = ca.vertcat(*phis)
-    lie = ca.mtimes(ca.jacobian(phi, x), loop.f_sx)
-    return Template(name, spec.states, x, phi, lie, labels, exps_t)
+    jphi = ca.jacobian(phi, x)
+    lie = ca.mtimes(jphi, loop.f_sx)
+    lie_xu = ca.mtimes(jphi, spec.dynamics_sx) if spec.inputs else None
+    return Template(name, spec.states, x, phi, lie, labels, exps_t,
+                    spec.u if spec.inputs else None, lie_xu)

@@ -31,18 +31,44 @@ from .query import Query
 
 
 class _Compiled:
-    """The programs and point functions of one query."""
+    """The programs and point functions of one query (network kept apart when factored)."""
 
     def __init__(self, query: Query) -> None:
         self.query = query
-        self.program: Program = compile_function(query.goal_and_gradient())
-        self.goal = query.goal()
+        self.factor = query.factor
+        if self.factor is not None:
+            self.program: Program = compile_function(query.goal_and_gradient_factored())
+            self.goal = query.goal_xu()
+        else:
+            self.program = compile_function(query.goal_and_gradient())
+            self.goal = query.goal()
         band = query.band()
         self.band_f = band
         self.band: Program | None = compile_function(band) if band is not None else None
 
     def point_goal(self, X: np.ndarray) -> np.ndarray:
+        if self.factor is not None:
+            return np.asarray(self.goal(X.T, self.factor.point(X).T)).reshape(-1)
         return np.asarray(self.goal(X.T)).reshape(-1)
+
+    def enclose(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray):
+        """``(goal, grad)`` intervals on the boxes and the goal interval at the centres."""
+        b = len(lo)
+        both_lo, both_hi = np.concatenate([lo, c]).T, np.concatenate([hi, c]).T
+        if self.factor is None:
+            (g_lo, g_hi), (j_lo, j_hi) = self.program.interval([both_lo], [both_hi])
+        else:
+            (ulo, uhi), (Jlo, Jhi) = self.factor.enclose(lo, hi)
+            (uclo, uchi), _ = self.factor.enclose(c, c, jacobian=False)
+            n, m = lo.shape[1], ulo.shape[1]
+            zeros = np.zeros((m * n, b))
+            ins_lo = [both_lo, np.concatenate([ulo, uclo]).T,
+                      np.concatenate([Jlo.transpose(2, 1, 0).reshape(m * n, b), zeros], axis=1)]
+            ins_hi = [both_hi, np.concatenate([uhi, uchi]).T,
+                      np.concatenate([Jhi.transpose(2, 1, 0).reshape(m * n, b), zeros], axis=1)]
+            (g_lo, g_hi), (j_lo, j_hi) = self.program.interval(ins_lo, ins_hi)
+        return ((g_lo[0, :b], g_hi[0, :b]), (j_lo[:, :b], j_hi[:, :b]),
+                (g_lo[0, b:], g_hi[0, b:]))
 
     def in_region(self, X: np.ndarray) -> np.ndarray:
         ok = np.ones(len(X), bool)
@@ -80,7 +106,8 @@ class BranchAndPrune(Verifier):
             return None
         rng = np.random.default_rng(self.seed)
         # fewer points for huge graphs: the presample should cost less than a search step
-        count = int(min(self.presample, max(128, 4e8 / max(comp.goal.n_instructions(), 1))))
+        size = comp.program.n_rows if comp.factor is not None else comp.goal.n_instructions()
+        count = int(min(self.presample, max(128, 4e8 / max(size, 1))))
         pts = []
         for lo, hi in comp.query.search:
             pts.append(rng.uniform(lo, hi, size=(count // len(comp.query.search) + 1,
@@ -161,19 +188,15 @@ class _Search:
     def bound(self, lo: np.ndarray, hi: np.ndarray):
         """Upper bound of the goal on each box (min of naive and mean-value forms), and J."""
         c = 0.5 * (lo + hi)
-        both_lo = np.concatenate([lo, c]).T
-        both_hi = np.concatenate([hi, c]).T
-        (g_lo, g_hi), (j_lo, j_hi) = self.comp.program.interval([both_lo], [both_hi])
-        b = len(lo)
-        naive = g_hi[0, :b]
+        (_, naive), (j_lo, j_hi), gc = self.comp.enclose(lo, hi, c)
         dx = iv.sub((lo.T, hi.T), (c.T, c.T))
-        t_lo, t_hi = iv.mul((j_lo[:, :b], j_hi[:, :b]), dx)
-        acc = (g_lo[0, b:], g_hi[0, b:])
+        t_lo, t_hi = iv.mul((j_lo, j_hi), dx)
+        acc = gc
         for i in range(lo.shape[1]):
             acc = iv.add(acc, (t_lo[i], t_hi[i]))
         ub = np.fmin(naive, acc[1])
         ub = np.where(np.isnan(naive) | np.isnan(acc[1]), np.inf, ub)
-        sens = np.maximum(np.abs(j_lo[:, :b]), np.abs(j_hi[:, :b])).T * (hi - lo)
+        sens = np.maximum(np.abs(j_lo), np.abs(j_hi)).T * (hi - lo)
         return ub, sens, c
 
     def step(self, lo: np.ndarray, hi: np.ndarray) -> QueryResult | None:

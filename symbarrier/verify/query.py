@@ -26,6 +26,11 @@ class Query:
     exclude: tuple[StateSet, ...] = ()
     band_sx: ca.SX | None = None
     math: str = ""
+    #: optional structure: ``goal(x) = goal_xu(x, u(x))`` with the network ``u`` kept as
+    #: matrices (see :mod:`symbarrier.verify.network_bound`); ``goal_sx`` stays the truth
+    factor: object | None = None
+    u: ca.SX | None = None
+    goal_xu_sx: ca.SX | None = None
 
     @property
     def n(self) -> int:
@@ -41,6 +46,21 @@ class Query:
         return ca.Function(f"{self.name}_goal_grad", [self.x],
                            [self.goal_sx, ca.vertcat(*grads)], ["x"], ["goal", "grad"])
 
+    def goal_xu(self) -> ca.Function:
+        return ca.Function(f"{self.name}_goal_xu", [self.x, self.u], [self.goal_xu_sx],
+                           ["x", "u"], ["goal"])
+
+    def goal_and_gradient_factored(self) -> ca.Function:
+        """``(x, u, Ju) -> (goal, d goal/dx)`` with the total derivative
+        ``d goal/dx_i = ∂goal/∂x_i + sum_k ∂goal/∂u_k Ju[k, i]`` (``Ju`` stands for du/dx)."""
+        n, m = self.n, int(self.u.numel())
+        Ju = ca.SX.sym("Ju", m, n)
+        gx = ca.gradient(self.goal_xu_sx, self.x)
+        gu = ca.gradient(self.goal_xu_sx, self.u)
+        total = gx + ca.mtimes(Ju.T, gu)
+        return ca.Function(f"{self.name}_goal_grad_xu", [self.x, self.u, Ju],
+                           [self.goal_xu_sx, total], ["x", "u", "Ju"], ["goal", "grad"])
+
     def band(self) -> ca.Function | None:
         if self.band_sx is None:
             return None
@@ -48,12 +68,15 @@ class Query:
 
 
 def lie_query(x: ca.SX, lie_sx: ca.SX, gamma: float, domain: Box, initial: StateSet,
-              unsafe: StateSet, band_sx: ca.SX | None = None) -> Query:
+              unsafe: StateSet, band_sx: ca.SX | None = None, factor=None,
+              u: ca.SX | None = None, lie_xu_sx: ca.SX | None = None) -> Query:
     """Paper query (4): ``grad W(x) . f(x) < -gamma`` on ``domain \\ (X0 ∪ U)``;
-    with ``band_sx = W - l`` only on ``{W = l}`` (condition (d))."""
+    with ``band_sx = W - l`` only on ``{W = l}`` (condition (d)).  ``factor``/``u``/
+    ``lie_xu_sx`` optionally give the same Lie derivative with the network kept apart."""
     where = "domain \\ (X0 ∪ U)" + (" ∩ {W = l}" if band_sx is not None else "")
     return Query("lie", x, lie_sx + gamma, ((domain.lo, domain.hi),), (),
-                 (initial, unsafe), band_sx, f"grad W · f + gamma < 0 on {where}")
+                 (initial, unsafe), band_sx, f"grad W · f + gamma < 0 on {where}",
+                 factor, u, None if lie_xu_sx is None else lie_xu_sx + gamma)
 
 
 def initial_query(x: ca.SX, w_sx: ca.SX, level: float, domain: Box,

@@ -1,0 +1,165 @@
+"""Structure-aware enclosures of a dense network controller and of its Jacobian.
+
+A network ``u = h(y)`` with ``y = g(x)`` is bounded layer by layer in matrix form instead of
+through its scalar SX graph: for a layer ``z = W v + b`` over interval vectors ``v``,
+
+    lo_z = W+ lo_v + W- hi_v + b,   hi_z = W+ hi_v + W- lo_v + b,
+
+widened by ``2 (q + 2) u (|W| max(|lo_v|, |hi_v|) + |b|)`` (``u = 2^-53``, ``q`` the row
+length: the floating-point dot-product bound, doubled to cover the rounding of the bound) and
+one ulp outward.  Activations use the outward-rounded interval rules; their derivatives are
+enclosed by ``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
+``relu' ∈ {0, 1}`` (``[0, 1]`` where ``z`` straddles 0, the generalised gradient), ``1`` for
+linear and ``sigmoid(z)`` for softplus.  The Jacobian follows the chain rule
+``dz/dx = W dv/dx`` with the same affine rule (no offset) and
+``da/dx = act'(z) * dz/dx`` elementwise.  Every enclosure contains the real values, so a
+query bounded through it is as sound as the scalar-graph evaluation, and much faster for
+wide layers (one BLAS product per layer instead of one graph node per weight).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .. import interval as iv
+from ..graph.program import compile_function
+from ..system.network import ACTIVATIONS, Network
+
+U = 2.0 ** -53
+
+
+@dataclass(frozen=True, eq=False)
+class NetworkFactor:
+    """``u = network(y(x))``: the controller part of a closed loop, kept as matrices."""
+
+    network: Network
+    x: ca.SX
+    y_sx: ca.SX
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def _y_program(self):
+        if "y" not in self._cache:
+            n = int(self.x.numel())
+            jac = ca.vertcat(*[ca.jtimes(self.y_sx, self.x, ca.DM.eye(n)[:, i])
+                               for i in range(n)])
+            self._cache["y"] = compile_function(ca.Function("y", [self.x], [self.y_sx, jac]))
+            self._cache["y_point"] = ca.Function("y_point", [self.x], [self.y_sx])
+        return self._cache["y"]
+
+    def point(self, X: np.ndarray) -> np.ndarray:
+        """``u`` at points ``X`` ``(B, n)`` in floating point; returns ``(B, m)``."""
+        self._y_program()
+        Y = np.asarray(self._cache["y_point"](X.T)).reshape(-1, len(X)).T
+        return self.network.forward(Y)
+
+    def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True):
+        """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes."""
+        (ylo, yhi), (jlo, jhi) = self._y_program().interval([lo.T], [hi.T])
+        B, n = lo.shape
+        net = self.network
+        v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)),
+                   iv.const(net.input_gain))
+        J = None
+        if jacobian:   # dy/dx rows are stacked per state: (n*q, B) -> (B, q, n)
+            q = len(net.inputs)
+            J = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
+            J = iv.mul(J, iv.const(net.input_gain[None, :, None]))
+        for layer in net.layers:
+            z = affine(layer.weights, layer.bias, v)
+            v = activation(layer.activation, z)
+            if jacobian:
+                Jz = affine_jacobian(layer.weights, J)
+                d = activation_derivative(layer.activation, z, v)
+                J = iv.mul((d[0][:, :, None], d[1][:, :, None]), Jz)
+        u = iv.add(iv.mul(v, iv.const(net.output_gain)), iv.const(net.output_offset))
+        if jacobian:
+            J = iv.mul(J, iv.const(net.output_gain[None, :, None]))
+        return u, J
+
+
+_SPLITS: dict[int, tuple] = {}
+
+
+def _split(W: np.ndarray):
+    """``(W^T, |W|^T, row sums of |W|)``, cached per weight matrix (reused every pass)."""
+    key = id(W)
+    hit = _SPLITS.get(key)
+    if hit is None or hit[0] is not W:
+        A = np.abs(W)
+        hit = (W, np.ascontiguousarray(W.T), np.ascontiguousarray(A.T), A.sum(axis=1))
+        if len(_SPLITS) > 64:
+            _SPLITS.clear()
+        _SPLITS[key] = hit
+    return hit[1:]
+
+
+def affine(W: np.ndarray, b: np.ndarray, v) -> tuple[np.ndarray, np.ndarray]:
+    """Enclosure of ``W v + b`` for interval rows ``v`` ``(B, q)``, in midpoint-radius form.
+
+    ``c = fl((lo + hi) / 2)``, ``r = max(hi - c, c - lo)`` rounded up, so ``[c - r, c + r]``
+    contains ``[lo, hi]``; then ``W v + b ⊂ W c + b ± |W| r``.  The two products and the sum
+    with ``b`` carry at most ``gamma (|W| (|c| + r) + |b|)`` rounding error with
+    ``gamma = 2 (q + 2) u``, bounded by ``gamma (max_j (|c_j| + r_j) rowsum|W| + |b|)``.
+    """
+    lo_v, hi_v = v
+    WT, AT, rowsum = _split(W)
+    with np.errstate(invalid="ignore", over="ignore"):
+        c = 0.5 * (lo_v + hi_v)
+        r = np.nextafter(np.maximum(hi_v - c, c - lo_v), np.inf)
+        zc = c @ WT + b
+        zr = r @ AT
+        big = np.max(np.abs(c) + r, axis=1, keepdims=True)
+        err = 2 * (W.shape[1] + 2) * U * (big * rowsum + np.abs(b))
+        lo = zc - zr - err
+        hi = zc + zr + err
+    bad = ~np.isfinite(c).all(axis=1, keepdims=True) | ~np.isfinite(r).all(axis=1, keepdims=True)
+    lo = np.where(np.isnan(lo) | bad, -np.inf, lo)
+    hi = np.where(np.isnan(hi) | bad, np.inf, hi)
+    return np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+
+
+def affine_jacobian(W: np.ndarray, J):
+    """Enclosure of ``W J`` for interval matrices ``J`` ``(B, q, n)`` -> ``(B, k, n)``."""
+    lo, hi = J
+    B, q, n = lo.shape
+    flat = (lo.transpose(0, 2, 1).reshape(B * n, q), hi.transpose(0, 2, 1).reshape(B * n, q))
+    zl, zh = affine(W, np.zeros(W.shape[0]), flat)
+    k = W.shape[0]
+    return zl.reshape(B, n, k).transpose(0, 2, 1), zh.reshape(B, n, k).transpose(0, 2, 1)
+
+
+def activation(name: str, z):
+    kind = ACTIVATIONS[name]
+    if kind == "tanh":
+        return iv.tanh(z)
+    if kind == "sigmoid":
+        return iv.sigmoid(z)
+    if kind == "relu":
+        return iv.fmax(z, iv.const(np.zeros_like(z[0])))
+    if kind == "softplus":
+        return iv.log1p(iv.exp(z))
+    return z
+
+
+def _clip(a, lo: float, hi: float):
+    return np.clip(a[0], lo, hi), np.clip(a[1], lo, hi)
+
+
+def activation_derivative(name: str, z, a):
+    """Enclosure of ``act'(z)`` given ``z`` and ``a = act(z)`` (see module docstring)."""
+    kind = ACTIVATIONS[name]
+    one = iv.const(np.ones_like(z[0]))
+    if kind == "tanh":
+        return _clip(iv.sub(one, iv.sq(a)), 0.0, 1.0)
+    if kind == "sigmoid":
+        return _clip(iv.mul(a, iv.sub(one, a)), 0.0, 0.25)
+    if kind == "relu":
+        lo = np.where(z[0] > 0, 1.0, 0.0)
+        hi = np.where(z[1] < 0, 0.0, 1.0)
+        return lo, hi
+    if kind == "softplus":
+        return iv.sigmoid(z)
+    return one
