@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from flint import arb
 
-from ._arb_base import ONE, WHOLE, ZERO, amax, amin, as_arb, ends, pack
+from ._arb_base import ONE, WHOLE, ZERO, BallLike, amax, amin, as_arb, ends, pack
 
 
 def _mig_mag(lo: arb, hi: arb) -> tuple[arb, arb]:
@@ -17,7 +17,7 @@ def _mig_mag(lo: arb, hi: arb) -> tuple[arb, arb]:
     return mig, mag
 
 
-def hull(a, b) -> arb:
+def hull(a: BallLike, b: BallLike) -> arb:
     """``[min(a.lo, b.lo), max(a.hi, b.hi)]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -25,7 +25,7 @@ def hull(a, b) -> arb:
     return pack(ea[0].min(eb[0]), ea[1].max(eb[1]))
 
 
-def add(a, b) -> arb:
+def add(a: BallLike, b: BallLike) -> arb:
     """``[a.lo + b.lo, a.hi + b.hi]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -33,7 +33,7 @@ def add(a, b) -> arb:
     return pack((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper())
 
 
-def sub(a, b) -> arb:
+def sub(a: BallLike, b: BallLike) -> arb:
     """``[a.lo - b.hi, a.hi - b.lo]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -48,7 +48,7 @@ def _corners(ea, eb, op) -> arb:
     return pack(amin(*[p.lower() for p in ps]), amax(*[p.upper() for p in ps]))
 
 
-def mul(a, b) -> arb:
+def mul(a: BallLike, b: BallLike) -> arb:
     """Min/max of the four endpoint products."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -56,7 +56,7 @@ def mul(a, b) -> arb:
     return _corners(ea, eb, lambda x, y: x * y)
 
 
-def div(a, b) -> arb:
+def div(a: BallLike, b: BallLike) -> arb:
     """Four endpoint quotients; whole if ``0 in b``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None or (eb[0] <= 0 and eb[1] >= 0):
@@ -64,7 +64,7 @@ def div(a, b) -> arb:
     return _corners(ea, eb, lambda x, y: x / y)
 
 
-def inv(a) -> arb:
+def inv(a: BallLike) -> arb:
     """``[1/a.hi, 1/a.lo]``; whole if ``0 in a``."""
     e = ends(a)
     if e is None or (e[0] <= 0 and e[1] >= 0):
@@ -72,17 +72,17 @@ def inv(a) -> arb:
     return pack((1 / e[1]).lower(), (1 / e[0]).upper())
 
 
-def neg(a) -> arb:
+def neg(a: BallLike) -> arb:
     """``-a`` (exact)."""
     return WHOLE if ends(a) is None else -as_arb(a)
 
 
-def twice(a) -> arb:
+def twice(a: BallLike) -> arb:
     """``2 a`` (exact)."""
     return WHOLE if ends(a) is None else 2 * as_arb(a)
 
 
-def sq(a) -> arb:
+def sq(a: BallLike) -> arb:
     """``[mig**2, mag**2]``."""
     e = ends(a)
     if e is None:
@@ -91,7 +91,7 @@ def sq(a) -> arb:
     return pack((mig * mig).lower().max(ZERO), (mag * mag).upper())
 
 
-def pow_int(a, n: int) -> arb:
+def pow_int(a: BallLike, n: int) -> arb:
     """``a**n`` for an integer ``n`` (odd: monotone; even: via ``|a|``; pole at 0 if n < 0)."""
     n = int(n)
     e = ends(a)
@@ -121,7 +121,7 @@ def _rpow(x: arb, y: arb) -> arb:
     return x ** y
 
 
-def pow(a, b) -> arb:  # noqa: A001 - CasADi op name
+def pow(a: BallLike, b: BallLike) -> arb:  # noqa: A001 - CasADi op name
     """Real power; integer rule for an exact integer exponent, else corners on ``a >= 0``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -136,12 +136,12 @@ def pow(a, b) -> arb:  # noqa: A001 - CasADi op name
     return pack(amin(*[p.lower() for p in ps]).max(ZERO), amax(*[p.upper() for p in ps]))
 
 
-def constpow(a, b) -> arb:
+def constpow(a: BallLike, b: BallLike) -> arb:
     """Same as :func:`pow`."""
     return pow(a, b)
 
 
-def sqrt(a) -> arb:
+def sqrt(a: BallLike) -> arb:
     """``[sqrt(lo), sqrt(hi)]``; whole if ``lo < 0``."""
     e = ends(a)
     if e is None or e[0] < 0:
@@ -149,7 +149,7 @@ def sqrt(a) -> arb:
     return pack(e[0].sqrt().lower().max(ZERO), e[1].sqrt().upper())
 
 
-def hypot(a, b) -> arb:
+def hypot(a: BallLike, b: BallLike) -> arb:
     """``[hypot(migs), hypot(mags)]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -159,13 +159,13 @@ def hypot(a, b) -> arb:
     return pack(lo, (aM * aM + bM * bM).sqrt().upper())
 
 
-def fabs(a) -> arb:
+def fabs(a: BallLike) -> arb:
     """``[mig, mag]``."""
     e = ends(a)
     return WHOLE if e is None else pack(*_mig_mag(*e))
 
 
-def copysign(a, b) -> arb:
+def copysign(a: BallLike, b: BallLike) -> arb:
     """``|a|`` with the sign of ``b``, both signs if ``b`` touches 0."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -174,25 +174,25 @@ def copysign(a, b) -> arb:
     return pack(mig if eb[0] > 0 else -mag, -mig if eb[1] < 0 else mag)
 
 
-def sign(a) -> arb:
+def sign(a: BallLike) -> arb:
     """``[sign(lo), sign(hi)]``."""
     e = ends(a)
     return WHOLE if e is None else pack(e[0].sgn(), e[1].sgn())
 
 
-def floor(a) -> arb:
+def floor(a: BallLike) -> arb:
     """``[floor(lo), floor(hi)]``."""
     e = ends(a)
     return WHOLE if e is None else pack(e[0].floor(), e[1].floor())
 
 
-def ceil(a) -> arb:
+def ceil(a: BallLike) -> arb:
     """``[ceil(lo), ceil(hi)]``."""
     e = ends(a)
     return WHOLE if e is None else pack(e[0].ceil(), e[1].ceil())
 
 
-def fmin(a, b) -> arb:
+def fmin(a: BallLike, b: BallLike) -> arb:
     """``[min(lo), min(hi)]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -200,7 +200,7 @@ def fmin(a, b) -> arb:
     return pack(ea[0].min(eb[0]), ea[1].min(eb[1]))
 
 
-def fmax(a, b) -> arb:
+def fmax(a: BallLike, b: BallLike) -> arb:
     """``[max(lo), max(hi)]``."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
@@ -216,19 +216,19 @@ def _zero_one(sure_true: bool, sure_false: bool) -> arb:
     return ONE if sure_true else (ZERO if sure_false else MAYBE)
 
 
-def _cmp(a, b, true_if, false_if) -> arb:
+def _cmp(a: BallLike, b: BallLike, true_if, false_if) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return MAYBE
     return _zero_one(true_if(ea, eb), false_if(ea, eb))
 
 
-def lt(a, b) -> arb:
+def lt(a: BallLike, b: BallLike) -> arb:
     """1 if ``a.hi < b.lo``, 0 if ``a.lo >= b.hi``."""
     return _cmp(a, b, lambda x, y: x[1] < y[0], lambda x, y: x[0] >= y[1])
 
 
-def le(a, b) -> arb:
+def le(a: BallLike, b: BallLike) -> arb:
     """1 if ``a.hi <= b.lo``, 0 if ``a.lo > b.hi``."""
     return _cmp(a, b, lambda x, y: x[1] <= y[0], lambda x, y: x[0] > y[1])
 
@@ -241,12 +241,12 @@ def _disjoint(x, y) -> bool:
     return x[1] < y[0] or y[1] < x[0]
 
 
-def eq(a, b) -> arb:
+def eq(a: BallLike, b: BallLike) -> arb:
     """1 if the same point, 0 if disjoint."""
     return _cmp(a, b, _same_point, _disjoint)
 
 
-def ne(a, b) -> arb:
+def ne(a: BallLike, b: BallLike) -> arb:
     """Negation of :func:`eq`."""
     return _cmp(a, b, _disjoint, _same_point)
 
@@ -259,25 +259,25 @@ def _truth(a) -> tuple[bool, bool]:
     return bool(e[0] > 0 or e[1] < 0), bool(e[0] == 0 and e[1] == 0)
 
 
-def not_(a) -> arb:
+def not_(a: BallLike) -> arb:
     """1 if surely 0, 0 if surely nonzero."""
     t, f = _truth(a)
     return _zero_one(f, t)
 
 
-def and_(a, b) -> arb:
+def and_(a: BallLike, b: BallLike) -> arb:
     """True iff both nonzero."""
     (ta, fa), (tb, fb) = _truth(a), _truth(b)
     return _zero_one(ta and tb, fa or fb)
 
 
-def or_(a, b) -> arb:
+def or_(a: BallLike, b: BallLike) -> arb:
     """True iff one nonzero."""
     (ta, fa), (tb, fb) = _truth(a), _truth(b)
     return _zero_one(ta or tb, fa and fb)
 
 
-def if_else_zero(c, x) -> arb:
+def if_else_zero(c: BallLike, x: BallLike) -> arb:
     """``c != 0 ? x : 0``: ``x``, ``0``, or their hull."""
     t, f = _truth(c)
     if f:

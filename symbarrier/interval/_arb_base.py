@@ -6,9 +6,9 @@ new bounds with arb (each bound taken as ``.lower()``/``.upper()`` of an arb res
 it is rigorous whatever the rounding), and :func:`pack` turns them back into a ball.
 
 An arb radius has a 30-bit mantissa, so a ball can rarely be exactly ``[L, U]``: ``pack``
-inflates it by about ``2**-28 (U - L)`` on ONE side and keeps the other endpoint exact,
-choosing the endpoint nearer to a domain edge (``-1, 0, 1``) so that e.g. ``sqrt`` of an
-exact ``[0, b]`` or ``asin`` of ``[a, 1]`` stays defined.
+inflates it by about ``2**-28 (U - L)`` on ONE side and keeps the other endpoint exact:
+the side whose inflation would come closer to crossing a domain edge (``-1, 0, 1``), so
+that e.g. ``sqrt`` of an exact ``[0, b]`` or ``asin`` of ``[a, 1]`` stays defined.
 
 A non-finite ball (``[+/- inf]`` or NaN) is "the whole line", which may stand for an
 undefined value; bounds beyond the double range are treated the same way (CasADi's double
@@ -26,10 +26,15 @@ DEFAULT_PREC = 128
 if ctx.prec < DEFAULT_PREC:
     ctx.prec = DEFAULT_PREC
 
+#: what the rules accept: a ball, or a double/int read as an exact point
+BallLike = arb | float
+
 _DBL_MAX = sys.float_info.max
 MAX = arb(_DBL_MAX)
 ZERO = arb(0)
 ONE = arb(1)
+#: working-precision cap of :func:`pack` (exact sums of any two doubles need < 2100 bits)
+MAX_PACK_BITS = 1 << 16
 #: the whole line (contains everything; also the result for undefined points)
 WHOLE = arb(0, math.inf)
 
@@ -39,12 +44,12 @@ def is_whole(x: arb) -> bool:
     return (not x.is_finite()) or x.lower() < -MAX or x.upper() > MAX
 
 
-def as_arb(x) -> arb:
+def as_arb(x: BallLike) -> arb:
     """``x`` itself if it is an arb, else :func:`const` of it."""
     return x if isinstance(x, arb) else const(x)
 
 
-def ends(x):
+def ends(x: BallLike) -> tuple[arb, arb] | None:
     """Exact ``(lower, upper)`` of ``x`` as arbs, or ``None`` when ``x`` is whole."""
     x = as_arb(x)
     if is_whole(x):
@@ -52,25 +57,56 @@ def ends(x):
     return x.lower(), x.upper()
 
 
-def _edge_distance(v: arb) -> float:
+_EDGES = (-1.0, 0.0, 1.0)
+
+
+def _room(v: arb, below: bool) -> float:
+    """Distance from ``v`` to the nearest domain edge (-1, 0, 1) at or below/above it."""
     f = float(v)
-    return min(abs(f), abs(f - 1.0), abs(f + 1.0))
+    d = [f - e for e in _EDGES if e <= f] if below else [e - f for e in _EDGES if e >= f]
+    return min(d, default=math.inf)
+
+
+def _span(*xs: arb) -> int:
+    """Bits needed to hold the exact sum of the exact arbs ``xs``."""
+    tops, lows = [], []
+    for x in xs:
+        man, exp = x.man_exp()
+        if man != 0:
+            lows.append(int(exp))
+            tops.append(int(exp) + int(man).bit_length())
+    return max(tops) - min(lows) + 2 if tops else 2
 
 
 def pack(lo: arb, hi: arb) -> arb:
     """A ball containing ``[lo, hi]`` (exact arbs, ``lo <= hi``); whole if not finite.
 
     ``arb(0, w).nonnegative_part()`` is ``[R +/- R]`` with ``2R >= w = hi - lo``; adding it
-    to ``lo`` (or subtracting from ``hi``) at a working precision wide enough for the sum
-    to be exact keeps that endpoint exact.  Any rounding goes into the radius (sound).
+    to ``lo`` (or subtracting it from ``hi``) at a precision holding the exact sum keeps
+    that endpoint exact.  If that needs more than :data:`MAX_PACK_BITS` bits (endpoints of
+    astronomically different magnitudes), a nonnegative ``[lo, hi]`` becomes ``[0, hi']``
+    (and a nonpositive one ``[lo', 0]``), which keeps the sign; otherwise the sum is rounded
+    at ``ctx.prec`` (the rounding error goes into the radius).
     """
-    if not (lo.is_finite() and hi.is_finite()) or lo < -MAX or hi > MAX:
+    if not (lo.is_finite() and hi.is_finite()):
+        return WHOLE
+    lo, hi = lo.lower(), hi.upper()                 # no-ops for exact bounds
+    if lo < -MAX or hi > MAX:
         return WHOLE
     if lo == hi:
         return lo
     r = arb(0, (hi - lo).upper()).nonnegative_part()
-    with ctx.workprec(2 * ctx.prec + 64):
-        return lo + r if _edge_distance(lo) <= _edge_distance(hi) else hi - r
+    keep_lo = _room(lo, below=True) <= _room(hi, below=False)
+    end = lo if keep_lo else -hi
+    bits = _span(end, r.mid())
+    if bits > MAX_PACK_BITS:
+        if lo >= 0:
+            return arb(0, hi).nonnegative_part()
+        if hi <= 0:
+            return -arb(0, -lo).nonnegative_part()
+        bits = ctx.prec
+    with ctx.workprec(max(bits, ctx.prec)):
+        return end + r if keep_lo else -(end + r)
 
 
 def amin(*xs: arb) -> arb:
@@ -89,14 +125,27 @@ def amax(*xs: arb) -> arb:
     return m
 
 
-def const(value) -> arb:
+def const(value: float) -> arb:
     """A double (or int) as an exact point ball; inf/NaN give the whole line."""
     f = float(value)
     return arb(f) if math.isfinite(f) else WHOLE
 
 
 def to_arb(lo: float, hi: float) -> arb:
-    """A ball containing ``[lo, hi]`` (two doubles); an infinite endpoint gives the whole line."""
+    """A ball containing the double interval ``[lo, hi]``.
+
+    Parameters
+    ----------
+    lo, hi : float
+        Endpoints, ``lo <= hi``.
+
+    Returns
+    -------
+    arb
+        ``lo`` exactly when ``lo == hi``; otherwise a ball with one endpoint exact and the
+        other at most ``~2**-28 (hi - lo)`` outside (see :func:`pack`).  An infinite
+        endpoint gives :data:`WHOLE` (arb balls cannot be half-infinite).
+    """
     lo, hi = float(lo), float(hi)
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return WHOLE
@@ -121,8 +170,20 @@ def _to_double(v: arb, down: bool) -> float:
     return f
 
 
-def from_arb(x: arb) -> tuple[float, float]:
-    """Outward-rounded double bounds ``(lo, hi)`` of a ball; whole -> ``(-inf, inf)``."""
+def from_arb(x: BallLike) -> tuple[float, float]:
+    """Double bounds of a ball, rounded outward.
+
+    Parameters
+    ----------
+    x : arb
+        A ball (a float is read as an exact point).
+
+    Returns
+    -------
+    (lo, hi) : tuple of float
+        ``lo <= x.lower()`` and ``hi >= x.upper()`` as doubles (``-inf``/``+inf`` beyond
+        the double range); ``(-inf, inf)`` for a non-finite ball.
+    """
     if not isinstance(x, arb):
         x = const(x)
     if not x.is_finite():

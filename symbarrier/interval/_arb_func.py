@@ -15,10 +15,10 @@ from collections.abc import Callable
 from flint import arb, ctx
 
 from ._arb_arith import _mig_mag
-from ._arb_base import ONE, WHOLE, ZERO, ends, pack
+from ._arb_base import ONE, WHOLE, ZERO, BallLike, ends, pack
 
 
-def _mono(a, f: Callable[[arb], arb], decreasing: bool = False,
+def _mono(a: BallLike, f: Callable[[arb], arb], decreasing: bool = False,
           domain: Callable[[arb, arb], bool] | None = None,
           floor_: arb | None = None, ceil_: arb | None = None) -> arb:
     """Monotone ``f`` on ``[lo, hi]``: ``[f(lo), f(hi)]`` (swapped if decreasing), clamped."""
@@ -38,32 +38,32 @@ def _mono(a, f: Callable[[arb], arb], decreasing: bool = False,
     return pack(lo, hi)
 
 
-def exp(a) -> arb:
+def exp(a: BallLike) -> arb:
     """Increasing, ``>= 0``."""
     return _mono(a, arb.exp, floor_=ZERO)
 
 
-def expm1(a) -> arb:
+def expm1(a: BallLike) -> arb:
     """Increasing, ``>= -1``."""
     return _mono(a, arb.expm1, floor_=-ONE)
 
 
-def log(a) -> arb:
+def log(a: BallLike) -> arb:
     """Increasing on ``(0, inf)``."""
     return _mono(a, arb.log, domain=lambda lo, hi: lo > 0)
 
 
-def log1p(a) -> arb:
+def log1p(a: BallLike) -> arb:
     """Increasing on ``(-1, inf)``."""
     return _mono(a, arb.log1p, domain=lambda lo, hi: lo > -1)
 
 
-def sinh(a) -> arb:
+def sinh(a: BallLike) -> arb:
     """Increasing."""
     return _mono(a, arb.sinh)
 
 
-def cosh(a) -> arb:
+def cosh(a: BallLike) -> arb:
     """``[cosh(mig), cosh(mag)]``, ``>= 1``."""
     e = ends(a)
     if e is None:
@@ -72,27 +72,27 @@ def cosh(a) -> arb:
     return pack(mig.cosh().lower().max(ONE), mag.cosh().upper())
 
 
-def tanh(a) -> arb:
+def tanh(a: BallLike) -> arb:
     """Increasing, in ``[-1, 1]``."""
     return _mono(a, arb.tanh, floor_=-ONE, ceil_=ONE)
 
 
-def asinh(a) -> arb:
+def asinh(a: BallLike) -> arb:
     """Increasing."""
     return _mono(a, arb.asinh)
 
 
-def acosh(a) -> arb:
+def acosh(a: BallLike) -> arb:
     """Increasing on ``[1, inf)``, ``>= 0``."""
     return _mono(a, arb.acosh, domain=lambda lo, hi: lo >= 1, floor_=ZERO)
 
 
-def atanh(a) -> arb:
+def atanh(a: BallLike) -> arb:
     """Increasing on ``(-1, 1)``."""
     return _mono(a, arb.atanh, domain=lambda lo, hi: lo > -1 and hi < 1)
 
 
-def erf(a) -> arb:
+def erf(a: BallLike) -> arb:
     """Increasing, in ``[-1, 1]``."""
     return _mono(a, arb.erf, floor_=-ONE, ceil_=ONE)
 
@@ -101,23 +101,23 @@ def _sigmoid(x: arb) -> arb:
     return 1 / (1 + (-x).exp())
 
 
-def sigmoid(a) -> arb:
+def sigmoid(a: BallLike) -> arb:
     """``1 / (1 + exp(-a))``, increasing, in ``[0, 1]``."""
     return _mono(a, _sigmoid, floor_=ZERO, ceil_=ONE)
 
 
-def asin(a) -> arb:
+def asin(a: BallLike) -> arb:
     """Increasing on ``[-1, 1]``."""
     return _mono(a, arb.asin, domain=lambda lo, hi: lo >= -1 and hi <= 1)
 
 
-def acos(a) -> arb:
+def acos(a: BallLike) -> arb:
     """Decreasing on ``[-1, 1]``, in ``[0, pi]``."""
     return _mono(a, arb.acos, decreasing=True, domain=lambda lo, hi: lo >= -1 and hi <= 1,
                  floor_=ZERO)
 
 
-def atan(a) -> arb:
+def atan(a: BallLike) -> arb:
     """Increasing."""
     return _mono(a, arb.atan)
 
@@ -146,7 +146,7 @@ def _two_pi(pi):
     return 2 * pi
 
 
-def _periodic(a, f, c_max, c_min) -> arb:
+def _periodic(a: BallLike, f, c_max, c_min) -> arb:
     e = ends(a)
     if e is None:
         return WHOLE
@@ -157,17 +157,17 @@ def _periodic(a, f, c_max, c_min) -> arb:
     return pack(r_lo.max(-ONE), r_hi.min(ONE))
 
 
-def sin(a) -> arb:
+def sin(a: BallLike) -> arb:
     """Maxima at ``pi/2 + 2k pi``, minima at ``-pi/2 + 2k pi``."""
     return _periodic(a, arb.sin, lambda pi: pi / 2, lambda pi: -pi / 2)
 
 
-def cos(a) -> arb:
+def cos(a: BallLike) -> arb:
     """Maxima at ``2k pi``, minima at ``pi + 2k pi``."""
     return _periodic(a, arb.cos, lambda pi: 0 * pi, lambda pi: pi)
 
 
-def tan(a) -> arb:
+def tan(a: BallLike) -> arb:
     """Increasing between the poles ``pi/2 + k pi``; whole if one may lie inside."""
     e = ends(a)
     if e is None or _hit(e[0], e[1], lambda pi: pi / 2, lambda pi: pi):
@@ -185,7 +185,7 @@ def _upper_half(ylo, yhi, xlo, xhi) -> tuple[arb, arb]:
     return mn.lower(), mx.upper()
 
 
-def atan2(a, b) -> arb:
+def atan2(a: BallLike, b: BallLike) -> arb:
     """``atan2(y=a, x=b)`` (cases as in :func:`.trig.atan2`)."""
     ey, ex = ends(a), ends(b)
     if ey is None or ex is None:

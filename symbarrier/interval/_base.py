@@ -28,12 +28,15 @@ INF = np.inf
 MAX = np.finfo(np.float64).max
 EPS = np.finfo(np.float64).eps          # 2**-52
 #: relative margin for libm/SVML results: 8 eps = 8..16 ulps of the result (the worst
-#: documented error of numpy's float64 kernels is 4 ulps; measured here: <= 1.4 ulps)
+#: documented error of numpy's float64 SIMD kernels is 4 ulps; measured against mpmath on
+#: ~2e4 points per function on the development machine: <= 1.4 ulps)
 REL = 8.0 * EPS
 #: absolute margin covering subnormal results (libm bounds are in ulps of 2**-1074 there)
 TINY = 2.0 ** -1000
+#: the smallest subnormal, one ulp of 0
+SUBNORMAL = 2.0 ** -1074
 
-#: pi and pi/2 rounded up (the nearest doubles are below the true values) and their halves
+#: pi and pi/2 rounded up (the nearest doubles are below the true values)
 PI_UP = float(np.nextafter(np.pi, INF))
 HALF_PI_UP = float(np.nextafter(np.pi / 2, INF))
 
@@ -43,61 +46,86 @@ def as_pair(a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     Returns
     -------
-    lo, hi : float64 arrays with NaN replaced by -inf/+inf and ``lo <= DBL_MAX``,
+    lo, hi : new float64 arrays with NaN replaced by -inf/+inf and ``lo <= DBL_MAX``,
         ``hi >= -DBL_MAX`` (no empty intervals).
     whole : bool array, True where the input is the whole line (possibly NaN).
     """
-    lo = np.asarray(a[0], dtype=np.float64)
-    hi = np.asarray(a[1], dtype=np.float64)
-    lo = np.where(np.isnan(lo), -INF, np.minimum(lo, MAX))
-    hi = np.where(np.isnan(hi), INF, np.maximum(hi, -MAX))
+    lo = np.fmax(a[0], -INF, dtype=np.float64)                  # fmax drops NaN
+    hi = np.fmin(a[1], INF, dtype=np.float64)
+    lo = np.minimum(lo, MAX, out=np.asarray(lo))
+    hi = np.maximum(hi, -MAX, out=np.asarray(hi))
     return lo, hi, (lo == -INF) & (hi == INF)
 
 
 def finish(lo, hi, bad=None) -> Interval:
-    """Apply the NaN policy: where ``bad`` or either endpoint is NaN, return the whole line."""
+    """Apply the NaN policy: where ``bad`` or an endpoint is NaN, the whole line.
+
+    ``lo`` and ``hi`` are overwritten when they are arrays of the result's shape (pass
+    temporaries, never a caller's input).
+    """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     nan = np.isnan(lo) | np.isnan(hi)
     if bad is not None:
-        nan = nan | bad
-    return np.where(nan, -INF, lo), np.where(nan, INF, hi)
+        nan |= bad
+    if lo.shape != nan.shape or hi.shape != nan.shape or nan.ndim == 0:
+        return np.where(nan, -INF, lo), np.where(nan, INF, hi)
+    np.putmask(lo, nan, -INF)
+    np.putmask(hi, nan, INF)
+    return lo, hi
+
+
+def _down(x, rel: float, tiny: float):
+    """``m - (|m| rel + tiny)`` with ``m = min(x, DBL_MAX)``; overwrites an array ``x``."""
+    m = np.asarray(x, dtype=np.float64)
+    m = np.minimum(m, MAX, out=m if m.ndim else None)
+    c = np.abs(m)
+    c *= rel
+    c += tiny
+    with quiet():
+        return np.subtract(m, c, out=m if np.ndim(m) else None)
+
+
+def _up(x, rel: float, tiny: float):
+    """``m + (|m| rel + tiny)`` with ``m = max(x, -DBL_MAX)``; overwrites an array ``x``."""
+    m = np.asarray(x, dtype=np.float64)
+    m = np.maximum(m, -MAX, out=m if m.ndim else None)
+    c = np.abs(m)
+    c *= rel
+    c += tiny
+    with quiet():
+        return np.add(m, c, out=m if np.ndim(m) else None)
 
 
 def rd(x):
-    """One ulp down, for a correctly rounded result (``+inf`` from overflow -> below DBL_MAX)."""
-    return np.nextafter(np.minimum(x, MAX), -INF)
+    """Lower bound for a correctly rounded result ``x`` (a temporary: it is overwritten).
+
+    ``c = |x| eps + 2**-1074 >= ulp(x)`` (exact product by a power of two; the subnormal
+    unit covers 0 and subnormals), so the exact ``x - c <= pred(x)`` and rounding it to
+    nearest stays ``<= pred(x)``.  An overflowed ``+inf`` is first replaced by DBL_MAX.
+    """
+    return _down(x, EPS, SUBNORMAL)
 
 
 def ru(x):
-    """One ulp up, for a correctly rounded result."""
-    return np.nextafter(np.maximum(x, -MAX), INF)
+    """Upper bound for a correctly rounded result (see :func:`rd`)."""
+    return _up(x, EPS, SUBNORMAL)
 
 
 def td(x, rel: float = REL):
-    """Lower bound for a libm result ``x``: ``x - (|x| rel + TINY)``.
+    """Lower bound for a libm result ``x`` (overwritten): ``x - (|x| rel + TINY)``.
 
     The margin is >= 8 ulps of ``x`` (rel = 8 eps, eps = 2 ulp(1)); the subtraction itself
     rounds by at most half an ulp, so at least 7.5 ulps remain against the libm error.
     An overflowed ``+inf`` is first replaced by DBL_MAX (the true value is at least about
     DBL_MAX minus a few ulps, which the margin covers).
     """
-    x = np.minimum(x, MAX)
-    with quiet():
-        return x - (np.abs(x) * rel + TINY)
+    return _down(x, rel, TINY)
 
 
 def tu(x, rel: float = REL):
     """Upper bound for a libm result ``x``: ``x + (|x| rel + TINY)`` (see :func:`td`)."""
-    x = np.maximum(x, -MAX)
-    with quiet():
-        return x + (np.abs(x) * rel + TINY)
-
-
-def whole_like(x) -> Interval:
-    """The whole line with the shape of ``x``."""
-    shape = np.shape(x)
-    return np.full(shape, -INF), np.full(shape, INF)
+    return _up(x, rel, TINY)
 
 
 def zero_one(sure_true, sure_false) -> Interval:

@@ -23,8 +23,16 @@ def mig_mag(lo, hi):
 def const(value) -> Interval:
     """A double constant as a degenerate interval ``[v, v]``.
 
-    ``+inf`` becomes ``[DBL_MAX, inf]``, ``-inf`` becomes ``[-inf, -DBL_MAX]`` (no empty
-    intervals) and NaN the whole line.  Accepts scalars and arrays.
+    Parameters
+    ----------
+    value : float or array_like
+        Doubles (exactly representable, so no rounding is needed).
+
+    Returns
+    -------
+    (lo, hi) : tuple of float64 arrays of the shape of ``value``
+        ``lo = hi = value``; ``+inf`` becomes ``[DBL_MAX, inf]``, ``-inf`` becomes
+        ``[-inf, -DBL_MAX]`` (no empty intervals) and NaN the whole line.
     """
     v = np.array(value, dtype=np.float64)
     nan = np.isnan(v)
@@ -57,9 +65,15 @@ def sub(a: Interval, b: Interval) -> Interval:
 
 
 def _minmax4(p1, p2, p3, p4):
-    # np.minimum/np.maximum propagate NaN (0*inf, inf/inf), which finish() turns into whole
-    lo = np.minimum(np.minimum(p1, p2), np.minimum(p3, p4))
-    hi = np.maximum(np.maximum(p1, p2), np.maximum(p3, p4))
+    """Min and max of four temporaries (``p1`` is reused for the max).
+
+    np.minimum/np.maximum propagate NaN (0*inf, inf/inf), which finish() makes whole.
+    """
+    lo = np.minimum(p1, p2)
+    hi = np.maximum(p1, p2, out=p1) if np.ndim(p1) else np.maximum(p1, p2)
+    for p in (p3, p4):
+        lo = np.minimum(lo, p, out=lo) if np.ndim(lo) else np.minimum(lo, p)
+        hi = np.maximum(hi, p, out=hi) if np.ndim(hi) else np.maximum(hi, p)
     return lo, hi
 
 
@@ -122,24 +136,55 @@ def _pow_int(lo, hi, w, n) -> Interval:
     n < 0 with ``0 in a`` is a pole: whole.  n == 0 gives exactly 1 (C's ``pow(x, 0)``).
     """
     n = np.asarray(n, dtype=np.float64)
-    odd = np.fmod(n, 2.0) != 0
-    pos = n > 0
-    mig, mag = mig_mag(lo, hi)
-    with quiet():
-        pl, ph = np.power(lo, n), np.power(hi, n)
-        qm, qM = np.power(mig, n), np.power(mag, n)
-    olo, ohi = np.where(pos, pl, ph), np.where(pos, ph, pl)
-    elo, ehi = np.where(pos, qm, qM), np.where(pos, qM, qm)
-    rlo = np.where(odd, td(olo), np.maximum(td(elo), 0.0))
-    rhi = tu(np.where(odd, ohi, ehi))
-    rlo = np.where(n == 0, 1.0, np.where(n == 1, lo, rlo))
-    rhi = np.where(n == 0, 1.0, np.where(n == 1, hi, rhi))
     pole = (n < 0) & (lo <= 0) & (hi >= 0)
+    if n.ndim == 0:                                  # one exponent: only the needed branch
+        if n == 0:
+            return finish(np.ones_like(lo), np.ones_like(hi), w)
+        if n == 1:
+            return finish(lo, hi, w)
+        rlo, rhi = (_pow_odd if np.fmod(n, 2.0) else _pow_even)(lo, hi, n)
+        return finish(rlo, rhi, w | pole)
+    olo, ohi = _pow_odd(lo, hi, n)
+    elo, ehi = _pow_even(lo, hi, n)
+    odd = np.fmod(n, 2.0) != 0
+    rlo = np.where(n == 0, 1.0, np.where(n == 1, lo, np.where(odd, olo, elo)))
+    rhi = np.where(n == 0, 1.0, np.where(n == 1, hi, np.where(odd, ohi, ehi)))
     return finish(rlo, rhi, w | pole)
 
 
+def _pow_odd(lo, hi, n):
+    """Odd ``n``: monotone, increasing for n > 0, decreasing (on each side of 0) for n < 0."""
+    with quiet():
+        pl, ph = np.power(lo, n), np.power(hi, n)
+    pos = n > 0
+    return td(np.where(pos, pl, ph)), tu(np.where(pos, ph, pl))
+
+
+def _pow_even(lo, hi, n):
+    """Even ``n``: ``|x|**n`` from ``mig``/``mag``, lower bound >= 0."""
+    mig, mag = mig_mag(lo, hi)
+    with quiet():
+        qm, qM = np.power(mig, n), np.power(mag, n)
+    pos = n > 0
+    return np.maximum(td(np.where(pos, qm, qM)), 0.0), tu(np.where(pos, qM, qm))
+
+
 def pow_int(a: Interval, n: int) -> Interval:
-    """``a**n`` for a Python integer ``n`` (negative bases allowed), see :func:`_pow_int`."""
+    """Integer power ``a**n`` (negative bases allowed).
+
+    Parameters
+    ----------
+    a : (lo, hi)
+        Base interval (arrays of any broadcastable shape).
+    n : int
+        Exponent.
+
+    Returns
+    -------
+    (lo, hi)
+        Enclosure of ``x**n``: odd ``n`` monotone, even ``n`` via ``mig``/``mag`` (lower
+        bound 0 when ``0 in a``), whole for ``n < 0`` when ``0 in a``; ``a**0 = 1``.
+    """
     lo, hi, w = as_pair(a)
     return _pow_int(lo, hi, w, float(n))
 
@@ -155,14 +200,30 @@ def pow(a: Interval, b: Interval) -> Interval:  # noqa: A001 - CasADi op name
     alo, ahi, aw = as_pair(a)
     blo, bhi, bw = as_pair(b)
     integer = (blo == bhi) & (np.floor(blo) == blo) & np.isfinite(blo)
-    ilo, ihi = _pow_int(alo, ahi, aw, np.where(integer, blo, 1.0))
+    if np.all(integer):
+        return _pow_int(alo, ahi, aw | bw, _one_exponent(blo, alo.shape))
+    rlo, rhi = _pow_real(alo, ahi, blo, bhi)
+    bad = aw | bw | (alo < 0) | ((alo == 0) & (blo < 0))
+    if np.any(integer):
+        ilo, ihi = _pow_int(alo, ahi, aw | bw, np.where(integer, blo, 1.0))
+        rlo, rhi = np.where(integer, ilo, rlo), np.where(integer, ihi, rhi)
+        bad = bad & ~integer
+    return finish(rlo, rhi, bad)
+
+
+def _one_exponent(n, shape):
+    """``n`` as a scalar when all its entries are equal and it broadcasts into ``shape``."""
+    if n.size and np.broadcast_shapes(n.shape, shape) == shape and np.all(n == n.flat[0]):
+        return float(n.flat[0])
+    return n
+
+
+def _pow_real(alo, ahi, blo, bhi):
+    """Corners of ``x**y`` on ``x >= 0`` (NaN/garbage where ``x < 0``, masked by the caller)."""
     with quiet():
         lo, hi = _minmax4(np.power(alo, blo), np.power(alo, bhi),
                           np.power(ahi, blo), np.power(ahi, bhi))
-    rlo, rhi = np.maximum(td(lo), 0.0), tu(hi)
-    rbad = (alo < 0) | ((alo == 0) & (blo < 0))
-    bad = aw | bw | (~integer & rbad)
-    return finish(np.where(integer, ilo, rlo), np.where(integer, ihi, rhi), bad)
+    return np.maximum(td(lo), 0.0), tu(hi)
 
 
 def constpow(a: Interval, b: Interval) -> Interval:
@@ -171,7 +232,7 @@ def constpow(a: Interval, b: Interval) -> Interval:
 
 
 def sqrt(a: Interval) -> Interval:
-    """``sqrt(a) = [sqrt(a.lo), sqrt(a.hi)]`` (correctly rounded, one ulp out); whole if a.lo < 0."""
+    """``[sqrt(a.lo), sqrt(a.hi)]`` (correctly rounded, one ulp out); whole if ``a.lo < 0``."""
     lo, hi, w = as_pair(a)
     with quiet():
         rlo = np.maximum(rd(np.sqrt(np.maximum(lo, 0.0))), 0.0)

@@ -43,10 +43,31 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ._base import Interval
-from .arith import (add, ceil, const, constpow, copysign, div, fabs, floor, fmax, fmin, hull,
-                    hypot, inv, mul, neg, pow, pow_int, sign, sq, sqrt, sub, twice)
-from .elementary import (acosh, asinh, atanh, cosh, erf, exp, expm1, log, log1p, sigmoid,
-                         sinh, tanh)
+from .arith import (
+                    add,
+                    ceil,
+                    const,
+                    constpow,
+                    copysign,
+                    div,
+                    fabs,
+                    floor,
+                    fmax,
+                    fmin,
+                    hull,
+                    hypot,
+                    inv,
+                    mul,
+                    neg,
+                    pow,
+                    pow_int,
+                    sign,
+                    sq,
+                    sqrt,
+                    sub,
+                    twice,
+)
+from .elementary import acosh, asinh, atanh, cosh, erf, exp, expm1, log, log1p, sigmoid, sinh, tanh
 from .logic import and_, eq, if_else_zero, le, lt, ne, not_, or_
 from .trig import acos, asin, atan, atan2, cos, sin, tan
 

@@ -26,8 +26,8 @@ def _isnan(x) -> bool:
 
 def _cap(v):
     """Overflow like a double: ``|v| > DBL_MAX`` -> ``+-inf``; complex/None -> NaN."""
-    if isinstance(v, (float, int)):
-        v = mp.mpf(v)
+    if isinstance(v, (float, int)) or type(v).__name__ == "constant":
+        v = mp.mpf(v)                                # floats, ints and e.g. mp.pi
     if not isinstance(v, mp.mpf) or mp.isnan(v):
         return NAN
     if v > _MAX:
@@ -81,15 +81,19 @@ def _pow(x, y):
     return mp.power(x, y)
 
 
+def _negative(v) -> bool:
+    """Sign bit of a float (so ``-0.0`` counts), or ``v < 0`` for an mpf."""
+    return math.copysign(1.0, v) < 0 if isinstance(v, float) else v < 0
+
+
 def _atan2(y, x):
-    if y == 0 and x < 0 and isinstance(y, float) and math.copysign(1.0, y) < 0:
-        return -mp.pi
+    if y == 0 and (x < 0 or (x == 0 and _negative(x))):      # C: atan2(+-0, -0) = +-pi
+        return -mp.pi if _negative(y) else +mp.pi
     return mp.atan2(mp.mpf(y), mp.mpf(x))
 
 
 def _copysign(x, y):
-    neg = math.copysign(1.0, y) < 0 if isinstance(y, float) else y < 0
-    return -abs(mp.mpf(x)) if neg else abs(mp.mpf(x))
+    return -abs(mp.mpf(x)) if _negative(y) else abs(mp.mpf(x))
 
 
 def _fminmax(pick):
@@ -150,9 +154,22 @@ def _arg(a):
 
 
 def evaluate(name: str, *args, dps: int = 60):
-    """Value of rule ``name`` at the point ``args`` (floats or mpf) as an ``mpf``.
+    """Value of a rule at a point, with mpmath.
 
-    Returns NaN where the op is undefined, ``+-inf`` beyond the double range.
+    Parameters
+    ----------
+    name : str
+        A key of ``symbarrier.interval.RULES``.
+    *args : float or mpf
+        The point (floats are exact; their sign of zero is used by atan2/copysign).
+    dps : int
+        Decimal digits of the working precision.
+
+    Returns
+    -------
+    mpf
+        The real value rounded to ``dps`` digits; NaN where the op is undefined, ``+-inf``
+        beyond the double range.
     """
     with mp.workdps(dps):
         return _cap(POINT[name](*[_arg(a) for a in args]))

@@ -23,12 +23,59 @@ from collections.abc import Callable
 
 from flint import arb
 
-from ._arb_arith import (add, and_, ceil, constpow, copysign, div, eq, fabs, floor, fmax,
-                         fmin, hull, hypot, if_else_zero, inv, le, lt, mul, ne, neg, not_,
-                         or_, pow, pow_int, sign, sq, sqrt, sub, twice)
+from ._arb_arith import (
+                         add,
+                         and_,
+                         ceil,
+                         constpow,
+                         copysign,
+                         div,
+                         eq,
+                         fabs,
+                         floor,
+                         fmax,
+                         fmin,
+                         hull,
+                         hypot,
+                         if_else_zero,
+                         inv,
+                         le,
+                         lt,
+                         mul,
+                         ne,
+                         neg,
+                         not_,
+                         or_,
+                         pow,
+                         pow_int,
+                         sign,
+                         sq,
+                         sqrt,
+                         sub,
+                         twice,
+)
 from ._arb_base import DEFAULT_PREC, WHOLE, as_arb, const, from_arb, is_whole, pack, to_arb
-from ._arb_func import (acos, acosh, asin, asinh, atan, atan2, atanh, cos, cosh, erf, exp,
-                        expm1, log, log1p, sigmoid, sin, sinh, tan, tanh)
+from ._arb_func import (
+                         acos,
+                         acosh,
+                         asin,
+                         asinh,
+                         atan,
+                         atan2,
+                         atanh,
+                         cos,
+                         cosh,
+                         erf,
+                         exp,
+                         expm1,
+                         log,
+                         log1p,
+                         sigmoid,
+                         sin,
+                         sinh,
+                         tan,
+                         tanh,
+)
 
 _BINARY = (add, sub, mul, div, pow, constpow, atan2, fmin, fmax, hypot, copysign,
            lt, le, eq, ne, and_, or_, if_else_zero)

@@ -11,18 +11,17 @@ representation errors of the doubles ``c`` and ``P``, and the division), so we d
 hit when an integer lies in ``[t_lo - d, t_hi + d]`` with ``d = 8 eps max|t| + 1e-14``.
 This is conservative: an extremum declared inside while actually outside is within
 ``P d`` of an endpoint, where ``+-1`` exceeds the true bound by at most ``(P d)^2 / 2``
-(below 1e-16, i.e. invisible, for ``|x| < 1e6``); for ``|x| >~ 2^49`` the tolerance exceeds
-1 and every critical point is included, which is the safe answer.  Degenerate intervals skip the test (no double equals a
-critical point, which are irrational).  An infinite endpoint gives the whole line, as
-``sin(inf)`` is NaN.
+(below 1e-16, i.e. invisible, for ``|x| < 1e6``); for ``|t| > 2^49`` (``|x| >~ 3.5e15``)
+the tolerance exceeds 1 and every critical point is included, which is the safe answer.
+Degenerate intervals skip the test (no double equals a critical point, which are
+irrational).  An infinite endpoint gives the whole line, as ``sin(inf)`` is NaN.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._base import (EPS, HALF_PI_UP, INF, PI_UP, REL, Interval, as_pair, finish, quiet,
-                    td, tu)
+from ._base import EPS, HALF_PI_UP, INF, PI_UP, REL, Interval, as_pair, finish, quiet, td, tu
 
 TWO_PI = 2.0 * np.pi
 HALF_PI = 0.5 * np.pi
@@ -46,7 +45,7 @@ def _bad_trig(lo, hi, w):
 
 
 def _periodic(lo, hi, w, f, c_max: float, c_min: float) -> Interval:
-    """Range of ``sin``/``cos`` (``f``), whose maxima are at ``c_max + 2 k pi``, minima at ``c_min + 2 k pi``."""
+    """Range of ``f`` = sin/cos: maxima at ``c_max + 2 k pi``, minima at ``c_min + 2 k pi``."""
     with quiet():
         f_lo, f_hi = f(lo), f(hi)
     rlo = np.maximum(td(np.minimum(f_lo, f_hi)), -1.0)
