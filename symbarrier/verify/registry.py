@@ -1,53 +1,70 @@
-"""The ordered registry of verifier back-ends; a name or a class is accepted."""
+"""The ordered registry of verifier back-ends.
+
+``interval`` (built-in, always available) comes first and is the default; ``dreal`` and
+``cvc5`` are optional and report why they are unavailable without importing anything.
+"""
 
 from __future__ import annotations
 
-from ..errors import BackendUnavailableError, ModelFileError, did_you_mean
+from ..errors import BackendUnavailableError, SymbarrierError, did_you_mean
 from .base import Verifier
 from .branch_and_prune import BranchAndPrune
+from .cvc5 import Cvc5Verifier
+from .dreal import DRealVerifier
 
-#: in order of preference; optional back-ends are appended by their own modules' classes
-VERIFIERS: list[type[Verifier]] = [BranchAndPrune]
-
-
-def _optional() -> list[type[Verifier]]:
-    out = []
-    for mod, cls in (("dreal", "DRealVerifier"), ("cvc5", "Cvc5Verifier")):
-        try:
-            module = __import__(f"symbarrier.verify.{mod}", fromlist=[cls])
-        except ModuleNotFoundError:
-            continue
-        out.append(getattr(module, cls))
-    return out
+#: every verifier, in order of preference
+VERIFIERS: list[type[Verifier]] = [BranchAndPrune, DRealVerifier, Cvc5Verifier]
+#: other accepted spellings
+ALIASES = {"branch_and_prune": "interval", "builtin": "interval", "dreal4": "dreal",
+           "smt": "cvc5"}
 
 
-def all_verifiers() -> list[type[Verifier]]:
-    return VERIFIERS + [v for v in _optional() if v not in VERIFIERS]
+class UnknownVerifierError(SymbarrierError, ValueError):
+    """A verifier name that is not in the registry."""
 
 
-def get_verifier(name: str | type[Verifier], **kw) -> Verifier:
-    """Instantiate a verifier by name (``interval``, ``dreal``, ``cvc5``) or class."""
-    if isinstance(name, type):
-        cls = name
-    else:
-        table = {v.name: v for v in all_verifiers()}
-        if name not in table:
-            raise ModelFileError(f"unknown verifier '{name}'{did_you_mean(name, table)}; "
-                                 f"available: {', '.join(table)}", key="synthesis.verifier")
-        cls = table[name]
+def verifier_names() -> list[str]:
+    return [v.name for v in VERIFIERS]
+
+
+def verifier_class(name_or_class: str | type[Verifier]) -> type[Verifier]:
+    """The registered class for a name (case-insensitive, aliases allowed) or a class."""
+    if isinstance(name_or_class, type) and issubclass(name_or_class, Verifier):
+        return name_or_class
+    if not isinstance(name_or_class, str):
+        raise TypeError(f"expected a verifier name or Verifier subclass, got {name_or_class!r}")
+    key = name_or_class.strip().lower()
+    key = ALIASES.get(key, key)
+    for cls in VERIFIERS:
+        if cls.name == key:
+            return cls
+    raise UnknownVerifierError(
+        f"unknown verifier '{name_or_class}'{did_you_mean(key, verifier_names())}; "
+        f"available names: {', '.join(verifier_names())}")
+
+
+def get_verifier(name_or_class: str | type[Verifier] | Verifier, **kw) -> Verifier:
+    """An instance of the named verifier (``kw`` go to its constructor).
+
+    Raises :class:`~symbarrier.errors.BackendUnavailableError` with the install hint when
+    the backend is missing, and :class:`UnknownVerifierError` for an unknown name.
+    """
+    if isinstance(name_or_class, Verifier):
+        if kw:
+            raise TypeError("options cannot be given together with a Verifier instance")
+        return name_or_class
+    cls = verifier_class(name_or_class)
     reason = cls.unavailable_reason()
-    if reason is not None:
-        raise BackendUnavailableError(f"verifier '{cls.name}' is not available: {reason}")
-    if cls is BranchAndPrune:
-        return cls(**{k: v for k, v in kw.items() if k in ("seed", "batch", "presample",
-                                                           "save_cover")})
-    return cls()
+    if reason:
+        raise BackendUnavailableError(f"verifier '{cls.name}' is unavailable: {reason}")
+    return cls(**kw)
 
 
 def backend_table() -> list[tuple[str, bool, str]]:
-    """``(name, available, reason or description)`` for every verifier."""
+    """``(name, available, reason)`` for every registered verifier; ``reason`` is the
+    description when available, else why not and how to install it."""
     rows = []
-    for v in all_verifiers():
-        reason = v.unavailable_reason()
-        rows.append((v.name, reason is None, reason or v.description))
+    for cls in VERIFIERS:
+        reason = cls.unavailable_reason()
+        rows.append((cls.name, reason is None, cls.description if reason is None else reason))
     return rows

@@ -1,0 +1,132 @@
+"""Subcommands ``export-smt2``, ``solve-smt2`` and ``backends`` (added by :func:`register`).
+
+Exit codes: ``0`` ok (``unsat`` for solve-smt2), ``1`` not unsat / not proved, ``2`` bad input
+(one-line message, no traceback), ``3`` requested backend unavailable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import BackendUnavailableError, SymbarrierError
+
+PROG = "symbarrier"
+
+
+def _fail(command: str, err: BaseException, code: int = 2) -> int:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    print(f"{PROG} {command}: error: {text}", file=sys.stderr)
+    return code
+
+
+def register(subparsers) -> None:
+    """Add the three subcommands to an ``argparse`` subparsers object."""
+    s = subparsers.add_parser(
+        "export-smt2", help="write the certificate's conditions as dReal .smt2 files",
+        description="Rebuild the queries of a certificate from its model and write "
+                    "lie.smt2, initial.smt2, unsafe.smt2 (and faces.smt2) into DIR; each is "
+                    "expected to be unsat.")
+    s.add_argument("model", help="model file (symbarrier: 1)")
+    s.add_argument("certificate", metavar="CERT.json")
+    s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("--dialect", choices=("dreal", "cvc5"), default="dreal",
+                   help="SMT-LIB dialect (default dreal; cvc5 uses its transcendental logic)")
+    s.set_defaults(func=run_export_smt2)
+
+    s = subparsers.add_parser(
+        "solve-smt2", help="answer an .smt2 file (unsat / delta-sat / unknown)",
+        description="Read an SMT-LIB2 file (the exported dialect or plain dReal benchmarks) "
+                    "and answer it in dReal's format with a verifier.")
+    s.add_argument("file", metavar="FILE.smt2")
+    s.add_argument("--delta", type=float, default=1e-3,
+                   help="precision: the narrowest undecided box (default 0.001, as dReal)")
+    s.add_argument("--verifier", default="interval",
+                   help="interval (default), dreal or cvc5")
+    s.add_argument("--seconds", type=float, default=120.0, help="time budget per query")
+    s.set_defaults(func=run_solve_smt2)
+
+    s = subparsers.add_parser("backends", help="list the verifier backends and their status")
+    s.set_defaults(func=run_backends)
+
+
+def run_export_smt2(args: argparse.Namespace) -> int:
+    from ..certificate import Certificate
+    from ..model.loader import load_model
+    from .smt2 import DREAL, export_certificate
+    try:
+        spec = load_model(args.model)
+        cert = Certificate.load(args.certificate)
+        if cert.generator is None or cert.level is None:
+            raise SymbarrierError(f"certificate {args.certificate} has status {cert.status!r} "
+                                  "and no generator/level: nothing to export")
+        if cert.model_sha256 and cert.model_sha256 != spec.sha256:
+            print(f"{PROG} export-smt2: warning: the certificate was made for a different "
+                  f"version of {args.model} (sha256 differs)", file=sys.stderr)
+        dialect = DREAL
+        if args.dialect == "cvc5":
+            from ..verify.cvc5 import CVC5
+            dialect = CVC5
+        paths = export_certificate(spec, cert, args.out, certificate_path=args.certificate,
+                                   dialect=dialect)
+    except BackendUnavailableError as err:
+        return _fail("export-smt2", err, 3)
+    except (SymbarrierError, ValueError, OSError, KeyError) as err:
+        return _fail("export-smt2", err)
+    for p in paths:
+        print(p)
+    return 0
+
+
+def run_solve_smt2(args: argparse.Namespace) -> int:
+    from ..model.spec import VerifierBudget
+    from ..verify.registry import get_verifier
+    from .smt2_reader import solve_smt2_text
+    try:
+        text = Path(args.file).read_text()
+    except OSError as err:
+        return _fail("solve-smt2", f"cannot read {args.file}: {err.strerror or err}")
+    if not (args.delta > 0):
+        return _fail("solve-smt2", f"--delta must be positive, got {args.delta}")
+    try:
+        verifier = get_verifier(args.verifier)
+    except BackendUnavailableError as err:
+        return _fail("solve-smt2", err, 3)
+    except (SymbarrierError, ValueError) as err:
+        return _fail("solve-smt2", err)
+    try:
+        if verifier.name == "dreal":                 # dReal reads the file itself
+            answer = _dreal_answer(verifier, text, args.delta, args.seconds)
+            print(answer)
+            return 0 if answer == "unsat" else 1
+        answer, result = solve_smt2_text(text, args.delta, verifier=verifier,
+                                         budget=VerifierBudget(seconds=args.seconds))
+    except BackendUnavailableError as err:
+        return _fail("solve-smt2", err, 3)
+    except (SymbarrierError, ValueError, RecursionError) as err:
+        return _fail("solve-smt2", f"{args.file}: {err}")
+    print(answer)
+    return 0 if result.proved else 1
+
+
+def _dreal_answer(verifier, text: str, delta: float, seconds: float) -> str:
+    from ..verify.base import Verdict
+    from .smt2_reader import format_answer, read_smt2
+    answer, box = verifier.solve_text(text, delta, seconds)
+    if answer != "delta-sat":
+        return "unsat" if answer == "unsat" else "unknown"
+    names = read_smt2(text).names
+    nan = (float("nan"), float("nan"))
+    lo = [box.get(n, nan)[0] for n in names]
+    hi = [box.get(n, nan)[1] for n in names]
+    return format_answer(Verdict.DELTA_SAT, names, delta, (lo, hi))
+
+
+def run_backends(args: argparse.Namespace) -> int:
+    from ..verify.registry import backend_table
+    rows = backend_table()
+    width = max(len(name) for name, _, _ in rows)
+    for name, ok, reason in rows:
+        print(f"{name:<{width}}  {'available' if ok else 'unavailable':<11}  {reason}")
+    return 0

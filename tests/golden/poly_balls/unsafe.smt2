@@ -1,0 +1,28 @@
+; symbarrier SMT-LIB2 export (dreal dialect)
+; model: smt2_poly_balls (tests/data/smt2_poly_balls.yaml)
+; model sha256: 9eba0d0e069fc359e68322551f8281bce795f3074a14ba335ff10157e402868e
+; certificate: hand-chosen W and level (test fixture)
+; W(x) = x1^2 + x2^2
+; level l = 1.0
+; query unsafe: l - W < 0 on U n domain
+; asserted: the negation, x in the region and goal(x) >= 0
+; expected: unsat
+(set-logic QF_NRA)
+(declare-fun x1 () Real)
+(declare-fun x2 () Real)
+(assert (<= (- (/ 5 2)) x1))
+(assert (<= x1 (/ 5 2)))
+(assert (<= (- (/ 5 2)) x2))
+(assert (<= x2 (/ 5 2)))
+(assert
+ (let (
+  (goal (- 1 (+ (* x1 x1) (* x2 x2))))
+  (t8 (- x1 (/ 3 2)))
+  (t10 (- x2 (/ 3 2)))
+ )
+ (and
+  (<= (- (+ (* t8 t8) (* t10 t10)) (/ 1 4)) 0)
+  (>= goal 0)
+ )))
+(check-sat)
+(exit)
