@@ -60,15 +60,16 @@ class Traces:
 
 def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int) -> ca.Function:
     """One grid step ``x(t) -> x(t + substeps*dt)`` of classical RK4, unrolled in SX."""
-    f = ca.Function("f", [loop.x], [loop.f_sx])
-    x = loop.x
+    x0, xdot = loop.ode()
+    f = ca.Function("f", [x0], [xdot])
+    x = x0
     for _ in range(substeps):
         k1 = f(x)
         k2 = f(x + dt / 2 * k1)
         k3 = f(x + dt / 2 * k2)
         k4 = f(x + dt * k3)
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4_grid_step", [loop.x], [x], ["x"], ["x_next"])
+    return ca.Function("rk4_grid_step", [x0], [x], ["x"], ["x_next"])
 
 
 def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float = 0.1,
@@ -98,7 +99,8 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
 
 def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
             atol: float) -> np.ndarray:
-    dae = {"x": loop.x, "ode": loop.f_sx}
+    x, xdot = loop.ode()
+    dae = {"x": x, "ode": xdot}
     # Adams with functional iteration: no Jacobian of the network per Newton step (the
     # closed loops here are not stiff; CVODES reports failure if they are, see below)
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000,

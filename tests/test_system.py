@@ -190,3 +190,19 @@ sets:
     assert np.isnan(tr.states[0, 0, -1])            # x' = x^2 from 2 blows up at t = 0.5
     assert np.isfinite(tr.states[1]).all()
     np.testing.assert_allclose(tr.states[1, 0, -1], -1 / (1 + 2.0), rtol=1e-6)
+
+
+def test_network_simulation_uses_matrix_graph_with_same_values():
+    """The MX right-hand side of a network loop gives the SX loop's trajectories."""
+    import casadi as ca
+    spec = load_model(MODELS / "dubins/dubins_small_net.yaml")
+    loop = build_closed_loop(spec)
+    x, xdot = loop.ode()
+    assert isinstance(x, ca.MX)
+    x0 = np.array([[3.0, -1.0], [-4.0, 1.2]])
+    tr = simulate(loop, x0, 4.0, 0.5, rtol=1e-10, atol=1e-12)
+    ref = ca.integrator("ref", "cvodes", {"x": loop.x, "ode": loop.f_sx}, 0.0,
+                        tr.timepts[1:], {"abstol": 1e-12, "reltol": 1e-10})
+    for k in range(2):
+        want = np.asarray(ref(x0=x0[k])["xf"])
+        np.testing.assert_allclose(tr.states[k, :, 1:], want, atol=1e-7)

@@ -14,7 +14,7 @@ Affine enclosure (outward): with ``A = A+ + A-``, ``lo = A+ lo_v + A- hi_v + a_0
 ``hi = A+ hi_v + A- lo_v + a_0``, widened by ``2 (k + 2) u (|A| m + |a_0|) + E m`` where
 ``m = max(|lo_v|, |hi_v|)``, ``k`` the row length, ``u = 2^-53`` (the classic bound
 ``gamma_k sum |a_j v_j|`` on floating-point dot products, doubled to cover the rounding
-of ``|A| m`` itself), then one more ulp outward.
+of ``|A| m`` itself), then one more ulp outward (``rd``/``ru`` of the interval core).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import interval as iv
+from ..interval._base import rd, ru
 from .instructions import SSAGraph, read
 from .ops import OPS
 
@@ -330,7 +331,7 @@ def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):
         hi = hi + step.c0[:, None] + err
     lo = np.where(np.isnan(lo), -np.inf, lo)
     hi = np.where(np.isnan(hi), np.inf, hi)
-    return np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+    return rd(lo), ru(hi)
 
 
 def compile_function(f: ca.Function) -> Program:

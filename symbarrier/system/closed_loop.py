@@ -48,6 +48,23 @@ class ClosedLoop:
     def n(self) -> int:
         return len(self.spec.states)
 
+    def ode(self) -> tuple:
+        """``(x, xdot)`` symbols for the integrator.
+
+        With a network controller the right-hand side is an MX graph with the layers as
+        dense matrix products (same operations as ``f_sx``, evaluated by CasADi's dense
+        kernels instead of one virtual-machine instruction per weight); otherwise ``f_sx``.
+        """
+        if self.spec.controller.network is None:
+            return self.x, self.f_sx
+        if "ode" not in self._batched:
+            spec = self.spec
+            x = ca.MX.sym("x", self.n)
+            g = ca.Function("outputs", [spec.x], [spec.outputs_sx])
+            fp = ca.Function("plant", [spec.x, spec.u], [spec.dynamics_sx])
+            self._batched["ode"] = (x, fp(x, spec.controller.network.sx(g(x))))
+        return self._batched["ode"]
+
     def network_factor(self):
         """The network controller as a :class:`~symbarrier.verify.network_bound.NetworkFactor`
         (cached), or ``None`` for expression controllers and autonomous systems."""

@@ -82,7 +82,7 @@ class Network:
         return int(sum(layer.weights.size + layer.bias.size for layer in self.layers))
 
     def sx(self, y: ca.SX) -> ca.SX:
-        """The network output as SX of the input vector ``y``."""
+        """The network output as SX (or MX, for an MX ``y``) of the input vector ``y``."""
         v = (y - ca.DM(self.input_offset)) * ca.DM(self.input_gain)
         for layer in self.layers:
             v = activation_sx(layer.activation, ca.mtimes(ca.DM(layer.weights), v)

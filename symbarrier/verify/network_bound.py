@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .. import interval as iv
+from ..interval._base import rd, ru
 from ..graph.program import compile_function
 from ..system.network import ACTIVATIONS, Network
 
@@ -108,7 +109,7 @@ def affine(W: np.ndarray, b: np.ndarray, v) -> tuple[np.ndarray, np.ndarray]:
     WT, AT, rowsum = _split(W)
     with np.errstate(invalid="ignore", over="ignore"):
         c = 0.5 * (lo_v + hi_v)
-        r = np.nextafter(np.maximum(hi_v - c, c - lo_v), np.inf)
+        r = np.maximum(ru(hi_v - c), ru(c - lo_v))
         zc = c @ WT + b
         zr = r @ AT
         big = np.max(np.abs(c) + r, axis=1, keepdims=True)
@@ -118,7 +119,7 @@ def affine(W: np.ndarray, b: np.ndarray, v) -> tuple[np.ndarray, np.ndarray]:
     bad = ~np.isfinite(c).all(axis=1, keepdims=True) | ~np.isfinite(r).all(axis=1, keepdims=True)
     lo = np.where(np.isnan(lo) | bad, -np.inf, lo)
     hi = np.where(np.isnan(hi) | bad, np.inf, hi)
-    return np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+    return rd(lo), ru(hi)   # the last subtraction/addition rounded: one ulp outward
 
 
 def affine_jacobian(W: np.ndarray, J):
