@@ -35,7 +35,8 @@ def figure4(size: int, seed: int, out: Path) -> Path:
         raise SystemExit(f"{model.name} was not certified ({cert.reason}); no Fig. 4")
     loop = build_closed_loop(spec)
     traces = simulate(loop, seed_states(spec, 40, np.random.default_rng(seed)), 10.0, 0.05)
-    W = w_function(template_for_certificate(spec, loop, cert), np.array(cert.generator.coefficients))
+    template = template_for_certificate(spec, loop, cert)
+    W = w_function(template, np.array(cert.generator.coefficients))
     title = f"Fig. 4: {size}-neuron tansig controller, certified level set (queries 4-6 proved)"
     return plot_phase(spec, traces, out, w_function=W, level=cert.level, title=title)
 

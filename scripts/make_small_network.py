@@ -1,8 +1,8 @@
-"""Build the small shipped network controller ``models/dubins/controllers/dubins_small_net.yaml``.
+"""Build the small network controller ``models/dubins/controllers/dubins_small_net.yaml``.
 
-An 8-neuron tanh hidden layer and a linear output, all weights fitted by ridge-regularised least squares
-(from a seeded random start) to the saturated linear feedback ``clip(0.5 d + 2 theta, -1, 1)``
-on random points of the Dubins domain.  Run:
+An 8-neuron tanh hidden layer and a linear output, all weights fitted by ridge-regularised
+least squares (from a seeded random start) to the saturated linear feedback
+``clip(0.5 d + 2 theta, -1, 1)`` on random points of the Dubins domain.  Run:
 
     python scripts/make_small_network.py [--hidden 8] [--seed 1]
 """

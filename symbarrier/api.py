@@ -33,13 +33,25 @@ def synthesis_options(spec: ModelSpec, overrides: dict[str, Any]) -> SynthesisOp
         if key not in allowed:
             raise ModelFileError(f"unknown synthesis option '{key}'{did_you_mean(key, allowed)};"
                                  f" allowed: {', '.join(allowed)}", key=key)
-    return spec.synthesis.with_overrides(**overrides)
+    opts = spec.synthesis.with_overrides(**overrides)
+    checks = (("lie_region", ("domain", "level_set")), ("positivity", ("samples", "dsos")))
+    for key, allowed_values in checks:
+        value = getattr(opts, key)
+        if value not in allowed_values:
+            hint = did_you_mean(str(value), allowed_values)
+            raise ModelFileError(f"unknown {key} '{value}'{hint}; allowed: "
+                                 f"{', '.join(allowed_values)}", key=key)
+    if opts.positivity == "dsos" and opts.lie_region != "level_set":
+        raise ModelFileError("positivity: dsos is implemented by the level-set loop only",
+                             key="positivity")
+    return opts
 
 
 def _versions() -> dict[str, str]:
+    from importlib.metadata import version
+
     import casadi
     import highspy  # noqa: F401
-    from importlib.metadata import version
     return {"symbarrier": __version__, "casadi": casadi.__version__,
             "highspy": version("highspy"), "numpy": np.__version__}
 

@@ -58,9 +58,9 @@ class Traces:
         np.savez(path, timepts=self.timepts, states=self.states, labels=np.array(self.labels))
 
 
-def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int) -> ca.Function:
-    """One grid step ``x(t) -> x(t + substeps*dt)`` of classical RK4, unrolled in SX."""
-    x0, xdot = loop.ode()
+def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int, clip=None) -> ca.Function:
+    """One grid step ``x(t) -> x(t + substeps*dt)`` of classical RK4, unrolled."""
+    x0, xdot = loop.ode(clip)
     f = ca.Function("f", [x0], [xdot])
     x = x0
     for _ in range(substeps):
@@ -74,12 +74,13 @@ def _rk4_grid_step(loop: ClosedLoop, dt: float, substeps: int) -> ca.Function:
 
 def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float = 0.1,
              method: str = "cvodes", substeps: int = 4, rtol: float = 1e-5,
-             atol: float = 1e-7) -> Traces:
+             atol: float = 1e-7, clip: tuple[np.ndarray, np.ndarray] | None = None) -> Traces:
     """Simulate from each row of ``x0`` (shape ``(N, n)``) on ``t = 0, dt, ..., horizon``.
 
     ``rtol``/``atol`` are CVODES tolerances (traces only guide the LP; the proof does not
     depend on their accuracy; on the 1000-neuron Dubins loop the defaults stay within 2e-4
-    of a 1e-10 reference and take 0.52 s for 100 traces of 10 s, against 0.71 s at 1e-6).  A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
+    of a 1e-10 reference and take 0.52 s for 100 traces of 10 s, against 0.71 s at 1e-6).
+    A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
     from that time on; callers use :meth:`Traces.points` to keep the finite points.
     """
     if method not in METHODS:
@@ -88,19 +89,19 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
     steps = max(1, int(round(horizon / time_step)))
     timepts = np.linspace(0.0, steps * time_step, steps + 1)
     if method == "rk4":
-        grid = _rk4_grid_step(loop, time_step / substeps, substeps).mapaccum(steps)
+        grid = _rk4_grid_step(loop, time_step / substeps, substeps, clip).mapaccum(steps)
         out = np.asarray(grid.map(len(x0))(x0.T))  # (n, N*steps)
         X = out.reshape(loop.n, len(x0), steps)
     else:
-        X = _cvodes(loop, x0, timepts, rtol, atol)
+        X = _cvodes(loop, x0, timepts, rtol, atol, clip)
     states = np.concatenate([x0[:, :, None], np.transpose(X, (1, 0, 2))], axis=2)
     states = _mask_blowups(states)
     return Traces(timepts, states, loop.states)
 
 
 def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
-            atol: float) -> np.ndarray:
-    x, xdot = loop.ode()
+            atol: float, clip=None) -> np.ndarray:
+    x, xdot = loop.ode(clip)
     dae = {"x": x, "ode": xdot}
     # Adams with functional iteration: no Jacobian of the network per Newton step (the
     # closed loops here are not stiff; CVODES reports failure if they are, see below)

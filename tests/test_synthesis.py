@@ -65,7 +65,8 @@ def test_overlap_without_the_precheck_still_fails(monkeypatch):
     from symbarrier.synth.cegis import Synthesizer
     monkeypatch.setattr(Synthesizer, "precheck", lambda self: None)
     cert = symbarrier.verify(DATA / "overlap.yaml")
-    assert not cert.safe and cert.reason in ("level_set_not_found", "max_iterations")
+    assert not cert.safe and cert.reason in ("level_set_not_found", "max_iterations",
+                                             "lp_infeasible")
 
 
 def test_destabilizing_controller_is_never_certified(capsys):
@@ -100,3 +101,20 @@ def test_verify_is_reproducible():
     b = symbarrier.verify(MODELS / "dubins/dubins_small_net.yaml", seed=3)
     assert a.generator == b.generator and a.level == b.level
     assert np.isfinite(a.level)
+
+
+def test_template_override_is_honoured_and_rechecked(tmp_path):
+    model = MODELS / "dubins/dubins_tanh_expr.yaml"
+    out = tmp_path / "c.json"
+    cert = symbarrier.verify(model, template="polynomial", degree=4, lie_region="domain",
+                             certificate=out)
+    assert cert.safe and len(cert.generator.coefficients) == 12 and cert.template == "polynomial"
+    assert symbarrier.recheck(model, out).ok      # rebuilt from the certificate's monomials
+
+
+def test_bad_override_values_are_clear_errors():
+    model = MODELS / "dubins/dubins_tanh_expr.yaml"
+    with pytest.raises(symbarrier.ModelFileError, match="did you mean 'level_set'"):
+        symbarrier.verify(model, lie_region="level_sets")
+    with pytest.raises(symbarrier.ModelFileError, match="level-set loop only"):
+        symbarrier.verify(model, lie_region="domain", positivity="dsos")

@@ -23,6 +23,7 @@ TOP_KEYS = ("symbarrier", "name", "description", "states", "inputs", "parameters
 SET_KINDS = ("box", "outside_box", "ball", "inequalities", "union")
 TEMPLATES = ("quadratic", "polynomial", "custom")
 LIE_REGIONS = ("domain", "level_set")
+POSITIVITY = ("samples", "dsos")
 
 
 class _Loader:
@@ -194,6 +195,13 @@ class _Loader:
         opts = SynthesisOptions(**values)
         if opts.template == "custom" and not opts.basis:
             raise d.error("template 'custom' needs 'basis: [expr, ...]'", ("synthesis",))
+        if opts.positivity == "dsos" and opts.lie_region != "level_set":
+            raise d.error("positivity: dsos is implemented by the level-set loop only; add "
+                          "'lie_region: level_set' or use 'positivity: samples'",
+                          ("synthesis", "positivity"))
+        if opts.positivity == "dsos" and opts.template == "custom":
+            raise d.error("positivity: dsos needs a polynomial template, not a custom basis",
+                          ("synthesis", "positivity"))
         return opts
 
     def option(self, key: str, value: Any, kind: str, path: KeyPath) -> Any:
@@ -206,12 +214,15 @@ class _Loader:
             if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
                 raise d.error("expected a list of expressions", path)
             return tuple(value)
-        if key in ("template", "verifier", "lie_region"):
+        if key in ("template", "verifier", "lie_region", "positivity"):
             if not isinstance(value, str):
                 raise d.error("expected a name", path)
             if key == "lie_region" and value not in LIE_REGIONS:
                 raise d.error(f"unknown lie_region '{value}'{did_you_mean(value, LIE_REGIONS)};"
                               f" allowed: {', '.join(LIE_REGIONS)}", path)
+            if key == "positivity" and value not in POSITIVITY:
+                raise d.error(f"unknown positivity '{value}'{did_you_mean(value, POSITIVITY)};"
+                              f" allowed: {', '.join(POSITIVITY)}", path)
             return value
         if key == "constant_and_linear":
             if not isinstance(value, bool):

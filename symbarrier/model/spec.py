@@ -36,7 +36,8 @@ class SynthesisOptions:
     max_iterations: int = 20
     verifier: str = "interval"
     verifier_budget: VerifierBudget = field(default_factory=VerifierBudget)
-    lie_region: str = "domain"        # "domain" (paper query (4)) or "level_set" (condition (d))
+    lie_region: str = "level_set"     # "level_set" (condition (d)) or "domain" (paper query (4))
+    positivity: str = "samples"       # "samples" (LP rows at sample points) or "dsos" (level_set)
     counterexamples_per_iteration: int = 8
     lp_points_per_trace: int = 25     # trace points (evenly spaced in time) that give LP rows
 

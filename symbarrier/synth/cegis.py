@@ -84,13 +84,18 @@ class Synthesizer:
         self.opts = options or spec.synthesis
         self.rng = np.random.default_rng(seed)
         self.loop = build_closed_loop(spec)
-        self.template = build_template(spec, self.loop)
+        self.template = build_template(spec, self.loop, self.opts)
         self.method = method
         D = spec.domain
         self.scale = np.maximum(np.abs(D.lo), np.abs(D.hi))
 
     def simulate(self, x0: np.ndarray) -> Traces:
-        return simulate(self.loop, x0, self.opts.horizon, self.opts.time_step, self.method)
+        """Traces with the vector field clipped to the domain widened by 5 % (the same flow
+        while inside it, which is all the LP reads; escaping trajectories stay cheap)."""
+        w = 0.05 * (self.spec.domain.hi - self.spec.domain.lo)
+        clip = (self.spec.domain.lo - w, self.spec.domain.hi + w)
+        return simulate(self.loop, x0, self.opts.horizon, self.opts.time_step, self.method,
+                        clip=clip)
 
     def lp_points(self, traces: Traces, extra: np.ndarray) -> np.ndarray:
         P = traces.points(per_trace=self.opts.lp_points_per_trace)
@@ -143,7 +148,8 @@ class Synthesizer:
             rec.lp.append(lp)
             rec.lp_s += lp.seconds
             if not lp.ok:
-                return self.finish(rec, traces, t0, "lp_infeasible", None, None, lp.message)
+                reason = "lp_infeasible" if lp.status == "infeasible" else "lp_failed"
+                return self.finish(rec, traces, t0, reason, None, None, lp.message)
             c = lp.coefficients
             q = lie_condition(self.loop, self.template, c, o.gamma)
             t_q = time.perf_counter()

@@ -9,7 +9,7 @@ from ..certificate import Certificate
 from ..errors import ModelFileError
 from ..model.spec import ModelSpec
 from ..system.closed_loop import ClosedLoop, build_closed_loop
-from ..template.basis import Template, build_template
+from ..template.basis import Template, custom_template, polynomial_template
 from ..verify.query import Query, initial_query, lie_query, unsafe_query
 
 
@@ -37,19 +37,27 @@ def level_conditions(loop: ClosedLoop, template: Template, c: np.ndarray,
 
 
 def template_for_certificate(spec: ModelSpec, loop: ClosedLoop, cert: Certificate) -> Template:
-    """Rebuild the template the certificate's coefficients refer to, and check it matches."""
-    template = build_template(spec, loop)
+    """The template the certificate's coefficients refer to, rebuilt from the certificate's
+    own monomials (or basis expressions), so it does not depend on the model's options."""
     gen = cert.generator
     if gen is None:
         raise ModelFileError("the certificate has no generator (status unknown)",
                              file=cert.model, key="generator")
-    ok = (len(gen.coefficients) == template.size and
-          (gen.monomials is None or template.exponents is None
-           or tuple(map(tuple, template.exponents)) == gen.monomials))
-    if not ok:
-        raise ModelFileError("the certificate's generator does not match the model's template "
-                             f"({template.size} basis functions); was it made for another model?",
+    if gen.monomials:
+        if any(len(e) != loop.n for e in gen.monomials):
+            raise ModelFileError(f"the certificate's monomials are not in {loop.n} states; "
+                                 "was it made for another model?", file=cert.model,
+                                 key="generator.monomials")
+        template = polynomial_template(spec, loop, gen.monomials, cert.template)
+    elif gen.basis:
+        template = custom_template(spec, loop, gen.basis)
+    else:
+        raise ModelFileError("the certificate's generator lists neither monomials nor basis",
                              file=cert.model, key="generator")
+    if len(gen.coefficients) != template.size:
+        raise ModelFileError(f"the certificate has {len(gen.coefficients)} coefficients for "
+                             f"{template.size} basis functions", file=cert.model,
+                             key="generator.coefficients")
     return template
 
 

@@ -37,7 +37,7 @@ from ..template.basis import Template
 
 @dataclass(frozen=True, eq=False)
 class LPResult:
-    status: str                  # "optimal" or "infeasible"
+    status: str                  # "optimal", "infeasible" or "failed" (solver gave no answer)
     coefficients: np.ndarray | None
     margin: float
     rows: int
@@ -152,11 +152,15 @@ def solve_lp(template: Template, points: np.ndarray, scale: np.ndarray, epsilon:
         A_ub, b_ub = np.vstack(A), np.concatenate(b)
         status, c, t = _solve_active_set(A_ub, b_ub, template.size)
         if status != "optimal" or t <= epsilon:
-            msg = (f"LP {status}" if status != "optimal" else
-                   f"best decrease margin {t:.3g} <= epsilon {epsilon:g}: no W of this template "
-                   "decreases along all traces")
-            return LPResult("infeasible", None, t, len(b_ub), time.perf_counter() - t0, cuts,
-                            msg)
+            if status == "optimal":
+                kind, msg = "infeasible", (f"best decrease margin {t:.3g} <= epsilon "
+                                           f"{epsilon:g}: no W of this template decreases "
+                                           "along all traces")
+            elif status == "Infeasible":
+                kind, msg = "infeasible", "the LP is infeasible"
+            else:   # HiGHS gave no answer (numerical trouble): say so, do not call it infeasible
+                kind, msg = "failed", f"HiGHS returned model status '{status}'"
+            return LPResult(kind, None, t, len(b_ub), time.perf_counter() - t0, cuts, msg)
         P = template.quadratic_matrix(c)
         if P is None or cuts >= max_cuts:
             break
@@ -188,6 +192,7 @@ class LevelLPResult:
     slack: np.ndarray | None = None
     penalty: float = 0.0
     message: str = ""
+    cuts: int = 0                # no cutting planes here (same fields as LPResult)
 
     @property
     def ok(self) -> bool:

@@ -48,13 +48,22 @@ class ClosedLoop:
     def n(self) -> int:
         return len(self.spec.states)
 
-    def ode(self) -> tuple:
+    def ode(self, clip: tuple[np.ndarray, np.ndarray] | None = None) -> tuple:
         """``(x, xdot)`` symbols for the integrator.
 
         With a network controller the right-hand side is an MX graph with the layers as
         dense matrix products (same operations as ``f_sx``, evaluated by CasADi's dense
         kernels instead of one virtual-machine instruction per weight); otherwise ``f_sx``.
+        With ``clip = (lo, hi)`` it is ``f(min(max(x, lo), hi))``: the same flow inside the box,
+        bounded outside it, so trajectories that escape (finite-time blow-ups) stay cheap.
         """
+        x, xdot = self._ode()
+        if clip is None:
+            return x, xdot
+        rhs = ca.Function("closed_loop_rhs", [x], [xdot])
+        return x, rhs(ca.fmax(ca.fmin(x, ca.DM(clip[1])), ca.DM(clip[0])))
+
+    def _ode(self) -> tuple:
         if self.spec.controller.network is None:
             return self.x, self.f_sx
         if "ode" not in self._batched:

@@ -90,7 +90,7 @@ class Network:
         return v * ca.DM(self.output_gain) + ca.DM(self.output_offset)
 
     def forward(self, Y: np.ndarray) -> np.ndarray:
-        """Numpy forward pass for inputs ``Y`` of shape ``(N, inputs)``; returns ``(N, outputs)``."""
+        """Numpy forward pass: inputs ``Y`` ``(N, inputs)`` -> outputs ``(N, outputs)``."""
         v = (np.atleast_2d(Y) - self.input_offset) * self.input_gain
         for layer in self.layers:
             v = activation_np(layer.activation, v @ layer.weights.T + layer.bias)
@@ -148,9 +148,10 @@ def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
         doc.mapping(item, path, ("weights", "bias", "activation"), ("weights", "bias"))
         W = _finite_array(doc, item["weights"], (*path, "weights"))
         if W.ndim != 2 or W.shape[1] != width:
-            raise doc.error(f"layer {i + 1} weights must be a {'?'} x {width} matrix "
-                            f"(rows = neurons, columns = {'inputs' if i == 0 else 'previous layer'} "
-                            f"size {width}), got shape {W.shape}", (*path, "weights"))
+            cols = "inputs" if i == 0 else "previous layer"
+            raise doc.error(f"layer {i + 1} weights must be a ? x {width} matrix "
+                            f"(rows = neurons, columns = {cols} size {width}), "
+                            f"got shape {W.shape}", (*path, "weights"))
         b = _vector(doc, item["bias"], (*path, "bias"), W.shape[0], 0.0)
         act = item.get("activation", "purelin")
         if act not in ACTIVATIONS:

@@ -142,9 +142,8 @@ def _is_product(label: str) -> bool:
     return all(ch.isalnum() or ch in "_*^" for ch in label)
 
 
-def _template_spec(spec: ModelSpec) -> tuple[str, int, int, tuple[str, ...]]:
-    """Resolve the model's template option to ``(kind, degree, min_degree, basis)``."""
-    opts = spec.synthesis
+def _template_spec(spec: ModelSpec, opts) -> tuple[str, int, int, tuple[str, ...]]:
+    """Resolve the template option to ``(kind, degree, min_degree, basis)``."""
     name = opts.template
     if name == "quadratic":
         return "polynomial", 2, 2, ()
@@ -173,25 +172,38 @@ def _template_spec(spec: ModelSpec) -> tuple[str, int, int, tuple[str, ...]]:
     return data["kind"], int(data.get("degree", 2)), int(data.get("min_degree", 2)), basis
 
 
-def build_template(spec: ModelSpec, loop: ClosedLoop) -> Template:
-    """Build the model's template over the closed loop's state symbols."""
-    kind, degree, min_degree, basis = _template_spec(spec)
-    x, n = loop.x, loop.n
+def build_template(spec: ModelSpec, loop: ClosedLoop, options=None) -> Template:
+    """Build the template of ``options`` (default: the model's ``synthesis:``) over the
+    closed loop's state symbols."""
+    opts = options or spec.synthesis
+    kind, degree, min_degree, basis = _template_spec(spec, opts)
     if kind == "polynomial":
-        exps = monomials(n, degree, min_degree)
-        phis = [_monomial_sx(x, e) for e in exps]
-        labels = tuple(monomial_text(e, spec.states) for e in exps)
-        exps_t: tuple | None = tuple(exps)
-        name = spec.synthesis.template if degree != 2 or min_degree != 2 else "quadratic"
-    else:
-        names = {s: x[i] for i, s in enumerate(spec.states)}
-        names.update({p: ca.SX(v) for p, v in spec.parameters})
-        phis = [to_sx(b, names, file=spec.path, key=f"synthesis.basis.{i}")
-                for i, b in enumerate(basis)]
-        labels, exps_t, name = tuple(basis), None, "custom"
+        name = opts.template if degree != 2 or min_degree != 2 else "quadratic"
+        return polynomial_template(spec, loop, monomials(loop.n, degree, min_degree), name)
+    return custom_template(spec, loop, basis)
+
+
+def polynomial_template(spec: ModelSpec, loop: ClosedLoop, exps, name: str) -> Template:
+    """The template whose basis is the monomials with exponent tuples ``exps``."""
+    exps = tuple(tuple(int(k) for k in e) for e in exps)
+    phis = [_monomial_sx(loop.x, e) for e in exps]
+    labels = tuple(monomial_text(e, spec.states) for e in exps)
+    return _finish(spec, loop, name, phis, labels, exps)
+
+
+def custom_template(spec: ModelSpec, loop: ClosedLoop, basis) -> Template:
+    """The template whose basis is a list of grammar expressions in the states."""
+    names = {s: loop.x[i] for i, s in enumerate(spec.states)}
+    names.update({p: ca.SX(v) for p, v in spec.parameters})
+    phis = [to_sx(b, names, file=spec.path, key=f"synthesis.basis.{i}")
+            for i, b in enumerate(basis)]
+    return _finish(spec, loop, "custom", phis, tuple(basis), None)
+
+
+def _finish(spec, loop, name, phis, labels, exps) -> Template:
     phi = ca.vertcat(*phis)
-    jphi = ca.jacobian(phi, x)
+    jphi = ca.jacobian(phi, loop.x)
     lie = ca.mtimes(jphi, loop.f_sx)
     lie_xu = ca.mtimes(jphi, spec.dynamics_sx) if spec.inputs else None
-    return Template(name, spec.states, x, phi, lie, labels, exps_t,
+    return Template(name, spec.states, loop.x, phi, lie, labels, exps,
                     spec.u if spec.inputs else None, lie_xu)

@@ -1,10 +1,15 @@
 """Points on a band ``{x : band(x) = 0}`` (the level set ``W(x) = l``) for counterexamples.
 
 A box that meets the band has its centre projected onto ``band = 0`` by Newton steps along
-the gradient, ``x <- x - band(x) grad / |grad|^2``.  The projected point counts as lying on
-the band when ``|band(x)| <= tol`` after the steps and it is inside one of the query's search
-boxes; it is then a candidate counterexample like any other point (its goal is re-evaluated
-in floating point).
+the gradient, ``x <- x - band(x) grad / |grad|^2`` (the minimum-norm Newton step).  The
+projected point counts as lying on the band when ``|band(x)| <= tol (1 + |x|_inf)`` after
+the steps and it is inside one of the query's search boxes; it is then a candidate
+counterexample like any other point (its goal is re-evaluated in floating point, and the
+region test ``in_region`` is applied by the caller).
+
+:func:`sample_band` uses the same projection to draw many points of a level set at once
+(random points of a box, projected), which the level-set synthesis loop uses as a cheap
+falsifier and as a source of decrease rows.
 """
 
 from __future__ import annotations
@@ -13,29 +18,65 @@ import casadi as ca
 import numpy as np
 
 
+def band_and_gradient(x: ca.SX, band_sx: ca.SX) -> ca.Function:
+    """``x -> (band(x), grad band(x))`` as a named CasADi Function."""
+    return ca.Function("band_grad", [x], [band_sx, ca.gradient(band_sx, x)], ["x"],
+                       ["band", "grad"])
+
+
 def _band_and_gradient(comp) -> ca.Function:
     cached = getattr(comp, "_band_grad", None)
     if cached is None:
         q = comp.query
-        cached = ca.Function("band_grad", [q.x], [q.band_sx, ca.gradient(q.band_sx, q.x)])
+        cached = band_and_gradient(q.x, q.band_sx)
         comp._band_grad = cached
     return cached
 
 
-def project_to_band(comp, X: np.ndarray, steps: int = 8, tol: float = 1e-10):
-    """``(points, on_band)``: ``X`` moved onto the band where Newton converges."""
-    f = _band_and_gradient(comp)
-    P = np.array(X, float)
+def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
+                   tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, converged)``: the rows of ``X`` moved by Newton steps towards ``band = 0``.
+
+    ``f`` is ``x -> (band, grad band)`` (:func:`band_and_gradient`).  ``converged`` is
+    ``|band(P)| <= tol (1 + |P|_inf)`` with finite ``P``.  Points where the gradient
+    vanishes do not move.
+    """
+    P = np.array(X, float, ndmin=2)
+    if not len(P):
+        return P, np.zeros(0, bool)
+    n = P.shape[1]
     for _ in range(steps):
         b, g = f(P.T)
         b = np.asarray(b).ravel()
-        g = np.asarray(g).reshape(P.shape[1], -1).T
+        g = np.asarray(g).reshape(n, -1).T
         norm2 = np.sum(g * g, axis=1)
-        step = np.where(norm2 > 0, b / np.where(norm2 > 0, norm2, 1.0), 0.0)
-        P = P - step[:, None] * g
+        ok = np.isfinite(b) & np.isfinite(norm2) & (norm2 > 0)
+        step = np.where(ok, b / np.where(ok, norm2, 1.0), 0.0)
+        P = P - step[:, None] * np.where(ok[:, None], g, 0.0)
+        if np.all(np.abs(b[ok]) <= tol * (1.0 + np.max(np.abs(P[ok]), axis=1))):
+            break
     b = np.asarray(f(P.T)[0]).ravel()
-    on = np.isfinite(b) & (np.abs(b) <= tol) & np.all(np.isfinite(P), axis=1)
+    finite = np.all(np.isfinite(P), axis=1) & np.isfinite(b)
+    scale = 1.0 + np.max(np.abs(np.where(np.isfinite(P), P, 0.0)), axis=1)
+    return P, finite & (np.abs(b) <= tol * scale)
+
+
+def project_to_band(comp, X: np.ndarray, steps: int = 8, tol: float = 1e-10):
+    """``(points, on_band)``: ``X`` moved onto the band where Newton converges, and inside
+    one of the query's search boxes."""
+    P, on = newton_project(_band_and_gradient(comp), X, steps, tol)
     inside = np.zeros(len(P), bool)
     for lo, hi in comp.query.search:
         inside |= np.all((P >= lo) & (P <= hi), axis=1)
     return P, on & inside
+
+
+def sample_band(f: ca.Function, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator,
+                count: int, steps: int = 12, tol: float = 1e-9) -> np.ndarray:
+    """Up to ``count`` points of ``{band = 0}`` inside the box ``[lo, hi]``: uniform random
+    points of the box, projected by :func:`newton_project`; those that converge inside the
+    box are returned (fewer than ``count`` when the band meets little of the box)."""
+    X = rng.uniform(lo, hi, size=(count, lo.size))
+    P, on = newton_project(f, X, steps, tol)
+    on &= np.all((P >= lo) & (P <= hi), axis=1)
+    return P[on]

@@ -43,8 +43,9 @@ class RecheckReport:
         lines = [f"recheck: {'all conditions re-proved' if self.ok else 'FAILED'}"
                  + (f" ({self.message})" if self.message else "")]
         for r in self.results:
+            note = f" {r.message}" if r.message else ""
             lines.append(f"  {r.query:8s} {'proved' if r.ok else 'NOT proved'} "
-                         f"({r.boxes} boxes, {r.seconds:.2f} s){' ' + r.message if r.message else ''}")
+                         f"({r.boxes} boxes, {r.seconds:.2f} s){note}")
         return "\n".join(lines)
 
 
@@ -110,7 +111,8 @@ class _Rigorous:
         return bool(acc < 0), sens
 
 
-def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12) -> RecheckResult:
+def recheck_query(query: Query, max_boxes: int = 200_000,
+                  min_width: float = 1e-12) -> RecheckResult:
     """Fresh rigorous branch-and-prune of one query (see module docstring)."""
     t0 = time.perf_counter()
     rig = _Rigorous(query)
