@@ -33,7 +33,7 @@ def cmd_check_model(args) -> int:
     lines = [f"model       {spec.name}  ({spec.path})", f"description {spec.description}",
              f"states      {', '.join(spec.states)}",
              f"inputs      {', '.join(spec.inputs) or '(none: autonomous)'}",
-             f"parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in spec.parameters) or "-")]
+             "parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in spec.parameters) or "-")]
     for s, text in zip(spec.states, spec.dynamics):
         lines.append(f"  d{s}/dt = {text}")
     c = spec.controller

@@ -25,8 +25,8 @@ import casadi as ca
 import numpy as np
 
 from .. import interval as iv
-from ..interval._base import rd, ru
 from ..graph.program import compile_function
+from ..interval._base import rd, ru
 from ..system.network import ACTIVATIONS, Network
 
 U = 2.0 ** -53
