@@ -16,6 +16,7 @@ x_i >= hi_i}``, so the faces of the box count as unsafe: that is the conservativ
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -30,19 +31,22 @@ def _as_boxes(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
 
 
-class StateSet:
+class StateSet(ABC):
     """Base class; see the module docstring for the interface."""
 
     kind = "set"
 
+    @abstractmethod
     def contains(self, X: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """Membership of the points ``X`` ``(N, n)``."""
 
+    @abstractmethod
     def classify(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        """Sound ``(all_inside, all_outside)`` for the boxes ``(B, n)``."""
 
+    @abstractmethod
     def formula(self, x: ca.SX) -> Formula:
-        raise NotImplementedError
+        """Membership as a formula over ``x`` (for SMT export)."""
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray] | None:
         return None

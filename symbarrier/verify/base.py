@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -60,7 +61,7 @@ class QueryResult:
         return out
 
 
-class Verifier:
+class Verifier(ABC):
     """Base class of verifier back-ends.
 
     Subclasses set ``name``, ``description`` and ``capabilities`` and implement
@@ -82,10 +83,10 @@ class Verifier:
         """``None`` when usable, else one sentence saying what is missing and how to get it."""
         return None
 
+    @abstractmethod
     def check(self, query: Query, budget: VerifierBudget, *, want: int = 1) -> QueryResult:
         """Decide ``query.goal(x) < 0`` on the query region.
 
         ``want`` is how many counterexamples to collect before stopping (CEGIS asks for
         several at once).
         """
-        raise NotImplementedError
