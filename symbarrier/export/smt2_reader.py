@@ -484,23 +484,7 @@ class _Lower:
 
     @staticmethod
     def app(word: str, a: list[ca.SX]) -> ca.SX:
-        if word in ARITH:
-            if word == "-" and len(a) == 1:
-                return -a[0]
-            acc = a[0]
-            for b in a[1:]:
-                acc = acc + b if word == "+" else acc - b if word == "-" else \
-                    acc * b if word == "*" else acc / b
-            return acc
-        if word == "pow":
-            return a[0] ** a[1]
-        if word in ("min", "max"):
-            op = ca.fmin if word == "min" else ca.fmax
-            acc = a[0]
-            for b in a[1:]:
-                acc = op(acc, b)
-            return acc
-        return _SX_FUN[word](*a)
+        return apply_word(word, a, {"min": ca.fmin, "max": ca.fmax, **_SX_FUN})
 
     def cond(self, f: tuple) -> ca.SX:
         """A formula as a 0/1 SX expression (for ``ite`` conditions)."""
@@ -524,6 +508,28 @@ class _Lower:
 
 # -- the formula set ------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
+def apply_word(word: str, a: list, funcs: dict):
+    """Apply an SMT-LIB function word to built terms (SX, or another backend's expressions):
+    n-ary ``+ - * /`` fold left, unary ``-`` negates, ``min``/``max`` fold, ``pow`` is
+    ``**``, any other word is ``funcs[word](*a)``."""
+    if word in ("+", "-", "*", "/"):
+        if word == "-" and len(a) == 1:
+            return -a[0]
+        acc = a[0]
+        for b in a[1:]:
+            acc = acc + b if word == "+" else acc - b if word == "-" else \
+                acc * b if word == "*" else acc / b
+        return acc
+    if word == "pow":
+        return a[0] ** a[1]
+    if word in ("min", "max"):
+        acc = a[0]
+        for b in a[1:]:
+            acc = funcs[word](acc, b)
+        return acc
+    return funcs[word](*a)
+
+
 class FormulaSet(StateSet):
     """``{x : tree(x)}`` for an and/or tree of atoms ``g_k(x) <= 0`` (``le``), ``< 0``
     (``lt``) or ``= 0`` (``eq``); ``tree`` nodes are ``("atom", k)``, ``("and"|"or", (...))``.

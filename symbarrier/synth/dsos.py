@@ -104,7 +104,7 @@ def gram_matrix(template: Template, c: np.ndarray, domain_lo: np.ndarray,
     (``None`` otherwise): for tests and reports, ``W = z^T Q z`` is checked by evaluation."""
     import highspy
 
-    from .lp import _new_highs
+    from .lp import _new_highs, set_rowwise
     A, lo, hi, n_aux, aux_lo, aux_hi = dsos_block(template, domain_lo, domain_hi, 0.0)
     m = template.size
     # fix c: the rows become constraints on the auxiliary columns only
@@ -119,11 +119,7 @@ def gram_matrix(template: Template, c: np.ndarray, domain_lo: np.ndarray,
     lp.col_upper_ = np.where(np.isfinite(aux_hi), aux_hi, inf)
     lp.row_lower_ = np.where(np.isfinite(lo), lo - b, -inf)
     lp.row_upper_ = np.where(np.isfinite(hi), hi - b, inf)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-    nz = Ax != 0
-    lp.a_matrix_.start_ = np.r_[0, np.cumsum(nz.sum(axis=1))].astype(np.int32)
-    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
-    lp.a_matrix_.value_ = Ax[nz]
+    set_rowwise(lp, Ax)
     h.passModel(lp)
     h.run()
     if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:

@@ -75,6 +75,15 @@ def _new_highs() -> highspy.Highs:
     return h
 
 
+def set_rowwise(lp: highspy.HighsLp, A: np.ndarray) -> None:
+    """Store the dense constraint matrix ``A`` in ``lp`` in HiGHS's row-wise sparse format."""
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+    nz = A != 0
+    lp.a_matrix_.start_ = np.r_[0, np.cumsum(nz.sum(axis=1))].astype(np.int32)
+    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
+    lp.a_matrix_.value_ = A[nz]
+
+
 def _solve(A_ub: np.ndarray, b_ub: np.ndarray, m: int) -> tuple[str, np.ndarray, float]:
     """max t  s.t.  A_ub [c; t] <= b_ub, -1 <= c <= 1 (t is bounded through c)."""
     h = _new_highs()
@@ -86,11 +95,7 @@ def _solve(A_ub: np.ndarray, b_ub: np.ndarray, m: int) -> tuple[str, np.ndarray,
     lp.row_lower_ = np.full(A_ub.shape[0], -highspy.kHighsInf)
     lp.row_upper_ = b_ub
     lp.sense_ = highspy.ObjSense.kMaximize
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-    nz = A_ub != 0
-    lp.a_matrix_.start_ = np.r_[0, np.cumsum(nz.sum(axis=1))].astype(np.int32)
-    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
-    lp.a_matrix_.value_ = A_ub[nz]
+    set_rowwise(lp, A_ub)
     h.passModel(lp)
     h.run()
     status = h.getModelStatus()

@@ -187,7 +187,7 @@ def _to_dreal(problem, dreal):
     """Lower a parsed problem to a dReal Formula (or True/False when constant)."""
     from fractions import Fraction
 
-    from ..export.smt2_reader import FALSE, TRUE, Ite, Num, Var, _logic, nnf
+    from ..export.smt2_reader import FALSE, TRUE, Ite, Num, Var, _logic, apply_word, nnf
     variables = [dreal.Variable(n) for n in problem.names]
     funcs = {w: getattr(dreal, w) for w in ("exp", "log", "sin", "cos", "tan", "asin",
                                              "acos", "atan", "atan2", "sinh", "cosh", "tanh",
@@ -214,22 +214,7 @@ def _to_dreal(problem, dreal):
         return out
 
     def _apply(word, a):
-        if word in ("+", "-", "*", "/"):
-            if word == "-" and len(a) == 1:
-                return -a[0]
-            acc = a[0]
-            for b in a[1:]:
-                acc = acc + b if word == "+" else acc - b if word == "-" else \
-                    acc * b if word == "*" else acc / b
-            return acc
-        if word == "pow":
-            return a[0] ** a[1]
-        if word in ("min", "max"):
-            acc = a[0]
-            for b in a[1:]:
-                acc = funcs[word](acc, b)
-            return acc
-        return funcs[word](*a)
+        return apply_word(word, a, funcs)
 
     def fold(f):
         if f[0] == "atom":
