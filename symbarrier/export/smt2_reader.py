@@ -506,8 +506,6 @@ class _Lower:
         return {"<=": a <= b, "<": a < b, ">=": a >= b, ">": a > b, "=": a == b}[rel]
 
 
-# -- the formula set ------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
 def apply_word(word: str, a: list, funcs: dict):
     """Apply an SMT-LIB function word to built terms (SX, or another backend's expressions):
     n-ary ``+ - * /`` fold left, unary ``-`` negates, ``min``/``max`` fold, ``pow`` is
@@ -530,6 +528,8 @@ def apply_word(word: str, a: list, funcs: dict):
     return funcs[word](*a)
 
 
+# -- the formula set ------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
 class FormulaSet(StateSet):
     """``{x : tree(x)}`` for an and/or tree of atoms ``g_k(x) <= 0`` (``le``), ``< 0``
     (``lt``) or ``= 0`` (``eq``); ``tree`` nodes are ``("atom", k)``, ``("and"|"or", (...))``.
