@@ -1,0 +1,202 @@
+"""The ``symbarrier batch`` subcommand.
+
+    symbarrier batch BATCH.yaml --out results.jsonl [--workers N] [--dask]
+                     [--scheduler tcp://HOST:PORT] [--resume] [--timeout S] [--no-progress]
+
+Exit codes: 0 every job ran (whatever its verdict), 1 some job errored or timed out,
+2 bad input (one line on stderr naming file and key), 3 Dask requested but not installed.
+A progress line on stderr shows jobs done / total, the safe count and the ETA; at the end a
+summary table grouped by model goes to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+__all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``batch`` subcommand (``func=run``) to ``subparsers``."""
+    p = subparsers.add_parser(
+        "batch", help="run a batch of verifications (models x seeds x options) in parallel",
+        description="Run every job of a `symbarrier-batch: 1` file (models x seeds x option "
+                    "overrides) on local worker processes or a Dask cluster, one JSON line "
+                    "per finished job in --out, certificates in <out>.certs/.")
+    p.add_argument("batch", metavar="BATCH.yaml", help="the batch file")
+    p.add_argument("--out", required=True, metavar="RESULTS.jsonl",
+                   help="results file (JSON lines, appended atomically)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default: the number of cores)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="submit the jobs to this Dask distributed scheduler")
+    p.add_argument("--dask", action="store_true",
+                   help="run on a Dask LocalCluster of --workers processes")
+    p.add_argument("--resume", action="store_true",
+                   help="skip the jobs whose id is already in --out")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="per-job limit in seconds (default: the batch file's `timeout`, "
+                        "else none)")
+    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    p.set_defaults(func=run)
+
+
+def _error(message: str, code: int = 2) -> int:
+    sys.stderr.write(f"symbarrier batch: error: {message}\n")
+    return code
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None,
+                  dask: bool = False):
+    """The executor the options ask for (local processes unless Dask is requested)."""
+    from .runner import DaskExecutor, LocalExecutor
+    if scheduler:
+        return DaskExecutor(address=scheduler)
+    if dask:
+        return DaskExecutor(workers=workers)
+    return LocalExecutor(workers)
+
+
+def _hms(seconds: float) -> str:
+    seconds = int(round(seconds))
+    h, rem = divmod(seconds, 3600)
+    return f"{h}:{rem // 60:02d}:{rem % 60:02d}" if h else f"{rem // 60}:{rem % 60:02d}"
+
+
+class Progress:
+    """A one-line ``\\r`` progress bar: done / total, safe, failures, elapsed, ETA."""
+
+    def __init__(self, stream: TextIO = sys.stderr, enabled: bool = True,
+                 width: int = 24) -> None:
+        self.stream, self.enabled, self.width = stream, enabled, width
+        self.total = self.done = self.safe = self.failed = self.todo = 0
+        self.t0 = time.monotonic()
+        self._last = 0.0
+        self.started = False
+
+    def start(self, todo: int, done: Sequence[dict] = ()) -> None:
+        """``todo`` jobs to run; ``done``: the records of the jobs already finished."""
+        self.todo, self.total, self.done = todo, todo + len(done), len(done)
+        self.safe = sum(r["status"] == "safe" for r in done)
+        self.failed = sum(r["status"] in ("error", "timeout") for r in done)
+        self.t0 = time.monotonic()
+        self.started = True
+        self.render(force=True)
+
+    def update(self, record: dict) -> None:
+        self.done += 1
+        self.safe += record["status"] == "safe"
+        self.failed += record["status"] in ("error", "timeout")
+        self.render(force=self.done == self.total)
+
+    def render(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self.enabled or (not force and now - self._last < 0.1):
+            return
+        self._last = now
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(frac * self.width) + "." * (self.width - int(frac * self.width))
+        ran = self.done - (self.total - self.todo)
+        elapsed = now - self.t0
+        eta = _hms(elapsed / ran * (self.total - self.done)) if ran > 0 else "?"
+        self.stream.write(f"\r[{bar}] {self.done}/{self.total} jobs, {self.safe} safe, "
+                          f"{self.failed} failed, elapsed {_hms(elapsed)}, ETA {eta}  ")
+        self.stream.flush()
+
+    def finish(self) -> None:
+        if self.enabled and self.started:
+            if self.done != self.total:       # interrupted: show where it stopped
+                self.render(force=True)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _total_s(record: dict) -> float | None:
+    t = record.get("timings") or {}
+    return t.get("total_s", record.get("wall_s"))
+
+
+def summary_table(records: Sequence[dict]) -> str:
+    """Jobs, safe, success rate and min/median/max total time, grouped by model."""
+    groups: dict[str, list[dict]] = {}
+    for r in records:
+        groups.setdefault(r["model"], []).append(r)
+    head = ("model", "jobs", "safe", "unknown", "error", "timeout", "success",
+            "min s", "median s", "max s")
+    rows = []
+    for model, recs in groups.items():
+        times = [t for t in (_total_s(r) for r in recs if r["status"] in ("safe", "unknown"))
+                 if t is not None]
+        n = len(recs)
+        count = {s: sum(r["status"] == s for r in recs)
+                 for s in ("safe", "unknown", "error", "timeout")}
+        stats = (f"{min(times):.3f}", f"{statistics.median(times):.3f}",
+                 f"{max(times):.3f}") if times else ("-", "-", "-")
+        rows.append((Path(model).name, str(n), *(str(count[s]) for s in count),
+                     f"{count['safe'] / n:.0%}", *stats))
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    fmt = "  ".join(f"{{:{'<' if i == 0 else '>'}{w}}}" for i, w in enumerate(widths))
+    lines = [fmt.format(*head), fmt.format(*("-" * w for w in widths))]
+    lines += [fmt.format(*r) for r in rows]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``symbarrier batch``; returns the exit code."""
+    from ..errors import BackendUnavailableError, SymbarrierError
+    from .runner import certs_dir, run_batch
+    from .spec import load_batch
+
+    if args.workers is not None and args.workers < 1:
+        return _error(f"--workers must be >= 1, got {args.workers}")
+    if args.timeout is not None and not args.timeout > 0:
+        return _error(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
+    try:
+        batch = load_batch(args.batch)
+        if Path(args.out).resolve() == Path(args.batch).resolve():
+            return _error("--out would overwrite the batch file")
+        timeout = args.timeout if args.timeout is not None else batch.timeout
+        executor = make_executor(args.workers, args.scheduler, args.dask)
+        progress = Progress(sys.stderr, enabled=not args.no_progress)
+        try:
+            result = run_batch(batch, args.out, executor, timeout=timeout, resume=args.resume,
+                               on_record=progress.update, on_start=progress.start)
+        finally:
+            progress.finish()
+    except BackendUnavailableError as err:
+        return _error(str(err), 3)
+    except (SymbarrierError, ValueError, OSError) as err:
+        return _error(str(err))
+    except RuntimeError as err:           # the executor could not run at all
+        return _error(str(err), 1)
+    if result.malformed:
+        sys.stderr.write(f"symbarrier batch: warning: skipped {len(result.malformed)} "
+                         f"malformed line(s) in {args.out} (line "
+                         f"{', '.join(map(str, result.malformed))}); their jobs, if any, "
+                         f"ran again\n")
+    c = result.counts
+    print(f"batch {batch.name}: {len(batch.jobs)} jobs ({result.new} run now on "
+          f"{result.executor}, {result.skipped} already in {args.out}) in "
+          f"{result.wall_s:.1f} s: {c['safe']} safe, {c['unknown']} unknown, "
+          f"{c['error']} error, {c['timeout']} timeout")
+    print(f"results: {args.out}   certificates: {certs_dir(args.out)}/")
+    if result.records:
+        print(summary_table(result.records))
+    return 1 if result.failed else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Stand-alone entry point: ``python -m symbarrier.batch.cli BATCH.yaml --out ...``."""
+    parser = argparse.ArgumentParser(prog="symbarrier")
+    register(parser.add_subparsers(dest="command", required=True))
+    return run(parser.parse_args(["batch", *(sys.argv[1:] if argv is None else argv)]))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
