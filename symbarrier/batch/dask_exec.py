@@ -76,7 +76,9 @@ class DaskExecutor:
         Worker processes of the LocalCluster when no address is given (default: cores).
 
     A job's deadline starts when its task starts on a worker (the task sends an event);
-    if that event never arrives, ``START_GRACE_S`` after submission.  A job that kills its
+    if that event never arrives, ``START_GRACE_S`` after submission.  A task lost with its
+    worker before its start event arrived (it was queued there) is resubmitted, at most
+    ``MAX_RESUBMITS`` times.  A job that kills its
     worker is ``error``/"worker died" at once on the LocalCluster (``allowed-failures: 0``);
     on an external scheduler after that scheduler's retries.
     """
@@ -136,6 +138,7 @@ class DaskExecutor:
 
         client.subscribe_topic(START_TOPIC, on_start)
         running: dict[Any, tuple[dict, float]] = {}    # future -> (job, submitted)
+        retries: dict[str, int] = {}                   # id -> resubmissions after a lost worker
         attempt = 0
         while pending or running:
             capacity = max(1, sum(client.nthreads().values()))
@@ -162,6 +165,10 @@ class DaskExecutor:
                 pass
             for fut in [f for f in running if f.done()]:
                 job, t0 = running.pop(fut)
+                if self._lost_before_start(fut, distributed, job, started, retries):
+                    retries[job["id"]] = retries.get(job["id"], 0) + 1
+                    pending.appendleft(self._strip(job))   # it never ran: not its fault
+                    continue
                 on_result(self._strip(job), self._outcome(fut, distributed,
                                                           time.monotonic() - t0))
             if not timeout:
@@ -193,6 +200,19 @@ class DaskExecutor:
                 time.sleep(0.05)
         except Exception as err:  # noqa: BLE001
             log.warning("could not restart Dask worker %s after a timeout (%s)", address, err)
+
+    MAX_RESUBMITS = 3
+
+    @classmethod
+    def _lost_before_start(cls, fut, distributed, job, started, retries) -> bool:
+        """A task that failed with ``KilledWorker`` without ever starting was only queued on
+        a worker that another job killed (a worker may hold a queued task besides the running
+        one): resubmit it, up to ``MAX_RESUBMITS`` times, instead of blaming it."""
+        if fut.status != "error" or (job["id"], job["attempt"]) in started:
+            return False
+        if retries.get(job["id"], 0) >= cls.MAX_RESUBMITS:
+            return False
+        return isinstance(fut.exception(), distributed.KilledWorker)
 
     @staticmethod
     def _strip(job: dict) -> dict:
