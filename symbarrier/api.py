@@ -83,9 +83,20 @@ def _certificate(spec: ModelSpec, out: LoopOutcome, opts: SynthesisOptions, seed
         versions=_versions(), template=out.template.name, message=out.message or None)
 
 
+def _save_cover(out: LoopOutcome, path: str | Path) -> None:
+    """The final box cover of every proved condition, as one ``.npz`` file."""
+    arrays = {}
+    for r in (out.lie, *(out.level.results if out.level is not None else ())):
+        if r is not None and r.cover is not None:
+            for key, value in r.cover.items():
+                arrays[f"{r.query}_{key}"] = value
+    np.savez(path, **arrays)
+
+
 def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None = None,
            certificate: str | Path | None = None, smt2_dir: str | Path | None = None,
-           method: str = "cvodes", **overrides: Any) -> Certificate:
+           cover: str | Path | None = None, method: str = "cvodes",
+           **overrides: Any) -> Certificate:
     """Synthesize and prove a barrier certificate (the paper's Fig. 1).
 
     Parameters
@@ -99,6 +110,9 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
         Where to write the certificate JSON.
     smt2_dir : path, optional
         Also export the dReal ``.smt2`` queries of a safe certificate there.
+    cover : path, optional
+        Save the proofs' final box covers (``.npz``: ``<condition>_lo``, ``_hi`` and
+        ``_bound``, an upper bound of the condition's goal on each box) of a safe certificate.
     **overrides
         Any ``synthesis:`` option, e.g. ``max_iterations=5``.
 
@@ -113,9 +127,18 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
     if verifier is not None:
         opts = opts.with_overrides(verifier=verifier)
     from .verify.registry import get_verifier
-    engine = get_verifier(opts.verifier, seed=seed)
+    extra = {}
+    if cover is not None:
+        from .verify.registry import verifier_class
+        if "cover" not in verifier_class(opts.verifier).capabilities:
+            raise ModelFileError(f"the '{opts.verifier}' verifier cannot save box covers; "
+                                 "use --verifier interval", key="cover")
+        extra["save_cover"] = True
+    engine = get_verifier(opts.verifier, seed=seed, **extra)
     out = Synthesizer(spec, engine, seed, opts, method).run()
     cert = _certificate(spec, out, opts, seed, engine.name, t0)
+    if cover is not None and cert.safe:
+        _save_cover(out, cover)
     if certificate is not None:
         cert.save(certificate)
     if smt2_dir is not None and cert.safe:

@@ -123,7 +123,7 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     cert = verify(spec, seed=args.seed, verifier=args.verifier, certificate=args.certificate,
-                  smt2_dir=args.smt2_dir, **_overrides(args.set))
+                  smt2_dir=args.smt2_dir, cover=args.cover, **_overrides(args.set))
     if args.json:
         print(json.dumps(cert.to_dict()))
     else:
@@ -201,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="PNG")
     s.add_argument("--json", action="store_true", help="print the certificate JSON")
     s.add_argument("--smt2-dir", metavar="DIR", help="also export the dReal queries there")
+    s.add_argument("--cover", metavar="NPZ",
+                   help="save the proofs' box covers with a bound per box")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a synthesis option, e.g. --set max_iterations=5")
     s.set_defaults(func=cmd_verify)

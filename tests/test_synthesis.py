@@ -118,3 +118,13 @@ def test_bad_override_values_are_clear_errors():
         symbarrier.verify(model, lie_region="level_sets")
     with pytest.raises(symbarrier.ModelFileError, match="level-set loop only"):
         symbarrier.verify(model, lie_region="domain", positivity="dsos")
+
+
+def test_saved_cover_bounds_hold(tmp_path):
+    model = MODELS / "dubins/dubins_tanh_expr.yaml"
+    npz = tmp_path / "cover.npz"
+    assert main(["verify", str(model), "--cover", str(npz)]) == 0
+    data = np.load(npz)
+    assert {"lie_lo", "lie_hi", "lie_bound", "initial_bound"} <= set(data.files)
+    assert np.all(data["lie_bound"] < 0) and len(data["lie_lo"]) > 10
+    assert np.all(data["lie_lo"] <= data["lie_hi"])
