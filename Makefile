@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 DEMO_MODEL ?= models/dubins/dubins_tanh_expr.yaml
 
-.PHONY: demo test test-fast bench table1 clean
+.PHONY: demo test test-all bench table1 figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +31,10 @@ bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_verifier.py
 
 table1: $(VENV)/.installed-test
-	$(BIN)/python scripts/reproduce_table1.py --seeds 3
+	$(BIN)/python scripts/reproduce_table1.py --seeds 3 --out out/table1_3seeds
 
 clean:
 	rm -rf $(VENV) demo.png demo_certificate.json .pytest_cache
+
+figures: $(VENV)/.installed-test
+	$(BIN)/python scripts/figures.py
