@@ -101,3 +101,50 @@ def test_factored_corpus_counterexamples_are_real(presample):
     assert r.verdict.value == "counterexample"
     g = np.asarray(q.goal()(r.counterexamples.T)).ravel()
     assert np.all(~(g < 0))
+
+
+@settings(derandomize=True, max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from(sorted(ACTIVATIONS)),
+       st.sampled_from([0.0, 1e-6, 0.3]))
+def test_rigorous_network_enclosures_contain_values_and_jacobians(seed, act, width):
+    from symbarrier.interval import rigorous as rg
+    from symbarrier.verify.network_arb import NetworkArb
+    rng = np.random.default_rng(seed)
+    net = _net(rng, [act, "tansig", "purelin"], (2, 5, 3, 1), 1.0)
+    x = ca.SX.sym("x", 2)
+    y = ca.vertcat(x[0] + 0.5 * ca.sin(x[1]), x[1] * x[0])
+    u_sx = net.sx(y)
+    u_f = ca.Function("u", [x], [u_sx, ca.jacobian(u_sx, x)])
+    c = rng.uniform(-2, 2, 2)
+    w = width * rng.uniform(0, 1, 2)
+    u, Ju = NetworkArb(NetworkFactor(net, x, y)).enclose(list(zip(c - w, c + w)))
+    def tol(v):   # the reference is a float evaluation, a few ulps from the exact value
+        return 64 * np.finfo(float).eps * (1 + abs(v))
+
+    for _ in range(30):
+        p = c - w + 2 * w * rng.uniform(size=2)
+        uv, J = (np.asarray(v) for v in u_f(p))
+        lo, hi = rg.from_arb(u[0])
+        assert lo - tol(uv[0, 0]) <= uv[0, 0] <= hi + tol(uv[0, 0])
+        for i in range(2):
+            lo, hi = rg.from_arb(Ju[0][i])
+            assert lo - tol(J[0, i]) <= J[0, i] <= hi + tol(J[0, i])
+
+
+def test_recheck_factored_and_scalar_agree():
+    import dataclasses as dc
+
+    from symbarrier.model.loader import load_model
+    from symbarrier.synth.conditions import lie_condition
+    from symbarrier.system.closed_loop import build_closed_loop
+    from symbarrier.template.basis import build_template
+    from symbarrier.verify.recheck import recheck_query
+
+    from .conftest import MODELS
+    spec = load_model(MODELS / "dubins/dubins_small_net.yaml")
+    loop = build_closed_loop(spec)
+    t = build_template(spec, loop)
+    for c, ok in (([0.2752341, 0.5484741, 1.0], True), ([1.0, 0.0, -0.2], False)):
+        q = lie_condition(loop, t, np.array(c), 1e-6)
+        assert recheck_query(q, max_boxes=20000).ok == ok
+        assert recheck_query(dc.replace(q, factor=None), max_boxes=20000).ok == ok

@@ -2,9 +2,11 @@
 
 Independent of the float verifier's rounding: a fresh branch-and-prune in which every bound
 is an ``arb`` ball (python-flint, 128-bit working precision) computed by
-:meth:`Program.rigorous`, every region test is exact (box comparisons of doubles) or done in
-``arb`` (balls, inequality sets, the band), and a box counts as proved only when the arb
-comparison ``goal < 0`` is certain, in the naive or the mean-value form.  It is slower than
+:meth:`Program.rigorous` (network controllers: by ``arb_mat`` layer products, see
+:mod:`symbarrier.verify.network_arb`), every region test is exact (box comparisons of
+doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
+proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
+mean-value form.  It is slower than
 the float verifier, and that is fine.
 """
 
@@ -78,10 +80,20 @@ def _classify(s: StateSet, lo: np.ndarray, hi: np.ndarray) -> tuple[bool, bool]:
 
 
 class _Rigorous:
+    """Rigorous bounds of one query: the full scalar graph, or, for a network controller,
+    the plant graph with the network enclosed by ``arb_mat`` products (much faster)."""
+
     def __init__(self, query: Query) -> None:
         self.q = query
-        self.gg = compile_function(query.goal_and_gradient())
-        self.g = compile_function(query.goal())
+        self.net = None
+        if query.factor is not None:
+            from .network_arb import NetworkArb
+            self.net = NetworkArb(query.factor)
+            self.gg = compile_function(query.goal_and_gradient_factored())
+            self.g = compile_function(query.goal_xu())
+        else:
+            self.gg = compile_function(query.goal_and_gradient())
+            self.g = compile_function(query.goal())
         band = query.band()
         self.band = compile_function(band) if band is not None else None
 
@@ -97,15 +109,30 @@ class _Rigorous:
             return bool(b > 0) or bool(b < 0)
         return False
 
+    def _goal_and_gradient(self, box):
+        if self.net is None:
+            (g,), J = self.gg.rigorous([box])
+            return g, J
+        u, Ju = self.net.enclose(box)
+        m, n = len(u), len(box)
+        ju = [rg.from_arb(Ju[k][i]) for i in range(n) for k in range(m)]   # column-major
+        (g,), J = self.gg.rigorous([box, [rg.from_arb(x) for x in u], ju])
+        return g, J
+
+    def _goal(self, box):
+        if self.net is None:
+            return self.g.rigorous([box])[0][0]
+        u, _ = self.net.enclose(box, jacobian=False)
+        return self.g.rigorous([box, [rg.from_arb(x) for x in u]])[0][0]
+
     def proves(self, lo, hi) -> tuple[bool, np.ndarray]:
         """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
-        (g,), J = self.gg.rigorous([list(zip(lo, hi))])
+        g, J = self._goal_and_gradient(list(zip(lo, hi)))
         sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
         if g < 0:
             return True, sens
         c = 0.5 * (lo + hi)
-        (gc,), = self.g.rigorous([list(zip(c, c))])
-        acc = gc
+        acc = self._goal(list(zip(c, c)))
         for j, x, ci in zip(J, _box_arb(lo, hi), c):
             acc = acc + j * (x - rg.const(ci))
         return bool(acc < 0), sens
