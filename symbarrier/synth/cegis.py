@@ -23,6 +23,7 @@ import numpy as np
 from ..model.spec import ModelSpec, SynthesisOptions
 from ..simulate import Traces, simulate
 from ..system.closed_loop import ClosedLoop, build_closed_loop
+from ..system.sets import rejection_sample
 from ..template.basis import Template, build_template
 from ..verify.base import QueryResult, Verdict, Verifier
 from .conditions import lie_condition
@@ -61,18 +62,10 @@ class LoopOutcome:
 
 def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` uniform points of ``domain \\ (X0 ∪ U)`` (rejection sampling)."""
-    D, found, total = spec.domain, [], 0
-    for _ in range(1000):
-        X = rng.uniform(D.lo, D.hi, size=(4 * count + 16, D.lo.size))
-        X = X[~spec.initial.contains(X) & ~spec.unsafe.contains(X)]
-        found.append(X)
-        total += len(X)
-        if total >= count:
-            break
-    X = np.concatenate(found)[:count]
-    if len(X) < count:
-        raise ValueError("domain \\ (X0 ∪ U) is empty or too thin to sample seed states")
-    return X
+    D = spec.domain
+    return rejection_sample(rng, count, D.lo, D.hi,
+                            lambda X: ~spec.initial.contains(X) & ~spec.unsafe.contains(X),
+                            "domain \\ (X0 ∪ U) (for seed states)", 1000)
 
 
 class Synthesizer:

@@ -31,6 +31,25 @@ def _as_boxes(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
 
 
+def rejection_sample(rng: np.random.Generator, count: int, lo: np.ndarray, hi: np.ndarray,
+                     accept, what: str, max_rounds: int = 200) -> np.ndarray:
+    """``count`` uniform points of the box ``[lo, hi]`` for which ``accept(X)`` is True."""
+    found: list[np.ndarray] = []
+    total = 0
+    for _ in range(max_rounds):
+        X = rng.uniform(lo, hi, size=(max(4 * count, 64), lo.size))
+        X = X[accept(X)]
+        found.append(X)
+        total += len(X)
+        if total >= count:
+            break
+    X = np.concatenate(found)[:count]
+    if len(X) < count:
+        raise ValueError(f"could not sample {count} points of {what} (found {len(X)}); "
+                         "is it empty or very thin?")
+    return X
+
+
 class StateSet(ABC):
     """Base class; see the module docstring for the interface."""
 
@@ -58,20 +77,8 @@ class StateSet(ABC):
         lo, hi = domain.lo, domain.hi
         if box is not None:
             lo, hi = np.maximum(lo, box[0]), np.minimum(hi, box[1])
-        found: list[np.ndarray] = []
-        total = 0
-        for _ in range(max_rounds):
-            X = rng.uniform(lo, hi, size=(max(4 * count, 64), lo.size))
-            X = X[self.contains(X)]
-            found.append(X)
-            total += len(X)
-            if total >= count:
-                break
-        X = np.concatenate(found)[:count]
-        if len(X) < count:
-            raise ValueError(f"could not sample {count} points of the {self.kind} set inside "
-                             f"the domain (found {len(X)}); is it empty or very thin?")
-        return X
+        return rejection_sample(rng, count, lo, hi, self.contains,
+                                f"the {self.kind} set inside the domain", max_rounds)
 
     def describe(self, states: tuple[str, ...]) -> str:
         return self.kind
