@@ -65,7 +65,8 @@ def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.nda
     D = spec.domain
     return rejection_sample(rng, count, D.lo, D.hi,
                             lambda X: ~spec.initial.contains(X) & ~spec.unsafe.contains(X),
-                            "domain \\ (X0 ∪ U) (for seed states)", 1000)
+                            "domain \\ (X0 ∪ U) (for seed states)", 1000,
+                            batch=4 * count + 16)
 
 
 class Synthesizer:

@@ -32,12 +32,14 @@ def _as_boxes(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rejection_sample(rng: np.random.Generator, count: int, lo: np.ndarray, hi: np.ndarray,
-                     accept, what: str, max_rounds: int = 200) -> np.ndarray:
-    """``count`` uniform points of the box ``[lo, hi]`` for which ``accept(X)`` is True."""
+                     accept, what: str, max_rounds: int = 200,
+                     batch: int | None = None) -> np.ndarray:
+    """``count`` uniform points of the box ``[lo, hi]`` for which ``accept(X)`` is True,
+    drawn ``batch`` (default ``max(4 count, 64)``) at a time."""
     found: list[np.ndarray] = []
     total = 0
     for _ in range(max_rounds):
-        X = rng.uniform(lo, hi, size=(max(4 * count, 64), lo.size))
+        X = rng.uniform(lo, hi, size=(batch or max(4 * count, 64), lo.size))
         X = X[accept(X)]
         found.append(X)
         total += len(X)
