@@ -22,6 +22,7 @@ try:
         UNARY,
         _floats,
         _trees,
+        eval_point,
         interval,
         is_whole,
         points,
@@ -35,6 +36,7 @@ except ImportError:  # tests/ not a package
         UNARY,
         _floats,
         _trees,
+        eval_point,
         interval,
         is_whole,
         points,
@@ -112,14 +114,6 @@ def eval_arb(tree, env):
     if tree[0] == "c":
         return rg.const(tree[1])
     return rg.RULES[tree[0]](*[eval_arb(t, env) for t in tree[1:]])
-
-
-def eval_point(tree, env):
-    if isinstance(tree, str):
-        return env[tree]
-    if tree[0] == "c":
-        return mp.mpf(tree[1])
-    return evaluate(tree[0], *[eval_point(t, env) for t in tree[1:]])
 
 
 @settings(max_examples=200, **SETTINGS)

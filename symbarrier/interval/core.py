@@ -80,6 +80,9 @@ _UNARY = (neg, sq, twice, inv, sqrt, exp, log, sin, cos, tan, asin, acos, atan, 
 RULES: dict[str, Callable[..., Interval]] = {f.__name__: f for f in _UNARY + _BINARY}
 #: rule name -> number of interval arguments
 ARITY: dict[str, int] = {**{f.__name__: 1 for f in _UNARY}, **{f.__name__: 2 for f in _BINARY}}
+#: the rule names by arity (the rigorous backend implements exactly these)
+UNARY_NAMES = tuple(f.__name__ for f in _UNARY)
+BINARY_NAMES = tuple(f.__name__ for f in _BINARY)
 
 __all__ = ["ARITY", "Interval", "RULES", "const", "hull", "pow_int",
            *sorted(RULES)]

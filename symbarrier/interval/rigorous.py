@@ -23,69 +23,30 @@ from collections.abc import Callable
 
 from flint import arb
 
-from ._arb_arith import (
-                         add,
-                         and_,
-                         ceil,
-                         constpow,
-                         copysign,
-                         div,
-                         eq,
-                         fabs,
-                         floor,
-                         fmax,
-                         fmin,
-                         hull,
-                         hypot,
-                         if_else_zero,
-                         inv,
-                         le,
-                         lt,
-                         mul,
-                         ne,
-                         neg,
-                         not_,
-                         or_,
-                         pow,
-                         pow_int,
-                         sign,
-                         sq,
-                         sqrt,
-                         sub,
-                         twice,
-)
+from . import _arb_arith, _arb_func
+from ._arb_arith import hull, pow_int
 from ._arb_base import DEFAULT_PREC, WHOLE, as_arb, const, from_arb, is_whole, pack, to_arb
-from ._arb_func import (
-                         acos,
-                         acosh,
-                         asin,
-                         asinh,
-                         atan,
-                         atan2,
-                         atanh,
-                         cos,
-                         cosh,
-                         erf,
-                         exp,
-                         expm1,
-                         log,
-                         log1p,
-                         sigmoid,
-                         sin,
-                         sinh,
-                         tan,
-                         tanh,
-)
+from .core import BINARY_NAMES, UNARY_NAMES
 
-_BINARY = (add, sub, mul, div, pow, constpow, atan2, fmin, fmax, hypot, copysign,
-           lt, le, eq, ne, and_, or_, if_else_zero)
-_UNARY = (neg, sq, twice, inv, sqrt, exp, log, sin, cos, tan, asin, acos, atan, sinh, cosh,
-          tanh, asinh, acosh, atanh, fabs, sign, erf, log1p, expm1, not_, floor, ceil, sigmoid)
 
-#: rule name -> rule on arb balls (same keys as ``symbarrier.interval.RULES``)
-RULES: dict[str, Callable[..., arb]] = {f.__name__: f for f in _UNARY + _BINARY}
+def _rule(name: str) -> Callable[..., arb]:
+    """The arb rule of that name (every name of the float core must have one)."""
+    return getattr(_arb_arith, name, None) or getattr(_arb_func, name)
+
+
+#: rule name -> rule on arb balls (the same keys as ``symbarrier.interval.RULES``)
+RULES: dict[str, Callable[..., arb]] = {n: _rule(n) for n in UNARY_NAMES + BINARY_NAMES}
 #: rule name -> number of arguments
-ARITY: dict[str, int] = {**{f.__name__: 1 for f in _UNARY}, **{f.__name__: 2 for f in _BINARY}}
+ARITY: dict[str, int] = {**{n: 1 for n in UNARY_NAMES}, **{n: 2 for n in BINARY_NAMES}}
+
+
+def __getattr__(name: str):
+    """``rigorous.tanh`` etc.: the rules as module attributes."""
+    try:
+        return RULES[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
 
 __all__ = ["ARITY", "DEFAULT_PREC", "RULES", "WHOLE", "as_arb", "const", "from_arb", "hull",
            "is_whole", "pack", "pow_int", "to_arb", *sorted(RULES)]
