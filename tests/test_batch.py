@@ -1,5 +1,6 @@
 """``symbarrier batch``: batch files -> jobs with stable ids, the local pool and Dask executors,
-failures recorded per job (error, worker died, timeout), atomic results and --resume."""
+failures recorded per job (error, worker died, timeout), atomic results, --resume and the
+retry flags (each re-run record replaces its line; every other line stays byte for byte)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import io
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,11 +19,12 @@ from pathlib import Path
 import pytest
 
 from symbarrier.batch import load_batch, read_results
-from symbarrier.batch.runner import ResultsFile
-from symbarrier.batch.spec import TEST_HOOKS_ENV
+from symbarrier.batch.results import ResultsFile, settled_lines
+from symbarrier.batch.runner import needs_run, run_batch
 from symbarrier.certificate import Certificate
 from symbarrier.cli import main
 
+from .batch_hooks import inject
 from .conftest import DATA, MODELS, ROOT
 
 SMALL = DATA / "batch_small.yaml"
@@ -86,15 +89,14 @@ BAD = [
     (f"symbarrier-batch: 1\nmodels: ['{POLY}']\nseeds: [0, 1, 1]\n", ["seed 1 is listed twice"]),
     ("symbarrier-batch: 1\nmodels: [missing.yaml]\n", ["'missing.yaml' not found"]),
     (f"symbarrier-batch: 1\nmodels: ['{POLY}']\noptions: [{{_test_exit: 3}}]\n",
-     ["unknown key '_test_exit'"]),                  # test hooks need the environment variable
+     ["unknown key '_test_exit'"]),                  # test hooks are no batch options
     (f"symbarrier-batch: 1\nmodels: ['{POLY}']\ntimeout: -1\n",
      ["timeout must be a positive number"]),
 ]
 
 
 @pytest.mark.parametrize("text, fragments", BAD, ids=[f[0] for _, f in BAD])
-def test_bad_batch_file_exits_2(tmp_path, text, fragments, monkeypatch):
-    monkeypatch.delenv(TEST_HOOKS_ENV, raising=False)
+def test_bad_batch_file_exits_2(tmp_path, text, fragments):
     path = _write(tmp_path / "bad_batch.yaml", text)
     rc, out, err = _cli(path, "--out", tmp_path / "r.jsonl")
     assert rc == 2 and out == ""
@@ -153,9 +155,14 @@ def test_local_pool_runs_the_small_batch(small_local):
 
 def test_resume_of_a_finished_batch_runs_nothing(small_local):
     out, *_ = small_local
-    before = out.read_bytes()
-    rc, stdout, _ = _cli(SMALL, "--out", out, "--resume", "--no-progress")
-    assert rc == 0 and "0 run now" in stdout and out.read_bytes() == before
+    before, inode = out.read_bytes(), out.stat().st_ino
+    for flags in (["--resume"], ["--retry-failed"], ["--retry-timeouts"],
+                  ["--retry-failed", "--retry-timeouts", "--resume"]):
+        rc, stdout, err = _cli(SMALL, "--out", out, *flags, "--no-progress")
+        assert rc == 0 and "0 run now" in stdout and "6 already in" in stdout, flags
+        assert out.read_bytes() == before and out.stat().st_ino == inode   # not even rewritten
+        note = "note: --retry-timeouts re-runs the timed-out jobs with the batch file's 300 s"
+        assert (note in err) == ("--retry-timeouts" in flags)
     rc, _, err = _cli(SMALL, "--out", out, "--no-progress")           # refuses to mix runs
     assert rc == 2 and "--resume" in err and out.read_bytes() == before
 
@@ -184,9 +191,17 @@ seeds: [0, 1]
 options:
   - {{seed_traces: 10}}
   - {{seed_traces: 10, verifier: no_such_verifier}}   # loads, raises when the job runs
-  - {{seed_traces: 10, _test_exit: 9}}                # test hook: the worker calls os._exit(9)
-  - {{seed_traces: 20000}}                            # slow: passes the 1 s timeout
+  - {{seed_traces: 11}}                               # hook: the worker calls os._exit(9)
+  - {{seed_traces: 12}}                               # hook: sleeps 1.5 s, passes --timeout 1
 """
+#: test hooks (tests/batch_hooks.py), keyed by the option mapping of a job
+HOOKS = [({"seed_traces": 11}, "exit", 9), ({"seed_traces": 12}, "sleep", 1.5)]
+
+
+def _kind(record: dict) -> str:
+    o = record["options"]
+    return ("raise" if "verifier" in o else
+            {10: "ok", 11: "exit", 12: "slow"}[o["seed_traces"]])
 
 
 def _check_failing(out: Path, rc: int) -> dict:
@@ -196,10 +211,7 @@ def _check_failing(out: Path, rc: int) -> dict:
     by_kind: dict[str, list[dict]] = {}
     for r in lines:
         assert FIELDS <= set(r)
-        o = r["options"]
-        kind = ("raise" if "verifier" in o else "exit" if "_test_exit" in o else
-                "slow" if o["seed_traces"] > 10 else "ok")
-        by_kind.setdefault(kind, []).append(r)
+        by_kind.setdefault(_kind(r), []).append(r)
     assert all(len(v) == 2 for v in by_kind.values())
     for r in by_kind["ok"]:
         assert r["status"] == "safe" and (out.parent / r["certificate"]).is_file()
@@ -219,7 +231,7 @@ def failing_batch(tmp_path_factory):
     folder = tmp_path_factory.mktemp("failing")
     batch = _write(folder / "failing.yaml", FAILING)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(TEST_HOOKS_ENV, "1")
+        inject(mp.setattr, HOOKS)
         rc, stdout, stderr = _cli(batch, "--out", folder / "r.jsonl", "--workers", "2",
                                   "--timeout", "1", "--no-progress")
     return batch, folder / "r.jsonl", rc, stdout, stderr
@@ -233,24 +245,85 @@ def test_error_worker_death_and_timeout_are_recorded(failing_batch):
     assert "4 error, 2 timeout" in stdout
 
 
-def test_resume_does_not_redo_recorded_failures(failing_batch, monkeypatch):
-    batch, out, *_ = failing_batch
-    monkeypatch.setenv(TEST_HOOKS_ENV, "1")
+def _copy_results(out: Path, folder: Path) -> Path:
+    """A copy of a results file and its certificate folder (a retry rewrites the file)."""
+    shutil.copytree(out.with_suffix(".certs"), folder / "r.certs")
+    return Path(shutil.copy(out, folder / "r.jsonl"))
+
+
+def _check_replaced(before: bytes, after: bytes, kinds: set[str]) -> list[dict]:
+    """``after`` is ``before`` with exactly the lines of the jobs of ``kinds`` replaced by
+    new records of the same ids, in place; every other line byte for byte."""
+    old, new = before.splitlines(keepends=True), after.splitlines(keepends=True)
+    assert len(new) == len(old) and after.endswith(b"\n")
+    replaced = []
+    for a, b in zip(old, new):
+        ra, rb = json.loads(a), json.loads(b)
+        assert ra["id"] == rb["id"]                     # same order
+        if _kind(ra) in kinds:
+            assert a != b and rb["finished"] > ra["finished"]
+            replaced.append(rb)
+        else:
+            assert a == b
+    assert len(replaced) == 2 * len(kinds)
+    return replaced
+
+
+def test_resume_retries_worker_deaths_only(failing_batch, tmp_path):
+    """--resume re-runs a job whose worker died (here it now succeeds), and keeps the job
+    errors and timeouts."""
+    batch, src, *_ = failing_batch
+    out = _copy_results(src, tmp_path)
     before = out.read_bytes()
     rc, stdout, _ = _cli(batch, "--out", out, "--resume", "--no-progress", "--timeout", "1")
-    assert rc == 1 and re.search(r"0 run now on .*, 8 already in", stdout)
-    assert out.read_bytes() == before
+    assert rc == 1 and re.search(r"2 run now on .*, 2 of them replacing a record, "
+                                 r"6 already in", stdout), stdout
+    for r in _check_replaced(before, out.read_bytes(), {"exit"}):
+        assert r["status"] == "safe" and (out.parent / r["certificate"]).is_file()
+    rc, stdout, _ = _cli(batch, "--out", out, "--resume", "--no-progress")    # nothing left
+    assert rc == 1 and "0 run now" in stdout
+
+
+def test_retry_failed_replaces_only_the_error_lines(failing_batch, tmp_path):
+    batch, src, *_ = failing_batch
+    out = _copy_results(src, tmp_path)
+    before = out.read_bytes()
+    rc, stdout, _ = _cli(batch, "--out", out, "--retry-failed", "--no-progress")
+    assert rc == 1 and re.search(r"4 run now on .*, 4 of them replacing a record, "
+                                 r"4 already in", stdout), stdout
+    for r in _check_replaced(before, out.read_bytes(), {"exit", "raise"}):
+        assert r["status"] == ("safe" if _kind(r) == "exit" else "error")
+    assert "2 error, 2 timeout" in stdout
+
+
+def test_retry_timeouts_with_a_new_timeout(failing_batch, tmp_path, monkeypatch):
+    """The jobs that took 1.5 s against a 1 s limit finish under --timeout 30; the workers
+    that die die again (--retry-timeouts implies --resume), and replace their lines too."""
+    batch, src, *_ = failing_batch
+    out = _copy_results(src, tmp_path)
+    before = out.read_bytes()
+    inject(monkeypatch.setattr, HOOKS)
+    rc, stdout, stderr = _cli(batch, "--out", out, "--retry-timeouts", "--timeout", "30",
+                              "--workers", "2", "--no-progress")
+    assert rc == 1 and "4 run now" in stdout and "note:" not in stderr
+    for r in _check_replaced(before, out.read_bytes(), {"slow", "exit"}):
+        if _kind(r) == "slow":
+            assert r["status"] == "safe" and r["level"] > 0
+        else:
+            assert (r["status"], r["reason"]) == ("error", "worker_died")
+    assert "4 error, 0 timeout" in stdout
 
 
 def test_crash_mid_batch_then_resume(tmp_path, monkeypatch):
     """Kill the whole batch (parent and worker) mid-run, tear its last line, and resume."""
     batch = _write(tmp_path / "crash.yaml", f"symbarrier-batch: 1\nmodels: ['{TANH}']\n"
-                   "seeds: {range: [0, 6]}\noptions: [{seed_traces: 10, _test_sleep: 0.6}]\n")
+                   "seeds: {range: [0, 6]}\noptions: [{seed_traces: 10}]\n")
     out = tmp_path / "r.jsonl"
-    env = {**os.environ, TEST_HOOKS_ENV: "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "symbarrier.cli", "batch", str(batch),
-                             "--out", str(out), "--workers", "1", "--no-progress"],
-                            env=env, cwd=ROOT, start_new_session=True,
+    hooks = [({"seed_traces": 10}, "sleep", 0.6)]
+    proc = subprocess.Popen([sys.executable, "-m", "tests.batch_hooks", json.dumps(hooks),
+                             "batch", str(batch), "--out", str(out), "--workers", "1",
+                             "--no-progress"],
+                            cwd=ROOT, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         t0 = time.monotonic()
@@ -265,7 +338,7 @@ def test_crash_mid_batch_then_resume(tmp_path, monkeypatch):
     assert 2 <= len(first) < 6
     with open(out, "ab") as fh:
         fh.write(b'{"id": "0123456789ab", "stat')             # a torn line, as after a crash
-    monkeypatch.setenv(TEST_HOOKS_ENV, "1")
+    inject(monkeypatch.setattr, hooks)
     rc, stdout, stderr = _cli(batch, "--out", out, "--resume", "--workers", "2")
     assert rc == 0, stderr
     assert re.search(rf"{6 - len(first)} run now on .*, {len(first)} already in", stdout)
@@ -277,12 +350,131 @@ def test_crash_mid_batch_then_resume(tmp_path, monkeypatch):
     assert all(r["status"] == "safe" for r in records)
 
 
+# ------------------------------------------------------------------ which jobs run, settling
+def test_needs_run_rule():
+    rec = lambda status, reason=None: {"id": "x", "status": status, "reason": reason}  # noqa
+    cases = [  # (record, runs with --resume, with --retry-failed, with --retry-timeouts)
+        (None, True, True, True),
+        (rec("safe"), False, False, False),
+        (rec("unknown", "max_iterations"), False, False, False),
+        (rec("unsafe", "trajectory_reaches_unsafe"), False, False, False),   # a verdict too
+        (rec("error", "worker_died"), True, True, True),
+        (rec("error", "UnknownVerifierError"), False, True, False),
+        (rec("timeout", "timeout"), False, False, True),
+        ({"id": "x"}, True, True, True),                                  # no status at all
+    ]
+    for record, resume, failed, timeouts in cases:
+        assert needs_run(record) is resume, record
+        assert needs_run(record, retry_failed=True) is failed, record
+        assert needs_run(record, retry_timeouts=True) is timeouts, record
+
+
+def test_settled_lines_keep_every_other_line_byte_for_byte():
+    lines = [b'{"id": "a", "status": "safe"}\n', b'{"id": "b", "status": "error"}\n',
+             b'\n', b'{"id": "c", "sta\n', b'{"id":"d","status":"timeout"}\n',
+             b'[1, 2]\n', b'{"id": "e", "status": "safe", "x": 1e400}\n',
+             b'{"id": "b", "status": "error", "n": 2}\n', b'{"id": "d", "status": "safe"}\n',
+             b'{"id": "b", "status": "safe", "n": 3}']           # last line: no newline
+    assert settled_lines(lines[:7]) is None                       # no repeated id
+    assert settled_lines(lines) == [
+        lines[0], b'{"id": "b", "status": "safe", "n": 3}\n', *lines[2:4],
+        b'{"id": "d", "status": "safe"}\n', *lines[5:7]]
+
+
+class FakeExecutor:
+    """Runs in this process: every job ends as ``outcome(job)``; optionally interrupts."""
+
+    def __init__(self, outcome, interrupt_after: int | None = None) -> None:
+        self.outcome, self.interrupt_after, self.ran = outcome, interrupt_after, []
+
+    def describe(self) -> str:
+        return "a fake executor"
+
+    def run(self, jobs, timeout, on_result) -> None:
+        for job in jobs:
+            if len(self.ran) == self.interrupt_after:
+                raise KeyboardInterrupt
+            self.ran.append(job["id"])
+            on_result(job, self.outcome(job))
+
+
+def _safe(job: dict) -> dict:
+    return {"status": "safe", "reason": None, "message": "", "certificate": None,
+            "host": "h", "pid": 1, "wall_s": 0.0}
+
+
+def _old_results(tmp_path: Path) -> tuple[Path, list[str], bytes]:
+    """A results file of the small batch with one record per status, a malformed line and a
+    record of another batch; returns (path, the 6 job ids, the file's bytes)."""
+    ids = [j.id for j in load_batch(SMALL).jobs]
+    kinds = [("safe", None), ("error", "worker_died"), ("error", "ValueError"),
+             ("timeout", "timeout"), ("unknown", "max_iterations"), ("safe", None)]
+    lines = [json.dumps({"id": i, "status": s, "reason": r, "model": "m"}) + "\n"
+             for i, (s, r) in zip(ids, kinds)]
+    lines.insert(3, '{"id": "torn\n')
+    lines.append('{"id": "00000000other", "status": "error"}\n')
+    out = tmp_path / "r.jsonl"
+    out.write_text("".join(lines))
+    return out, ids, out.read_bytes()
+
+
+@pytest.mark.parametrize("flags, retried", [
+    ({"resume": True}, [1]),
+    ({"retry_failed": True}, [1, 2]),
+    ({"retry_timeouts": True}, [1, 3]),
+    ({"retry_failed": True, "retry_timeouts": True}, [1, 2, 3])])
+def test_run_batch_replaces_exactly_the_retried_records(tmp_path, flags, retried):
+    out, ids, before = _old_results(tmp_path)
+    ex = FakeExecutor(_safe)
+    run = run_batch(load_batch(SMALL), out, ex, **flags)
+    assert ex.ran == [ids[k] for k in retried] and run.retried == len(retried)
+    assert run.skipped == 6 - len(retried) and run.malformed == [4] and run.foreign == 1
+    old, new = before.splitlines(keepends=True), out.read_bytes().splitlines(keepends=True)
+    assert len(new) == len(old) == 8
+    positions = {k + (k >= 3) for k in retried}                  # the torn line is line 4
+    for n, (a, b) in enumerate(zip(old, new)):
+        if n in positions:
+            assert json.loads(b)["id"] == json.loads(a)["id"] and json.loads(b)["status"] == \
+                "safe" and a != b
+        else:
+            assert a == b, n
+
+
+def test_interrupted_retry_keeps_what_finished(tmp_path):
+    """Ctrl-C after one of three retries: that one replaces its line, the others stay."""
+    out, ids, before = _old_results(tmp_path)
+    ex = FakeExecutor(_safe, interrupt_after=1)
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(load_batch(SMALL), out, ex, retry_failed=True, retry_timeouts=True)
+    old, new = before.splitlines(keepends=True), out.read_bytes().splitlines(keepends=True)
+    assert ex.ran == [ids[1]] and len(new) == 8
+    assert [n for n, (a, b) in enumerate(zip(old, new)) if a != b] == [1]
+    # a crash before settling leaves the new record appended: the last record counts
+    crashed = tmp_path / "crashed.jsonl"
+    crashed.write_bytes(before + new[1])
+    ex = FakeExecutor(_safe)
+    run_batch(load_batch(SMALL), crashed, ex, resume=True)
+    assert ex.ran == [] and crashed.read_bytes() == out.read_bytes()
+
+
+def test_a_second_batch_on_the_same_results_is_refused(tmp_path):
+    out, _, before = _old_results(tmp_path)
+    holder = ResultsFile(out)
+    holder.lock()
+    try:
+        rc, stdout, err = _cli(SMALL, "--out", out, "--resume", "--no-progress")
+    finally:
+        holder.unlock()
+    assert rc == 2 and "another `symbarrier batch` is writing to" in err and stdout == ""
+    assert out.read_bytes() == before
+
+
 # ------------------------------------------------------------------ Dask failures
 @pytest.mark.dist
 def test_scheduler_records_failures_and_timeouts(tmp_path, monkeypatch):
     import dask
     import distributed
-    monkeypatch.setenv(TEST_HOOKS_ENV, "1")           # before the workers are spawned
+    inject(monkeypatch.setattr, HOOKS)               # the workers import tests.batch_hooks
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                            dashboard_address=":0")

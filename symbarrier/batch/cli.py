@@ -1,7 +1,10 @@
 """The ``symbarrier batch`` subcommand.
 
     symbarrier batch BATCH.yaml --out results.jsonl [--workers N] [--dask]
-                     [--scheduler tcp://HOST:PORT] [--resume] [--timeout S] [--no-progress]
+                     [--scheduler tcp://HOST:PORT] [--resume] [--retry-failed]
+                     [--retry-timeouts] [--timeout S] [--no-progress]
+
+Which jobs run is :func:`symbarrier.batch.runner.needs_run` (the rule is in ``RESUME_RULE``).
 
 Exit codes: 0 every job ran (whatever its verdict), 1 some job errored or timed out,
 2 bad input (one line on stderr naming file and key), 3 Dask requested but not installed.
@@ -12,6 +15,7 @@ summary table grouped by model goes to stdout.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -21,6 +25,15 @@ from typing import TextIO
 
 __all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor"]
 
+RESUME_RULE = (
+    "Which jobs run again: a job whose record is a verdict (safe, unknown) is done and never "
+    "re-run. --resume runs the jobs with no record, and those whose worker process died "
+    "under them (error, reason worker_died: killed by the OOM killer, a user or a lost "
+    "node); it keeps the other error records (the job raised) and the timeout records. "
+    "--retry-failed also re-runs every error record, --retry-timeouts every timeout record "
+    "(with --timeout S to give them a new limit); both imply --resume. A re-run job's new "
+    "record replaces its old line in --out; every other line stays byte for byte.")
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``batch`` subcommand (``func=run``) to ``subparsers``."""
@@ -28,7 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "batch", help="run a batch of verifications (models x seeds x options) in parallel",
         description="Run every job of a `symbarrier-batch: 1` file (models x seeds x option "
                     "overrides) on local worker processes or a Dask cluster, one JSON line "
-                    "per finished job in --out, certificates in <out>.certs/.")
+                    "per finished job in --out, certificates in <out>.certs/.",
+        epilog=RESUME_RULE)
     p.add_argument("batch", metavar="BATCH.yaml", help="the batch file")
     p.add_argument("--out", required=True, metavar="RESULTS.jsonl",
                    help="results file (JSON lines, appended atomically)")
@@ -39,10 +53,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--dask", action="store_true",
                    help="run on a Dask LocalCluster of --workers processes")
     p.add_argument("--resume", action="store_true",
-                   help="skip the jobs whose id is already in --out")
+                   help="continue the batch in --out: run the jobs that have no record or "
+                        "whose worker died; keep the other records (see below)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="--resume, and also re-run the jobs whose record is `error`")
+    p.add_argument("--retry-timeouts", action="store_true",
+                   help="--resume, and also re-run the jobs whose record is `timeout` "
+                        "(give them a new limit with --timeout)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="per-job limit in seconds (default: the batch file's `timeout`, "
-                        "else none)")
+                   help="per-job limit in seconds for the jobs run now (default: the batch "
+                        "file's `timeout`, else none)")
     p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=run)
 
@@ -55,7 +75,8 @@ def _error(message: str, code: int = 2) -> int:
 def make_executor(workers: int | None = None, scheduler: str | None = None,
                   dask: bool = False):
     """The executor the options ask for (local processes unless Dask is requested)."""
-    from .runner import DaskExecutor, LocalExecutor
+    from .dask_exec import DaskExecutor
+    from .local import LocalExecutor
     if scheduler:
         return DaskExecutor(address=scheduler)
     if dask:
@@ -150,22 +171,28 @@ def summary_table(records: Sequence[dict]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``symbarrier batch``; returns the exit code."""
     from ..errors import BackendUnavailableError, SymbarrierError
-    from .runner import certs_dir, run_batch
+    from .runner import run_batch
     from .spec import load_batch
 
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers must be >= 1, got {args.workers}")
-    if args.timeout is not None and not args.timeout > 0:
+    if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
         return _error(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
     try:
         batch = load_batch(args.batch)
         if Path(args.out).resolve() == Path(args.batch).resolve():
             return _error("--out would overwrite the batch file")
         timeout = args.timeout if args.timeout is not None else batch.timeout
+        if args.retry_timeouts and args.timeout is None:
+            limit = f"the batch file's {timeout:g} s" if timeout else "no limit"
+            sys.stderr.write(f"symbarrier batch: note: --retry-timeouts re-runs the timed-out "
+                             f"jobs with {limit}; pass --timeout S to give them longer\n")
         executor = make_executor(args.workers, args.scheduler, args.dask)
         progress = Progress(sys.stderr, enabled=not args.no_progress)
         try:
             result = run_batch(batch, args.out, executor, timeout=timeout, resume=args.resume,
+                               retry_failed=args.retry_failed,
+                               retry_timeouts=args.retry_timeouts,
                                on_record=progress.update, on_start=progress.start)
         finally:
             progress.finish()
@@ -175,20 +202,27 @@ def run(args: argparse.Namespace) -> int:
         return _error(str(err))
     except RuntimeError as err:           # the executor could not run at all
         return _error(str(err), 1)
+    _report(batch, result, args.out)
+    return 1 if result.failed else 0
+
+
+def _report(batch, result, out: str) -> None:
+    """The warning about malformed lines (stderr), the summary line and table (stdout)."""
+    from .results import certs_dir
     if result.malformed:
         sys.stderr.write(f"symbarrier batch: warning: skipped {len(result.malformed)} "
-                         f"malformed line(s) in {args.out} (line "
+                         f"malformed line(s) in {out} (line "
                          f"{', '.join(map(str, result.malformed))}); their jobs, if any, "
                          f"ran again\n")
     c = result.counts
+    retried = f", {result.retried} of them replacing a record" if result.retried else ""
     print(f"batch {batch.name}: {len(batch.jobs)} jobs ({result.new} run now on "
-          f"{result.executor}, {result.skipped} already in {args.out}) in "
+          f"{result.executor}{retried}, {result.skipped} already in {out}) in "
           f"{result.wall_s:.1f} s: {c['safe']} safe, {c['unknown']} unknown, "
           f"{c['error']} error, {c['timeout']} timeout")
-    print(f"results: {args.out}   certificates: {certs_dir(args.out)}/")
+    print(f"results: {out}   certificates: {certs_dir(out)}/")
     if result.records:
         print(summary_table(result.records))
-    return 1 if result.failed else 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -13,30 +13,25 @@ from collections.abc import Iterable
 from contextlib import contextmanager
 from typing import Any
 
-from .runner import (
-    DIST_MISSING,
-    OnResult,
-    _died,
-    _timed_out,
-    _warm_up,
-    run_job,
-)
+from .worker import JobFn, OnResult, died, run_job, timed_out, warm_up
 
 log = logging.getLogger(__name__)
 
 
 START_TOPIC = "symbarrier-batch-start"
+DIST_MISSING = ("Dask is not installed; the --dask and --scheduler executors need it: "
+                "pip install 'symbarrier[dist]'")
 
 
-def _dask_job(job: dict) -> dict:
+def _dask_job(job: dict, job_fn: JobFn = run_job) -> dict:
     """The Dask task: warm up, tell the client the job starts now, run it."""
-    _warm_up()                        # a no-op once done; a restarted worker pays it here
+    warm_up()                        # a no-op once done; a restarted worker pays it here
     try:
         from distributed import get_worker
         get_worker().log_event(START_TOPIC, {"id": job["id"], "attempt": job["attempt"]})
     except Exception:  # noqa: BLE001  (no start event: the client's fallback deadline applies)
         pass
-    return run_job(job)
+    return job_fn(job)
 
 
 async def _exit_worker() -> None:
@@ -74,6 +69,9 @@ class DaskExecutor:
         symbarrier and read the model files at the same (absolute) paths.
     workers : int, optional
         Worker processes of the LocalCluster when no address is given (default: cores).
+    job_fn : callable, optional
+        What a task runs per job (default :func:`~symbarrier.batch.worker.run_job`); it must
+        be picklable by reference and importable on the workers (see worker.py).
 
     A job's deadline starts when its task starts on a worker (the task sends an event);
     if that event never arrives, ``START_GRACE_S`` after submission.  A task lost with its
@@ -85,9 +83,11 @@ class DaskExecutor:
 
     START_GRACE_S = 60.0
 
-    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+    def __init__(self, address: str | None = None, workers: int | None = None,
+                 job_fn: JobFn = run_job) -> None:
         self.address = address
         self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.job_fn = job_fn
 
     def describe(self) -> str:
         if self.address:
@@ -117,7 +117,7 @@ class DaskExecutor:
             try:
                 client.wait_for_workers(1, timeout=120)
                 try:
-                    client.run(_warm_up)
+                    client.run(warm_up)
                 except Exception as err:  # noqa: BLE001
                     raise BackendUnavailableError(
                         f"the Dask workers cannot run symbarrier jobs ({type(err).__name__}: "
@@ -145,7 +145,7 @@ class DaskExecutor:
             while pending and len(running) < capacity:
                 attempt += 1
                 job = {**pending.popleft(), "attempt": attempt}
-                fut = client.submit(_dask_job, job, pure=False,
+                fut = client.submit(_dask_job, job, self.job_fn, pure=False,
                                     key=f"symbarrier-job-{job['id']}-{attempt}")
                 running[fut] = (job, time.monotonic())
 
@@ -179,7 +179,7 @@ class DaskExecutor:
                 where = self._worker_of(client, fut)
                 fut.cancel()
                 t_start = started.get((job["id"], job["attempt"]), t0)
-                on_result(self._strip(job), _timed_out(timeout, where, None,
+                on_result(self._strip(job), timed_out(timeout, where, None,
                                                        round(now - t_start, 6)))
                 if where:                 # the task's thread cannot be stopped: restart it
                     self._restart(client, where)
@@ -237,11 +237,11 @@ class DaskExecutor:
             if isinstance(err, distributed.KilledWorker):
                 last = getattr(err, "last_worker", None)
                 where = getattr(last, "address", None) or str(last or "")
-                return _died(f"the Dask worker {where} died while running it; out of memory,"
+                return died(f"the Dask worker {where} died while running it; out of memory,"
                              f" or a crash".replace("worker  died", "worker died"),
                              where or None, None, round(wall, 6))
             return {"status": "error", "reason": type(err).__name__, "message": str(err),
                     "certificate": None, "host": None, "pid": None, "wall_s": round(wall, 6)}
-        return _died(f"the Dask future ended as '{fut.status}'", wall=round(wall, 6))
+        return died(f"the Dask future ended as '{fut.status}'", wall=round(wall, 6))
 
 

@@ -11,13 +11,7 @@ from collections.abc import Iterable
 from contextlib import contextmanager
 from multiprocessing.connection import wait as mp_wait
 
-from .runner import (
-    OnResult,
-    _died,
-    _host,
-    _timed_out,
-    _worker_main,
-)
+from .worker import JobFn, OnResult, died, host, run_job, timed_out, worker_main
 
 log = logging.getLogger(__name__)
 
@@ -40,16 +34,16 @@ def _single_thread_env():
 
 
 class _Worker:
-    def __init__(self, ctx) -> None:
+    def __init__(self, ctx, job_fn: JobFn) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
-        self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True,
+        self.proc = ctx.Process(target=worker_main, args=(child, job_fn), daemon=True,
                                 name="symbarrier-batch-worker")
         with _single_thread_env():
             self.proc.start()
         child.close()
         self.ready = False
         self.pid: int | None = self.proc.pid
-        self.host = _host()
+        self.host = host()
         self.job: dict | None = None
         self.job_done: dict | None = None
         self.broken = False
@@ -92,10 +86,14 @@ class LocalExecutor:
     ----------
     workers : int
         Number of worker processes (default: the number of cores).
+    job_fn : callable, optional
+        What a worker runs per job (default :func:`~symbarrier.batch.worker.run_job`); it
+        must be picklable by reference (see worker.py).  Tests inject failing jobs here.
     """
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(self, workers: int | None = None, job_fn: JobFn = run_job) -> None:
         self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.job_fn = job_fn
 
     def describe(self) -> str:
         return f"{self.workers} local worker process{'es' if self.workers > 1 else ''}"
@@ -106,7 +104,7 @@ class LocalExecutor:
         if not pending:
             return
         ctx = mp.get_context("spawn")
-        pool = [_Worker(ctx) for _ in range(min(self.workers, len(pending)))]
+        pool = [_Worker(ctx, self.job_fn) for _ in range(min(self.workers, len(pending)))]
         start_failures = 0
         try:
             while pending or any(w.job is not None for w in pool):
@@ -128,7 +126,7 @@ class LocalExecutor:
                         wall = w.elapsed()
                         w.stop(kill=True)
                         w.take()
-                        on_result(w.job_done, _timed_out(timeout, w.host, w.pid, wall))
+                        on_result(w.job_done, timed_out(timeout, w.host, w.pid, wall))
                         broken = True
                     if not broken:
                         survivors.append(w)
@@ -142,7 +140,7 @@ class LocalExecutor:
                                 f" to see why")
                     w.stop(kill=True)
                     if pending:
-                        survivors.append(_Worker(ctx))
+                        survivors.append(_Worker(ctx, self.job_fn))
                 pool = survivors
         finally:
             for w in pool:
@@ -169,7 +167,7 @@ class LocalExecutor:
                    and code < 0 else f"exit code {code}")
             wall = w.elapsed()
             w.take()
-            on_result(w.job_done, _died(f"pid {w.pid}, {how}", w.host, w.pid, wall))
+            on_result(w.job_done, died(f"pid {w.pid}, {how}", w.host, w.pid, wall))
         return True
 
 

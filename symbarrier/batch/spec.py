@@ -36,15 +36,11 @@ from ..errors import ModelFileError
 from ..model.yamlio import KeyPath, YamlDoc
 
 __all__ = ["Batch", "Job", "load_batch", "job_id", "model_fingerprint", "network_path",
-           "TEST_HOOKS_ENV",
            "FORMAT_KEY", "FORMAT_VERSION"]
 
 FORMAT_KEY = "symbarrier-batch"
 FORMAT_VERSION = 1
 TOP_KEYS = (FORMAT_KEY, "name", "description", "models", "seeds", "options", "timeout")
-#: environment variable that enables the ``_test_*`` options (test hooks, see runner.py)
-TEST_HOOKS_ENV = "SYMBARRIER_BATCH_TEST_HOOKS"
-TEST_OPTIONS = ("_test_exit", "_test_sleep")
 _GLOB_CHARS = set("*?[")
 
 
@@ -202,8 +198,6 @@ class _BatchLoader:
             raise d.error("expected a list of override mappings, e.g. [{}, {template: quartic}]"
                           " ({} runs the model's own synthesis: options)", ("options",))
         allowed = SynthesisOptions.names()
-        if os.environ.get(TEST_HOOKS_ENV):
-            allowed = allowed + list(TEST_OPTIONS)
         budget_keys = [f.name for f in fields(VerifierBudget)]
         out = []
         for i, item in enumerate(raw):
