@@ -229,21 +229,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
-                        format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args) or 0)
-    except BackendUnavailableError as err:
-        print(f"symbarrier: {err}", file=sys.stderr)
-        return 3
-    except (SymbarrierError, ValueError, OSError) as err:
-        print(f"symbarrier: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("symbarrier: interrupted", file=sys.stderr)
-        return 130
+    # A reader that closes the pipe early (`symbarrier verify M.yaml | head -1`) is not an
+    # error of ours: quiet_pipes() drops the output it no longer wants, with no message, and
+    # the command still writes its files (certificate, plot, ...) and returns its own exit
+    # code, because our codes carry the verdict (0 proved, 1 not certified).  We do not die
+    # by SIGPIPE (status 141) nor exit 1 as the Python signal docs suggest: 1 would claim
+    # "not certified" for a proved model.
+    from .cli_pipes import quiet_pipes
+    with quiet_pipes():
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
+                            format="%(levelname)s %(name)s: %(message)s")
+        try:
+            return int(args.func(args) or 0)
+        except BackendUnavailableError as err:
+            print(f"symbarrier: {err}", file=sys.stderr)
+            return 3
+        except (SymbarrierError, ValueError, OSError) as err:
+            print(f"symbarrier: error: {err}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("symbarrier: interrupted", file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":

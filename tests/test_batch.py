@@ -1,6 +1,7 @@
 """``symbarrier batch``: batch files -> jobs with stable ids, the local pool and Dask executors,
 failures recorded per job (error, worker died, timeout), atomic results, --resume and the
-retry flags (each re-run record replaces its line; every other line stays byte for byte)."""
+retry flags (each re-run record replaces its line; every other line stays byte for byte), and
+a closed stdout pipe (``| head -1``)."""
 
 from __future__ import annotations
 
@@ -486,6 +487,50 @@ def test_scheduler_records_failures_and_timeouts(tmp_path, monkeypatch):
         cluster.close()
     assert f"Dask scheduler {cluster.scheduler_address}" in stdout
     _check_failing(tmp_path / "r.jsonl", rc)
+
+
+# ------------------------------------------------------------------ a closed stdout pipe
+def _verify(tmp_path: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "symbarrier.cli", "verify", str(POLY), "--set",
+            "seed_traces=10", "--certificate", str(tmp_path / "c.json"), *extra]
+
+
+def _unbuffered() -> dict:
+    return {**os.environ, "PYTHONUNBUFFERED": "1"}      # every print is a write to the pipe
+
+
+def test_verify_into_head_exits_quietly(tmp_path):
+    """``symbarrier verify M.yaml | head -1``: one line out, the certificate written, exit 0
+    (the model is proved), nothing on stderr."""
+    first = subprocess.Popen(_verify(tmp_path), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             cwd=ROOT, env=_unbuffered())
+    head = subprocess.run(["head", "-1"], stdin=first.stdout, capture_output=True, timeout=120)
+    first.stdout.close()
+    err = first.stderr.read()
+    assert first.wait(timeout=120) == 0 and err == b""
+    assert head.stdout == b"polynomial_balls.yaml: SAFE: barrier certificate proved\n"
+    assert Certificate.load(tmp_path / "c.json").safe
+
+
+@pytest.mark.parametrize("env, extra", [(None, ("--json",)), (_unbuffered(), ("--plot",))],
+                         ids=["buffered-json", "unbuffered-plot"])
+def test_verify_into_a_closed_pipe_exits_quietly(tmp_path, env, extra):
+    """A reader that is gone before the first write (deterministic EPIPE): with buffered
+    output the failure comes at the final flush, unbuffered at the first print, before the
+    plot is written; either way exit 0, no message, every file written."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    if extra == ("--plot",):
+        extra = ("--plot", str(tmp_path / "p.png"))
+    try:
+        res = subprocess.run(_verify(tmp_path, *extra), stdout=write_end,
+                             stderr=subprocess.PIPE, cwd=ROOT, env=env, timeout=120)
+    finally:
+        os.close(write_end)
+    assert res.returncode == 0 and res.stderr == b""
+    assert Certificate.load(tmp_path / "c.json").safe
+    if "--plot" in extra:
+        assert (tmp_path / "p.png").stat().st_size > 0
 
 
 # ------------------------------------------------------------------ the Table 1 script
