@@ -458,6 +458,16 @@ def test_interrupted_retry_keeps_what_finished(tmp_path):
     assert ex.ran == [] and crashed.read_bytes() == out.read_bytes()
 
 
+def test_settle_keeps_a_symlinked_results_file_a_link(tmp_path):
+    real, ids, before = _old_results(tmp_path)
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(real)
+    run_batch(load_batch(SMALL), link, FakeExecutor(_safe), resume=True)
+    assert link.is_symlink() and real.read_bytes() != before
+    rec = read_results(real)[0][1]                 # the worker death, re-run in place
+    assert (rec["id"], rec["status"]) == (ids[1], "safe")
+
+
 def test_a_second_batch_on_the_same_results_is_refused(tmp_path):
     out, _, before = _old_results(tmp_path)
     holder = ResultsFile(out)

@@ -201,18 +201,19 @@ class ResultsFile:
             new = settled_lines(fh.readlines())
         if new is None:
             return False
-        tmp = self.path.with_name(f".{self.path.name}.settle{os.getpid()}.tmp")
+        target = Path(os.path.realpath(self.path))        # a symlinked --out stays a link
+        tmp = target.with_name(f".{target.name}.settle{os.getpid()}.tmp")
         try:
             with open(tmp, "wb") as fh:
                 fh.writelines(new)
                 fh.flush()
                 os.fsync(fh.fileno())
-            os.chmod(tmp, self.path.stat().st_mode & 0o7777)
-            os.replace(tmp, self.path)
+            os.chmod(tmp, target.stat().st_mode & 0o7777)
+            os.replace(tmp, target)
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-        _fsync_dir(self.path.parent)
+        _fsync_dir(target.parent)
         log.info("settled %s: retried records replace their earlier lines", self.path)
         return True
 
