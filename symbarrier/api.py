@@ -8,8 +8,9 @@
 from __future__ import annotations
 
 import logging
+import numbers
 import time
-from dataclasses import fields
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -17,34 +18,23 @@ import numpy as np
 
 from . import __version__
 from .certificate import Certificate, Generator
-from .errors import ModelFileError, did_you_mean
+from .errors import UsageError
 from .model.loader import load_model
-from .model.spec import ModelSpec, SynthesisOptions
+from .model.spec import ModelSpec
+from .options import OptionSource, SynthesisOptions, validate_options
 from .synth.cegis import LoopOutcome, Synthesizer
 
 log = logging.getLogger(__name__)
 __all__ = ["load_model", "verify", "recheck", "synthesis_options"]
 
 
-def synthesis_options(spec: ModelSpec, overrides: dict[str, Any]) -> SynthesisOptions:
-    """The model's ``synthesis:`` options with keyword overrides applied (checked by name)."""
-    allowed = [f.name for f in fields(SynthesisOptions)]
-    for key in overrides:
-        if key not in allowed:
-            raise ModelFileError(f"unknown synthesis option '{key}'{did_you_mean(key, allowed)};"
-                                 f" allowed: {', '.join(allowed)}", key=key)
-    opts = spec.synthesis.with_overrides(**overrides)
-    checks = (("lie_region", ("domain", "level_set")), ("positivity", ("samples", "dsos")))
-    for key, allowed_values in checks:
-        value = getattr(opts, key)
-        if value not in allowed_values:
-            hint = did_you_mean(str(value), allowed_values)
-            raise ModelFileError(f"unknown {key} '{value}'{hint}; allowed: "
-                                 f"{', '.join(allowed_values)}", key=key)
-    if opts.positivity == "dsos" and opts.lie_region != "level_set":
-        raise ModelFileError("positivity: dsos is implemented by the level-set loop only",
-                             key="positivity")
-    return opts
+def synthesis_options(spec: ModelSpec, overrides: Mapping[str, Any],
+                      source: OptionSource | str = "keyword") -> SynthesisOptions:
+    """The model's ``synthesis:`` options with ``overrides`` applied, every value checked
+    (:func:`symbarrier.options.validate_options`; errors name the keyword argument, or the
+    ``--set`` option with ``source="cli"``)."""
+    return validate_options(overrides, source=source, base=spec.synthesis,
+                            n_states=spec.n_states)
 
 
 def _versions() -> dict[str, str]:
@@ -105,7 +95,8 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
     seed : int
         Seed of the random initial states of the seed traces.
     verifier : str, optional
-        Verifier name (default: the model's ``synthesis.verifier``).
+        Verifier name (default: the model's ``synthesis.verifier``); the same as the
+        ``verifier=`` synthesis option, checked like it.
     certificate : path, optional
         Where to write the certificate JSON.
     smt2_dir : path, optional
@@ -114,7 +105,9 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
         Save the proofs' final box covers (``.npz``: ``<condition>_lo``, ``_hi`` and
         ``_bound``, an upper bound of the condition's goal on each box) of a safe certificate.
     **overrides
-        Any ``synthesis:`` option, e.g. ``max_iterations=5``.
+        Any ``synthesis:`` option, e.g. ``max_iterations=5`` or ``seconds=60`` (the whole
+        run's time budget); checked like the model file's (a bad value raises
+        :class:`~symbarrier.errors.UsageError` naming the keyword).
 
     Returns
     -------
@@ -122,17 +115,20 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
         ``status == "safe"`` only when every condition was proved.
     """
     t0 = time.perf_counter()
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise UsageError(f"keyword argument 'seed': expected an integer >= 0, got {seed!r}",
+                         key="seed")
     spec = model if isinstance(model, ModelSpec) else load_model(model)
-    opts = synthesis_options(spec, overrides)
     if verifier is not None:
-        opts = opts.with_overrides(verifier=verifier)
+        overrides = {**overrides, "verifier": verifier}
+    opts = synthesis_options(spec, overrides)
     from .verify.registry import get_verifier
     extra = {}
     if cover is not None:
         from .verify.registry import verifier_class
         if "cover" not in verifier_class(opts.verifier).capabilities:
-            raise ModelFileError(f"the '{opts.verifier}' verifier cannot save box covers; "
-                                 "use --verifier interval", key="cover")
+            raise UsageError(f"keyword argument 'cover': the '{opts.verifier}' verifier cannot "
+                             "save box covers; use the interval verifier", key="cover")
         extra["save_cover"] = True
     engine = get_verifier(opts.verifier, seed=seed, **extra)
     out = Synthesizer(spec, engine, seed, opts, method).run()

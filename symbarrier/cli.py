@@ -87,14 +87,68 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def _overrides(pairs: list[str]) -> dict:
+def _overrides(pairs: list[str] | None) -> dict:
+    """``--set KEY=VALUE`` pairs as a mapping (values read as YAML; numbers written as text,
+    such as ``1e-6``, are parsed by the options validator).  ``KEY.SUB=VALUE`` sets one key of
+    a nested option: ``--set verifier_budget.seconds=30``."""
     import yaml
-    out = {}
+
+    from .errors import UsageError
+    out: dict = {}
     for p in pairs or []:
         if "=" not in p:
-            raise SymbarrierError(f"--set expects KEY=VALUE, got '{p}'")
-        k, v = p.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
+            raise UsageError(f"--set expects KEY=VALUE, got '{p}'")
+        k, v = (part.strip() for part in p.split("=", 1))
+        try:
+            value = yaml.safe_load(v) if v else v
+        except yaml.YAMLError as err:
+            raise UsageError(f"--set {k}: cannot read '{v}': {str(err).splitlines()[0]}",
+                             key=k) from err
+        head, _, sub = k.partition(".")
+        if not head:
+            raise UsageError(f"--set expects KEY=VALUE, got '{p}'")
+        if sub:
+            nested = out.setdefault(head, {})
+            if not isinstance(nested, dict):
+                raise UsageError(f"--set {k}: '{head}' is also set as a whole", key=k)
+            if sub in nested:
+                raise UsageError(f"--set {k} is given twice", key=k)
+            nested[sub] = value
+        else:
+            if head in out:
+                raise UsageError(f"--set {head} is given twice", key=head)
+            out[head] = value
+    return out
+
+
+class _Flag:
+    """Errors about a command-line flag (an options source for the validator)."""
+
+    def __init__(self, flag: str) -> None:
+        self.flag = flag
+
+    def error(self, message: str, path: tuple = ()):
+        from .errors import UsageError
+        return UsageError(f"{self.flag}: {message}", key=self.flag.lstrip("-"))
+
+
+def _verify_options(spec, args) -> dict:
+    """The ``--set`` overrides, checked (exit 2 names ``--set KEY``), and ``--verifier``:
+    the flag and ``--set verifier=`` may both be given only when they name the same
+    verifier."""
+    from .api import synthesis_options
+    from .options import validate_options
+    from .verify.registry import verifier_class
+    raw = _overrides(args.set)
+    opts = synthesis_options(spec, raw, "cli")
+    out = {k: getattr(opts, k) for k in raw}
+    if args.verifier is not None:
+        flag = validate_options({"verifier": args.verifier}, source=_Flag("--verifier"),
+                                base=opts).verifier
+        if "verifier" in raw and verifier_class(flag).name != verifier_class(opts.verifier).name:
+            raise _Flag("--verifier").error(f"'{args.verifier}' disagrees with --set verifier="
+                                            f"{raw['verifier']}; give one of them")
+        out["verifier"] = flag
     return out
 
 
@@ -122,8 +176,9 @@ def print_certificate(cert) -> None:
 def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
-    cert = verify(spec, seed=args.seed, verifier=args.verifier, certificate=args.certificate,
-                  smt2_dir=args.smt2_dir, cover=args.cover, **_overrides(args.set))
+    options = _verify_options(spec, args)
+    cert = verify(spec, seed=args.seed, certificate=args.certificate,
+                  smt2_dir=args.smt2_dir, cover=args.cover, **options)
     if args.json:
         print(json.dumps(cert.to_dict()))
     else:

@@ -42,6 +42,18 @@ class ModelFileError(SymbarrierError, ValueError):
         super().__init__(prefix + message)
 
 
+class UsageError(SymbarrierError, ValueError):
+    """Bad input that does not come from a file: a keyword argument, a ``--set`` option.
+
+    ``key`` names the option (``gamma``, ``verifier_budget.seconds``); the message already
+    says where it came from ("keyword argument 'gamma'", "--set gamma").
+    """
+
+    def __init__(self, message: str, *, key: str | None = None) -> None:
+        self.key, self.detail = key, message
+        super().__init__(message)
+
+
 class ExpressionError(ModelFileError):
     """An expression uses syntax, a name or a function outside the grammar."""
 

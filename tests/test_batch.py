@@ -183,7 +183,7 @@ models: ['{POLY}']
 seeds: [0, 1]
 options:
   - {{seed_traces: 10}}
-  - {{seed_traces: 10, verifier: no_such_verifier}}   # loads, raises when the job runs
+  - {{seed_traces: 10, template: no_such_template}}   # loads, raises when the job runs
   - {{seed_traces: 10, _test_exit: 9}}                # test hook: the worker calls os._exit(9)
   - {{seed_traces: 20000}}                            # slow: passes the 1 s timeout
 """
@@ -197,15 +197,15 @@ def _check_failing(out: Path, rc: int) -> dict:
     for r in lines:
         assert FIELDS <= set(r)
         o = r["options"]
-        kind = ("raise" if "verifier" in o else "exit" if "_test_exit" in o else
+        kind = ("raise" if "template" in o else "exit" if "_test_exit" in o else
                 "slow" if o["seed_traces"] > 10 else "ok")
         by_kind.setdefault(kind, []).append(r)
     assert all(len(v) == 2 for v in by_kind.values())
     for r in by_kind["ok"]:
         assert r["status"] == "safe" and (out.parent / r["certificate"]).is_file()
     for r in by_kind["raise"]:
-        assert (r["status"], r["reason"]) == ("error", "UnknownVerifierError")
-        assert "no_such_verifier" in r["message"] and r["certificate"] is None
+        assert (r["status"], r["reason"]) == ("error", "ModelFileError")
+        assert "no_such_template" in r["message"] and r["certificate"] is None
     for r in by_kind["exit"]:
         assert (r["status"], r["reason"]) == ("error", "worker_died")
         assert "worker died" in r["message"]

@@ -28,7 +28,7 @@ import hashlib
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -116,6 +116,21 @@ def job_id(fingerprint: str, options: Mapping[str, Any], seed: int) -> str:
     return hashlib.sha256(payload.encode()).hexdigest()[:12]
 
 
+def _model_options(model: Path):
+    """``(SynthesisOptions, number of states)`` of a model file's own ``synthesis:`` block,
+    or None when the file does not read or its block is invalid (its jobs report that)."""
+    from ..options import InFile, validate_options
+    try:
+        doc = YamlDoc(model, "model file")
+        data = doc.data if isinstance(doc.data, Mapping) else {}
+        states = data.get("states")
+        n_states = len(states) if isinstance(states, list) else None
+        return validate_options(data.get("synthesis"), source=InFile(doc, ("synthesis",)),
+                                n_states=n_states), n_states
+    except ModelFileError:
+        return None
+
+
 def _display(path: Path) -> str:
     try:
         rel = path.relative_to(Path.cwd().resolve())
@@ -192,7 +207,8 @@ class _BatchLoader:
         return seeds
 
     def options(self) -> list[dict[str, Any]]:
-        from ..model.spec import SynthesisOptions, VerifierBudget
+        """The override mappings, each option checked on its own by the options validator
+        (names, types, ranges); :meth:`check_with_models` then checks them with each model."""
         d, raw = self.doc, self.data.get("options", [{}])
         if raw is None:
             raw = [{}]
@@ -201,29 +217,44 @@ class _BatchLoader:
         if not isinstance(raw, list) or not raw:
             raise d.error("expected a list of override mappings, e.g. [{}, {template: quartic}]"
                           " ({} runs the model's own synthesis: options)", ("options",))
-        allowed = SynthesisOptions.names()
-        if os.environ.get(TEST_HOOKS_ENV):
-            allowed = allowed + list(TEST_OPTIONS)
-        budget_keys = [f.name for f in fields(VerifierBudget)]
+        from ..options import InFile, check_values
+        hooks = TEST_OPTIONS if os.environ.get(TEST_HOOKS_ENV) else ()
         out = []
         for i, item in enumerate(raw):
             where = ("options", i)
             if item is None:
                 item = {}
-            d.mapping(item, where, allowed)
-            budget = item.get("verifier_budget")
-            if budget is not None:
-                d.mapping(budget, (*where, "verifier_budget"), budget_keys)
+            if not isinstance(item, Mapping):
+                raise d.error(f"expected a mapping of synthesis options, got "
+                              f"{type(item).__name__}", where)
             try:
                 _canonical(item)
             except (TypeError, ValueError) as err:
                 raise d.error(f"options must be plain YAML values: {err}", where) from err
+            check_values({k: v for k, v in item.items() if k not in hooks},
+                         source=InFile(d, where))
             out.append(dict(item))
         canon = [_canonical(o) for o in out]
         if len(set(canon)) != len(canon):
             raise d.error("two option mappings are the same (they would be the same jobs)",
                           ("options",))
         return out
+
+    def check_with_models(self, models: list[Path], options: list[dict[str, Any]]) -> None:
+        """Every override mapping against every model's own ``synthesis:`` block (basis
+        needs template: custom, dsos needs level_set, trace memory, ...), before any job
+        runs.  A model whose own file is broken is left to its jobs, which report it."""
+        from ..options import InFile, validate_options
+        for model in models:
+            base = _model_options(model)
+            if base is None:
+                continue
+            opts, n_states = base
+            for i, item in enumerate(options):
+                item = {k: v for k, v in item.items() if k not in TEST_OPTIONS}
+                note = f" (with the synthesis: options of model {_display(model)})"
+                validate_options(item, source=InFile(self.doc, ("options", i), note),
+                                 base=opts, n_states=n_states)
 
     def timeout(self) -> float | None:
         raw = self.data.get("timeout")
@@ -242,6 +273,7 @@ def load_batch(path: str | Path) -> Batch:
     """
     ld = _BatchLoader(path)
     models, seeds, options, timeout = ld.models(), ld.seeds(), ld.options(), ld.timeout()
+    ld.check_with_models(models, options)
     jobs: list[Job] = []
     seen: set[str] = set()            # two model paths with the same bytes are one job
     for model in models:

@@ -3,27 +3,24 @@
 from __future__ import annotations
 
 import hashlib
-import math
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ModelFileError, did_you_mean
+from ..errors import ModelFileError
+from ..options import InFile, validate_options
 from ..system.network import load_network
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
 from .expr import to_number, to_relation, to_sx
-from .spec import ControllerSpec, ModelSpec, SynthesisOptions, VerifierBudget
+from .spec import ControllerSpec, ModelSpec, SynthesisOptions
 from .yamlio import KeyPath, YamlDoc
 
 TOP_KEYS = ("symbarrier", "name", "description", "states", "inputs", "parameters", "dynamics",
             "outputs", "controller", "sets", "synthesis")
 SET_KINDS = ("box", "outside_box", "ball", "inequalities", "union")
 TEMPLATES = ("quadratic", "polynomial", "custom")
-LIE_REGIONS = ("domain", "level_set")
-POSITIVITY = ("samples", "dsos")
 
 
 class _Loader:
@@ -184,57 +181,10 @@ class _Loader:
                 self.set_spec(raw["unsafe"], ("sets", "unsafe")), domain)
 
     def synthesis(self) -> SynthesisOptions:
-        d, raw = self.doc, self.data.get("synthesis") or {}
-        names = SynthesisOptions.names()
-        d.mapping(raw, ("synthesis",), names)
-        kinds = {f.name: f.type for f in fields(SynthesisOptions)}
-        values: dict[str, Any] = {}
-        for key, value in raw.items():
-            path = ("synthesis", key)
-            values[key] = self.option(key, value, kinds[key], path)
-        opts = SynthesisOptions(**values)
-        if opts.template == "custom" and not opts.basis:
-            raise d.error("template 'custom' needs 'basis: [expr, ...]'", ("synthesis",))
-        if opts.positivity == "dsos" and opts.lie_region != "level_set":
-            raise d.error("positivity: dsos is implemented by the level-set loop only; add "
-                          "'lie_region: level_set' or use 'positivity: samples'",
-                          ("synthesis", "positivity"))
-        if opts.positivity == "dsos" and opts.template == "custom":
-            raise d.error("positivity: dsos needs a polynomial template, not a custom basis",
-                          ("synthesis", "positivity"))
-        return opts
-
-    def option(self, key: str, value: Any, kind: str, path: KeyPath) -> Any:
-        d = self.doc
-        if key == "verifier_budget":
-            d.mapping(value, path, [f.name for f in fields(VerifierBudget)])
-            return VerifierBudget(**{k: self.option(k, v, "float", (*path, k))
-                                     for k, v in value.items()})
-        if key == "basis":
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise d.error("expected a list of expressions", path)
-            return tuple(value)
-        if key in ("template", "verifier", "lie_region", "positivity"):
-            if not isinstance(value, str):
-                raise d.error("expected a name", path)
-            if key == "lie_region" and value not in LIE_REGIONS:
-                raise d.error(f"unknown lie_region '{value}'{did_you_mean(value, LIE_REGIONS)};"
-                              f" allowed: {', '.join(LIE_REGIONS)}", path)
-            if key == "positivity" and value not in POSITIVITY:
-                raise d.error(f"unknown positivity '{value}'{did_you_mean(value, POSITIVITY)};"
-                              f" allowed: {', '.join(POSITIVITY)}", path)
-            return value
-        if key == "constant_and_linear":
-            if not isinstance(value, bool):
-                raise d.error("expected true or false", path)
-            return value
-        integer = key in ("degree", "seed_traces", "max_iterations", "max_boxes",
-                          "counterexamples_per_iteration", "lp_points_per_trace")
-        number = to_number(value, **d.where(path)) if not isinstance(value, bool) else math.nan
-        if not (number > 0) or (integer and number != int(number)):
-            raise d.error(f"expected a positive {'integer' if integer else 'number'}, "
-                          f"got {value!r}", path)
-        return int(number) if integer else float(number)
+        """The ``synthesis:`` block, checked by :func:`symbarrier.options.validate_options`."""
+        return validate_options(self.data.get("synthesis"),
+                                source=InFile(self.doc, ("synthesis",)),
+                                n_states=len(self.states))
 
 
 def load_model(path: str | Path) -> ModelSpec:

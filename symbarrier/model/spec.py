@@ -2,58 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from dataclasses import dataclass, field
 
 import casadi as ca
 
+from ..options import SynthesisOptions, VerifierBudget
 from ..system.network import Network
 from ..system.sets import Box, StateSet
 
-
-@dataclass(frozen=True)
-class VerifierBudget:
-    """Limits of one verifier query: boxes processed, wall-clock seconds, smallest box width."""
-
-    max_boxes: int = 2_000_000
-    seconds: float = 120.0
-    delta: float = 1e-9
-
-
-@dataclass(frozen=True)
-class SynthesisOptions:
-    """The ``synthesis:`` block; every key has the default shown here (see README)."""
-
-    template: str = "quadratic"       # name in templates/, a path, or "polynomial"
-    degree: int = 2                   # for template: polynomial
-    basis: tuple[str, ...] = ()       # user-defined basis expressions (template: custom)
-    constant_and_linear: bool = False  # polynomial: include the constant and linear monomials
-    seed_traces: int = 100
-    horizon: float = 10.0
-    time_step: float = 0.1
-    gamma: float = 1e-6
-    lp_epsilon: float = 1e-6
-    max_iterations: int = 20
-    verifier: str = "interval"
-    verifier_budget: VerifierBudget = field(default_factory=VerifierBudget)
-    lie_region: str = "level_set"     # "level_set" (condition (d)) or "domain" (paper query (4))
-    positivity: str = "samples"       # "samples" (LP rows at sample points) or "dsos" (level_set)
-    counterexamples_per_iteration: int = 8
-    lp_points_per_trace: int = 25     # trace points (evenly spaced in time) that give LP rows
-
-    def with_overrides(self, **changes: Any) -> SynthesisOptions:
-        """A copy with some options changed (unknown names raise ``TypeError``)."""
-        budget = changes.pop("verifier_budget", None)
-        out = replace(self, **changes)
-        if isinstance(budget, dict):
-            out = replace(out, verifier_budget=replace(out.verifier_budget, **budget))
-        elif budget is not None:
-            out = replace(out, verifier_budget=budget)
-        return out
-
-    @classmethod
-    def names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]
+__all__ = ["ControllerSpec", "ModelSpec", "SynthesisOptions", "VerifierBudget"]
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@
    everywhere) -> candidate ``W`` (infeasible: stop, no conclusion).
 3. Lie check with the verifier.  Counterexamples ``x*`` (several per iteration) start new
    simulations whose points, and ``x*`` themselves, join the LP; back to 2.  A ``delta-sat``
-   box contributes its centre the same way.  Stop after ``max_iterations``.
+   box contributes its centre the same way.  Stop after ``max_iterations``, or when the
+   run's ``synthesis.seconds`` are spent (reason ``time_budget``; :class:`RunClock`).
 4. Level set (``levelset.choose_level``) and its two proofs.
 
 Timings follow the paper's Table 1: ``lp_s`` (all LP solves), ``query_s`` (all Lie queries),
@@ -16,16 +17,16 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..model.spec import ModelSpec, SynthesisOptions
+from ..model.spec import ModelSpec, SynthesisOptions, VerifierBudget
 from ..simulate import Traces, simulate
 from ..system.closed_loop import ClosedLoop, build_closed_loop
 from ..system.sets import rejection_sample
 from ..template.basis import Template, build_template
-from ..verify.base import QueryResult, Verdict, Verifier
+from ..verify.base import Query, QueryResult, Verdict, Verifier
 from .conditions import lie_condition
 from .levelset import LevelResult, choose_level
 from .lp import LPResult, solve_lp
@@ -69,12 +70,45 @@ def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.nda
                             batch=4 * count + 16)
 
 
+class RunClock(Verifier):
+    """The verifier of one run under its whole-run budget ``synthesis.seconds``.
+
+    Each query's ``seconds`` is capped by the time left before ``deadline`` (a
+    ``time.perf_counter()`` value); once it is spent, queries return ``timeout`` at once.
+    ``capped`` says whether the last query ran under the run's cap rather than its own
+    budget, so that its ``timeout`` is the run's (reason ``time_budget``).
+    """
+
+    def __init__(self, inner: Verifier, deadline: float) -> None:
+        self.inner, self.deadline, self.capped = inner, deadline, False
+        self.name, self.capabilities = inner.name, inner.capabilities
+
+    def left(self) -> float:
+        return self.deadline - time.perf_counter()
+
+    def check(self, query: Query, budget: VerifierBudget, *, want: int = 1) -> QueryResult:
+        left = self.left()
+        self.capped = left < budget.seconds
+        if left <= 0:
+            return QueryResult(query.name, Verdict.TIMEOUT, verifier=self.name,
+                               message="the run's time budget (synthesis.seconds) is spent")
+        if self.capped:
+            budget = replace(budget, seconds=left)
+        return self.inner.check(query, budget, want=want)
+
+
 class Synthesizer:
-    """Runs the loop for one model with one verifier and seed."""
+    """Runs the loop for one model with one verifier and seed.
+
+    ``run`` keeps to ``synthesis.seconds`` of wall-clock time: the time left caps every
+    verifier query (:class:`RunClock`), and the loops stop with reason ``time_budget``
+    between steps once it is spent (a simulation or LP solve that has started finishes).
+    """
 
     def __init__(self, spec: ModelSpec, verifier: Verifier, seed: int = 0,
                  options: SynthesisOptions | None = None, method: str = "cvodes") -> None:
         self.spec, self.verifier, self.seed = spec, verifier, seed
+        self.engine = verifier                # the verifier without the run's clock
         self.opts = options or spec.synthesis
         self.rng = np.random.default_rng(seed)
         self.loop = build_closed_loop(spec)
@@ -121,10 +155,29 @@ class Synthesizer:
                     f"the initial state {bad[0].tolist()} is in the unsafe set")
         return None
 
+    def out_of_time(self, result: QueryResult | None = None) -> bool:
+        """The run's budget is spent (or ``result`` timed out under the run's cap)."""
+        clock = self.verifier
+        if not isinstance(clock, RunClock):
+            return False
+        if result is not None:
+            return result.verdict is Verdict.TIMEOUT and clock.capped
+        return clock.left() <= 0
+
+    def time_up(self, rec: LoopRecord, traces: Traces | None, t0: float,
+                c: np.ndarray | None, lie: QueryResult | None,
+                level: LevelResult | None = None) -> LoopOutcome:
+        """The outcome of a run whose ``synthesis.seconds`` are spent."""
+        return self.finish(rec, traces, t0, "time_budget", c, lie,
+                           f"the run's time budget synthesis.seconds = {self.opts.seconds:g} s"
+                           f" was spent after {rec.iterations} iteration(s); raise it, e.g. "
+                           "--set seconds=1200", level)
+
     def run(self) -> LoopOutcome:
         t0 = time.perf_counter()
         rec = LoopRecord()
         o = self.opts
+        self.verifier = RunClock(self.engine, t0 + o.seconds)
         problem = self.precheck()
         if problem is not None:
             return self.finish(rec, None, t0, problem[0], None, None, problem[1])
@@ -135,6 +188,8 @@ class Synthesizer:
         extra = np.zeros((0, self.loop.n))
         c, lie = None, None
         for it in range(1, o.max_iterations + 1):
+            if self.out_of_time():
+                return self.time_up(rec, traces, t0, c, lie)
             rec.iterations = it
             points = self.lp_points(traces, extra)
             lp = solve_lp(self.template, points, self.scale, o.lp_epsilon,
@@ -158,6 +213,8 @@ class Synthesizer:
                 new = lie.counterexamples
             elif lie.verdict is Verdict.DELTA_SAT:
                 new = (0.5 * (lie.box[0] + lie.box[1]))[None, :]
+            elif self.out_of_time(lie):
+                return self.time_up(rec, traces, t0, c, lie)
             else:
                 return self.finish(rec, traces, t0, "verifier_budget", c, lie, lie.message)
             extra = np.concatenate([extra, new])
@@ -169,6 +226,8 @@ class Synthesizer:
         rec.generator_s = time.perf_counter() - t0
         level = choose_level(self.loop, self.template, c, self.verifier, o.verifier_budget,
                              self.rng)
+        if not level.ok and self.out_of_time():
+            return self.time_up(rec, traces, t0, c, lie, level)
         reason = None if level.ok else "level_set_not_found"
         return self.finish(rec, traces, t0, reason, c, lie, level=level)
 

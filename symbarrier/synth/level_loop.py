@@ -63,7 +63,9 @@ its trajectory join ``R``; a ``U``/face counterexample joins ``O``.  Non-violati
 samples join ``P`` too, so that the next candidate keeps what this one got right.  The run
 stops with ``safe`` when the band Lie query and all level queries are ``proved`` for the
 same ``W`` and ``l = 1``; with ``max_iterations`` after that many iterations; with
-``verifier_budget`` when a query ends ``unknown``/``timeout``.
+``verifier_budget`` when a query ends ``unknown``/``timeout``; with ``time_budget`` when the
+run's ``synthesis.seconds`` are spent (checked before each iteration; the time left caps
+every query, see :class:`~symbarrier.synth.cegis.RunClock`).
 
 Timings (``rec``): ``lp_s`` all LP solves, ``query_s`` all Lie (band) queries,
 ``generator_s`` everything up to the proof of the final Lie query (sampling, simulation, the
@@ -316,6 +318,8 @@ class _LevelLoop:
             self.feed_lie(pts, seeds)
         c, lie, level_results = None, None, ()
         for it in range(1, o.max_iterations + 1):
+            if s.out_of_time():
+                return s.time_up(rec, self.traces, self.t0, c, lie)
             rec.iterations = it
             lp = self.lp(pts, c)
             while not lp.ok and pts.delta > DELTA_MIN:
@@ -351,6 +355,8 @@ class _LevelLoop:
                      lie.verdict.value, lie.boxes, lie.seconds)
             if not lie.proved:
                 new = self.counterexample_points(lie)
+                if new is None and s.out_of_time(lie):
+                    return s.time_up(rec, self.traces, self.t0, c, lie)
                 if new is None:
                     return s.finish(rec, self.traces, self.t0, "verifier_budget", c, lie,
                                     lie.message)
@@ -370,6 +376,8 @@ class _LevelLoop:
                 if r.proved:
                     continue
                 new = self.counterexample_points(r)
+                if new is None and s.out_of_time(r):
+                    return s.time_up(rec, self.traces, self.t0, c, lie)
                 if new is None:
                     return s.finish(rec, self.traces, self.t0, "verifier_budget", c, lie,
                                     f"{r.query}: {r.message}")
