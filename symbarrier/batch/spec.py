@@ -227,12 +227,12 @@ class _BatchLoader:
             if not isinstance(item, Mapping):
                 raise d.error(f"expected a mapping of synthesis options, got "
                               f"{type(item).__name__}", where)
+            check_values({k: v for k, v in item.items() if k not in hooks},
+                         source=InFile(d, where))
             try:
                 _canonical(item)
             except (TypeError, ValueError) as err:
                 raise d.error(f"options must be plain YAML values: {err}", where) from err
-            check_values({k: v for k, v in item.items() if k not in hooks},
-                         source=InFile(d, where))
             out.append(dict(item))
         canon = [_canonical(o) for o in out]
         if len(set(canon)) != len(canon):
