@@ -9,6 +9,7 @@ import pytest
 
 import symbarrier
 from symbarrier.cli import main
+from symbarrier.errors import UsageError
 from symbarrier.system.closed_loop import build_closed_loop
 
 from .certificate_check import sampled_violations
@@ -92,7 +93,9 @@ def test_tampered_certificate_fails_recheck(tmp_path):
 
 
 def test_unknown_override_is_a_clear_error():
-    with pytest.raises(symbarrier.ModelFileError, match="did you mean 'max_iterations'"):
+    # a keyword mistake is a UsageError naming the keyword (not a model-file error)
+    with pytest.raises(UsageError, match="keyword argument 'max_iteration'.*did you mean "
+                       "'max_iterations'"):
         symbarrier.verify(MODELS / "dubins/dubins_tanh_expr.yaml", max_iteration=3)
 
 
@@ -114,9 +117,9 @@ def test_template_override_is_honoured_and_rechecked(tmp_path):
 
 def test_bad_override_values_are_clear_errors():
     model = MODELS / "dubins/dubins_tanh_expr.yaml"
-    with pytest.raises(symbarrier.ModelFileError, match="did you mean 'level_set'"):
+    with pytest.raises(UsageError, match="did you mean 'level_set'"):
         symbarrier.verify(model, lie_region="level_sets")
-    with pytest.raises(symbarrier.ModelFileError, match="level-set loop only"):
+    with pytest.raises(UsageError, match="level-set loop only"):
         symbarrier.verify(model, lie_region="domain", positivity="dsos")
 
 
