@@ -191,7 +191,7 @@ models: ['{POLY}']
 seeds: [0, 1]
 options:
   - {{seed_traces: 10}}
-  - {{seed_traces: 10, verifier: no_such_verifier}}   # loads, raises when the job runs
+  - {{seed_traces: 10, template: no_such_template}}   # loads, raises when the job runs
   - {{seed_traces: 11}}                               # hook: the worker calls os._exit(9)
   - {{seed_traces: 12}}                               # hook: sleeps 1.5 s, passes --timeout 1
 """
@@ -201,7 +201,7 @@ HOOKS = [({"seed_traces": 11}, "exit", 9), ({"seed_traces": 12}, "sleep", 1.5)]
 
 def _kind(record: dict) -> str:
     o = record["options"]
-    return ("raise" if "verifier" in o else
+    return ("raise" if "template" in o else
             {10: "ok", 11: "exit", 12: "slow"}[o["seed_traces"]])
 
 
@@ -217,8 +217,8 @@ def _check_failing(out: Path, rc: int) -> dict:
     for r in by_kind["ok"]:
         assert r["status"] == "safe" and (out.parent / r["certificate"]).is_file()
     for r in by_kind["raise"]:
-        assert (r["status"], r["reason"]) == ("error", "UnknownVerifierError")
-        assert "no_such_verifier" in r["message"] and r["certificate"] is None
+        assert (r["status"], r["reason"]) == ("error", "ModelFileError")
+        assert "no_such_template" in r["message"] and r["certificate"] is None
     for r in by_kind["exit"]:
         assert (r["status"], r["reason"]) == ("error", "worker_died")
         assert "worker died" in r["message"]
