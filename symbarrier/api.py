@@ -23,6 +23,7 @@ from .model.loader import load_model
 from .model.spec import ModelSpec
 from .options import OptionSource, SynthesisOptions, validate_options
 from .synth.cegis import LoopOutcome, Synthesizer
+from .verify.base import Verifier
 
 log = logging.getLogger(__name__)
 __all__ = ["load_model", "verify", "recheck", "synthesis_options"]
@@ -83,7 +84,12 @@ def _save_cover(out: LoopOutcome, path: str | Path) -> None:
     np.savez(path, **arrays)
 
 
-def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None = None,
+def _plugin_class(plugin: type[Verifier] | Verifier | None) -> type[Verifier] | None:
+    return plugin if plugin is None or isinstance(plugin, type) else type(plugin)
+
+
+def verify(model: ModelSpec | str | Path, *, seed: int = 0,
+           verifier: str | type[Verifier] | Verifier | None = None,
            certificate: str | Path | None = None, smt2_dir: str | Path | None = None,
            cover: str | Path | None = None, method: str = "cvodes",
            **overrides: Any) -> Certificate:
@@ -94,9 +100,10 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
     model : ModelSpec or path
     seed : int
         Seed of the random initial states of the seed traces.
-    verifier : str, optional
-        Verifier name (default: the model's ``synthesis.verifier``); the same as the
-        ``verifier=`` synthesis option, checked like it.
+    verifier : str, Verifier subclass or instance, optional
+        Verifier name (default: the model's ``synthesis.verifier``); a name is the same as
+        the ``verifier=`` synthesis option and is checked like it.  A plug-in class or
+        instance (a :class:`~symbarrier.verify.base.Verifier`) is used as given.
     certificate : path, optional
         Where to write the certificate JSON.
     smt2_dir : path, optional
@@ -119,18 +126,20 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
         raise UsageError(f"keyword argument 'seed': expected an integer >= 0, got {seed!r}",
                          key="seed")
     spec = model if isinstance(model, ModelSpec) else load_model(model)
-    if verifier is not None:
+    from .verify.registry import get_verifier, verifier_class
+    plugin = verifier if isinstance(verifier, Verifier) or (
+        isinstance(verifier, type) and issubclass(verifier, Verifier)) else None
+    if verifier is not None and plugin is None:
         overrides = {**overrides, "verifier": verifier}
     opts = synthesis_options(spec, overrides)
-    from .verify.registry import get_verifier
     extra = {}
     if cover is not None:
-        from .verify.registry import verifier_class
-        if "cover" not in verifier_class(opts.verifier).capabilities:
+        if "cover" not in verifier_class(_plugin_class(plugin) or opts.verifier).capabilities:
             raise UsageError(f"keyword argument 'cover': the '{opts.verifier}' verifier cannot "
                              "save box covers; use the interval verifier", key="cover")
         extra["save_cover"] = True
-    engine = get_verifier(opts.verifier, seed=seed, **extra)
+    engine = (plugin if isinstance(plugin, Verifier) else
+              get_verifier(plugin or opts.verifier, seed=seed, **extra))
     out = Synthesizer(spec, engine, seed, opts, method).run()
     cert = _certificate(spec, out, opts, seed, engine.name, t0)
     if cover is not None and cert.safe:

@@ -131,3 +131,15 @@ def test_saved_cover_bounds_hold(tmp_path):
     assert {"lie_lo", "lie_hi", "lie_bound", "initial_bound"} <= set(data.files)
     assert np.all(data["lie_bound"] < 0) and len(data["lie_lo"]) > 10
     assert np.all(data["lie_lo"] <= data["lie_hi"])
+
+
+def test_verifier_plugin_class_or_instance_is_accepted():
+    """The registry's contract: a name, a Verifier subclass or an instance (DESIGN)."""
+    from symbarrier.verify.registry import verifier_class
+    cls = verifier_class("interval")
+    model = MODELS / "dubins" / "dubins_tanh_expr.yaml"
+    for given in (cls, cls(seed=0)):
+        cert = symbarrier.verify(model, seed=0, verifier=given)
+        assert cert.safe and cert.verifier == "interval"
+    with pytest.raises(UsageError, match="verifier"):
+        symbarrier.verify(model, seed=0, verifier=object())
