@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from .errors import BackendUnavailableError, SymbarrierError
+from .errors import BackendUnavailableError, ModelFileError, SymbarrierError
 
 #: modules that add their own subcommands with ``register(subparsers)``
 PLUGIN_COMMANDS = ("symbarrier.export.cli", "symbarrier.train.cli", "symbarrier.batch.cli")
@@ -56,8 +56,36 @@ def cmd_check_model(args) -> int:
               f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
               f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
               f" max_iterations={spec.synthesis.max_iterations}", "OK"]
+    facts, problem, code = _set_facts(spec)
+    lines[-1:-1] = facts
+    if code:
+        print("\n".join(lines[:-1]))
+        if code == 2:
+            raise ModelFileError(problem, file=spec.path, key="sets.initial")
+        print(f"NOT OK: {problem}")
+        return code
     print("\n".join(lines))
     return 0
+
+
+def _set_facts(spec) -> tuple[list[str], str, int]:
+    """The two proved set facts for check-model: ``(lines, problem, exit code)``; code 2
+    when ``X0`` pokes out of the domain or meets ``U`` (a real point is named), 1 when a
+    proof is undecided (the model cannot be certified as it stands), 0 when both hold."""
+    from .system.relations import VIOLATED, inside_domain, meets_unsafe
+    inside = inside_domain(spec.initial, spec.domain)
+    lines = ["X0 inside domain: " + ("proved" if inside.proved else
+                                     f"{inside.status.upper()}: {inside.message}")]
+    if inside.status == VIOLATED:
+        return lines, inside.message + "; the initial set must lie inside the domain box", 2
+    meet = meets_unsafe(spec.initial, spec.unsafe, spec.domain)
+    lines.append("X0 ∩ U: " + ("empty (proved)" if meet.proved else
+                               f"{meet.status.upper()}: {meet.message}"))
+    if meet.status == VIOLATED:
+        return lines, meet.message + "; the initial and unsafe sets must be disjoint", 2
+    if not (inside.proved and meet.proved):
+        return lines, "the set facts above could not be proved", 1
+    return lines, "", 0
 
 
 def cmd_simulate(args) -> int:

@@ -104,21 +104,41 @@ class Synthesizer:
         return np.where(inside, 0.0, s)
 
     def precheck(self, samples: int = 20000) -> tuple[str, str] | None:
-        """``(reason, message)`` when no barrier certificate can exist: ``X0`` reaches
-        outside the domain, or a sampled initial state is unsafe."""
-        box = self.spec.initial.bounding_box()
-        D = self.spec.domain
-        if box is not None and not (np.all(box[0] >= D.lo) and np.all(box[1] <= D.hi)):
-            return ("initial_set_outside_domain",
-                    "the initial set must lie inside the domain box")
+        """``(reason, message)`` when this model cannot be certified because of its sets.
+
+        ``X0 ⊂ domain`` and ``X0 ∩ U = ∅`` are proved by branch-and-prune
+        (:mod:`symbarrier.system.relations`), not sampled.  A point of ``X0`` outside the
+        domain (or an unbounded ``X0``) is a modelling error: :class:`ModelFileError`
+        (exit 2), because the domain is where the proof lives.  A point of ``X0 ∩ U`` means
+        the system is unsafe at ``t = 0`` (reason ``initial_set_meets_unsafe``, the point in
+        the message); an undecided search ends not certified (``initial_set_undecided``),
+        never safe.  The sampled look comes first (same random stream as before).
+        """
+        from ..errors import ModelFileError
+        from ..system.relations import VIOLATED, inside_domain, meets_unsafe
+        spec, D = self.spec, self.spec.domain
+        inside = inside_domain(spec.initial, D)
+        if inside.status == VIOLATED:
+            raise ModelFileError(f"{inside.message}; the initial set must lie inside the "
+                                 "domain box: shrink sets.initial or widen sets.domain",
+                                 file=spec.path, key="sets.initial")
+        if not inside.proved:
+            return ("initial_set_undecided", "could not prove that the initial set lies "
+                    f"inside the domain ({inside.message})")
         try:
-            X = self.spec.initial.sample(self.rng, samples, D)
+            X = spec.initial.sample(self.rng, samples, D)
         except ValueError:
-            return None
-        bad = X[self.spec.unsafe.contains(X)]
+            X = np.zeros((0, D.lo.size))
+        bad = X[spec.unsafe.contains(X)]
         if len(bad):
             return ("initial_set_meets_unsafe",
                     f"the initial state {bad[0].tolist()} is in the unsafe set")
+        meet = meets_unsafe(spec.initial, spec.unsafe, D)
+        if meet.status == VIOLATED:
+            return "initial_set_meets_unsafe", meet.message
+        if not meet.proved:
+            return ("initial_set_undecided", "could not prove that the initial set and the "
+                    f"unsafe set are disjoint ({meet.message})")
         return None
 
     def run(self) -> LoopOutcome:

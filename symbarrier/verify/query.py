@@ -81,9 +81,11 @@ def lie_query(x: ca.SX, lie_sx: ca.SX, gamma: float, domain: Box, initial: State
 
 def initial_query(x: ca.SX, w_sx: ca.SX, level: float, domain: Box,
                   initial: StateSet) -> Query:
-    """Paper query (5): ``W(x) - l < 0`` on ``X0`` (which must lie in the domain)."""
-    box = initial.bounding_box() or (domain.lo, domain.hi)
-    lo, hi = np.maximum(box[0], domain.lo), np.minimum(box[1], domain.hi)
+    """Paper query (5): ``W(x) - l < 0`` on all of ``X0``: the search box is a sure
+    enclosure of ``X0``, not clipped to the domain (only an ``X0`` without a known
+    enclosure uses the domain box; such an ``X0`` is refused by the precheck and recheck)."""
+    from ..system.relations import enclosure
+    lo, hi = enclosure(initial, domain.lo.size) or (domain.lo, domain.hi)
     return Query("initial", x, w_sx - level, ((lo, hi),), (initial,), (), None,
                  "W - l < 0 on X0")
 
