@@ -147,9 +147,20 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0, verifier: str | None
     return cert
 
 
-def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, **kw: Any):
-    """Re-prove every condition of ``cert`` with rigorous arb interval arithmetic."""
+def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
+            max_boxes: int = 200_000, seconds: float | None = None):
+    """Re-prove every condition of ``cert`` with rigorous arb interval arithmetic.
+
+    ``cert`` is checked as a document first (:meth:`Certificate.load`) and against the model
+    (states, sha256, ``generator.expression``; a certificate of another model raises
+    :class:`~symbarrier.errors.CertificateError`).  ``seconds`` bounds the whole re-check
+    (default: 10 times the seconds of the certificate's own proofs, at least 60 s); when it
+    runs out the report is not ok and says "undecided".
+    """
     from .verify.recheck import recheck_certificate
     spec = model if isinstance(model, ModelSpec) else load_model(model)
     cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
-    return recheck_certificate(spec, cert, **kw)
+    if seconds is not None and not (isinstance(seconds, int | float) and seconds > 0):
+        raise ModelFileError(f"seconds must be a positive number, got {seconds!r}",
+                             key="seconds")
+    return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds)

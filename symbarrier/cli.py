@@ -199,7 +199,7 @@ def cmd_recheck(args) -> int:
     from .certificate import Certificate
     spec = _load_model(args.model)
     cert = Certificate.load(args.certificate)
-    report = recheck(spec, cert, max_boxes=args.max_boxes)
+    report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds)
     print(report.text())
     return 0 if report.ok else 1
 
@@ -238,6 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model")
     s.add_argument("certificate")
     s.add_argument("--max-boxes", type=int, default=200000)
+    s.add_argument("--seconds", type=float, default=None,
+                   help="time limit of the whole re-check (default: 10x the seconds of the "
+                        "certificate's own proofs, at least 60)")
     s.set_defaults(func=cmd_recheck)
     s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
     s.add_argument("model")

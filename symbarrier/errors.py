@@ -42,6 +42,13 @@ class ModelFileError(SymbarrierError, ValueError):
         super().__init__(prefix + message)
 
 
+class CertificateError(ModelFileError):
+    """A certificate file is malformed, or does not belong to the model it is used with.
+
+    ``file`` is the certificate file and ``key`` its JSON key path (``generator.monomials``).
+    """
+
+
 class ExpressionError(ModelFileError):
     """An expression uses syntax, a name or a function outside the grammar."""
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -49,8 +50,16 @@ class SetRelation:
         return self.status == PROVED
 
 
-def _outward(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+def _ball_box(center: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """``[c - r, c + r]`` rounded outward only where the double result is not exact."""
+    lo, hi = center - radius, center + radius
+    for i, c in enumerate(center):
+        exact_lo, exact_hi = Fraction(c) - Fraction(radius), Fraction(c) + Fraction(radius)
+        if Fraction(lo[i]) > exact_lo:
+            lo[i] = np.nextafter(lo[i], -np.inf)
+        if Fraction(hi[i]) < exact_hi:
+            hi[i] = np.nextafter(hi[i], np.inf)
+    return lo, hi
 
 
 def _row_bound(expr: ca.SX, xs: ca.SX) -> tuple[int, str, float] | None:
@@ -101,7 +110,7 @@ def enclosure(s: StateSet, n: int) -> tuple[np.ndarray, np.ndarray] | None:
     if isinstance(s, Ball):
         if not (np.all(np.isfinite(s.center)) and np.isfinite(s.radius)):
             return None
-        return _outward(s.center - s.radius, s.center + s.radius)
+        return _ball_box(np.asarray(s.center, float), float(s.radius))
     if isinstance(s, Inequalities):
         lo, hi = _inequality_box(s, n)
         return (lo, hi) if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None

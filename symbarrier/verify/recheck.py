@@ -138,10 +138,12 @@ class _Rigorous:
         return bool(acc < 0), sens
 
 
-def recheck_query(query: Query, max_boxes: int = 200_000,
-                  min_width: float = 1e-12) -> RecheckResult:
-    """Fresh rigorous branch-and-prune of one query (see module docstring)."""
+def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12,
+                  seconds: float | None = None) -> RecheckResult:
+    """Fresh rigorous branch-and-prune of one query (see module docstring); ``seconds``
+    bounds its time (then: not proved, "undecided within the time limit")."""
     t0 = time.perf_counter()
+    deadline = None if seconds is None else t0 + seconds
     rig = _Rigorous(query)
     stack = [(np.array(lo, float), np.array(hi, float)) for lo, hi in query.search]
     span = np.max([hi - lo for lo, hi in stack], axis=0)
@@ -153,6 +155,10 @@ def recheck_query(query: Query, max_boxes: int = 200_000,
         if boxes > max_boxes:
             return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
                                  f"box budget {max_boxes} spent")
+        if deadline is not None and time.perf_counter() > deadline:
+            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
+                                 f"undecided: time limit {seconds:.3g} s reached (raise "
+                                 "--seconds)")
         if rig.outside_region(lo, hi):
             continue
         ok, sens = rig.proves(lo, hi)
@@ -173,15 +179,59 @@ def recheck_query(query: Query, max_boxes: int = 200_000,
     return RecheckResult(query.name, True, boxes, time.perf_counter() - t0)
 
 
-def recheck_certificate(spec: ModelSpec, cert: Certificate,
-                        max_boxes: int = 200_000) -> RecheckReport:
-    """Re-prove every condition of ``cert`` for ``spec`` (see module docstring)."""
-    from ..synth.conditions import certificate_queries
-    if cert.model_sha256 != spec.sha256:
+def default_seconds(cert: Certificate, factor: float = 10.0, floor: float = 60.0) -> float:
+    """The default time limit of a recheck: ``factor`` times the seconds the certificate's
+    own proofs took (its ``conditions.*.seconds``), and at least ``floor``."""
+    recorded = sum(float(c.get("seconds", 0.0)) for c in cert.conditions.values()
+                   if isinstance(c, dict) and isinstance(c.get("seconds"), int | float))
+    return max(floor, factor * recorded)
+
+
+def _overflow(spec: ModelSpec, queries: list[Query], points: int = 2000) -> str | None:
+    """A message when a goal is not finite in double precision at random domain points
+    (such a certificate, e.g. with a coefficient of 1e308, is refused quickly)."""
+    D = spec.domain
+    X = np.random.default_rng(0).uniform(D.lo, D.hi, size=(points, D.lo.size))
+    for q in queries:
+        with np.errstate(all="ignore"):
+            g = np.asarray(q.goal()(X.T)).ravel()
+        if not np.all(np.isfinite(g)):
+            k = int(np.argmin(np.isfinite(g)))
+            return (f"the {q.name} condition is not finite in double precision at x = "
+                    f"{X[k].tolist()} ({g[k]!r}): not re-proved")
+    return None
+
+
+def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int = 200_000,
+                        seconds: float | None = None) -> RecheckReport:
+    """Re-prove every condition of ``cert`` for ``spec`` (see module docstring).
+
+    Before any proof: the certificate must belong to this model (a different model is a
+    :class:`CertificateError`, exit 2; the same model edited is a failed report), be safe,
+    pass the document checks of :func:`~symbarrier.synth.conditions.certificate_queries`,
+    and ``X0 ⊂ domain`` must be proved.  ``seconds`` (default :func:`default_seconds`)
+    bounds the whole re-check.
+    """
+    from ..synth.conditions import certificate_queries, check_pairing
+    from ..system.relations import inside_domain
+    t0 = time.perf_counter()
+    seconds = default_seconds(cert) if seconds is None else seconds
+    if not check_pairing(spec, cert):
         return RecheckReport(False, (), "the model file changed since the certificate was "
-                             f"made (sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…)")
+                             f"made (same file name and states, but sha256 {spec.sha256[:12]}… "
+                             f"!= {cert.model_sha256[:12]}…): run verify again")
     if not cert.safe or cert.generator is None or cert.level is None:
         return RecheckReport(False, (), f"the certificate's status is {cert.status} "
                              f"({cert.reason}); there is nothing to re-prove")
-    results = tuple(recheck_query(q, max_boxes) for q in certificate_queries(spec, cert))
-    return RecheckReport(all(r.ok for r in results), results)
+    queries = certificate_queries(spec, cert)
+    inside = inside_domain(spec.initial, spec.domain)
+    if not inside.proved:
+        return RecheckReport(False, (), f"X0 ⊂ domain is not proved: {inside.message}")
+    problem = _overflow(spec, queries)
+    if problem is not None:
+        return RecheckReport(False, (), problem)
+    results = []
+    for q in queries:
+        left = seconds - (time.perf_counter() - t0)
+        results.append(recheck_query(q, max_boxes, seconds=max(left, 0.0)))
+    return RecheckReport(all(r.ok for r in results), tuple(results))
