@@ -115,10 +115,12 @@ def check_expression(spec: ModelSpec, loop: ClosedLoop, cert: Certificate, templ
         same = (ev == w) | (np.abs(ev - w) <= rtol * mag)
     if not same.all():
         k = int(np.argmin(same))
+        why = ("the certificate was edited (re-run verify to get a consistent one)"
+               if np.isfinite(ev[k]) and np.isfinite(w[k]) else
+               "W is not finite in double precision there")
         raise CertificateError(
             f"the expression does not match coefficients · basis: at x = {X[k].tolist()} it "
-            f"gives {ev[k]!r}, the coefficients give {w[k]!r}; the certificate was edited "
-            "(re-run verify to get a consistent one)", **where)
+            f"gives {float(ev[k])!r}, the coefficients give {float(w[k])!r}; {why}", **where)
 
 
 def certificate_queries(spec: ModelSpec, cert: Certificate,
