@@ -338,3 +338,22 @@ def test_huge_coefficient_ends_within_the_time_limit(certs, tmp_path):
                                 seconds=1e-3)
     assert not report.ok and "time limit" in report.text()
     assert time.perf_counter() - t0 < 5.0
+
+
+def test_export_smt2_checks_the_certificate(certs, tmp_path, capsys):
+    from symbarrier.cli import main
+    _, _, data, _ = certs["tanh_level"]
+    model = str(MODELS / "dubins/dubins_tanh_expr.yaml")
+    for name, bad in [("gamma", dict(data, gamma=-1)),
+                      ("expression", dict(data, generator=dict(data["generator"],
+                                                               expression="x1 + d_err")))]:
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(bad))
+        assert main(["export-smt2", model, str(path), "--out", str(tmp_path / name)]) == 2
+        assert str(path) in capsys.readouterr().err
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(data))
+    assert main(["export-smt2", str(MODELS / "dubins/dubins_tansig_10.yaml"), str(good),
+                 "--out", str(tmp_path / "other")]) == 2
+    assert "belongs to the model" in capsys.readouterr().err
+    assert main(["export-smt2", model, str(good), "--out", str(tmp_path / "ok")]) == 0

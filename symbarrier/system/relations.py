@@ -30,7 +30,7 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-from .sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
+from .sets import Ball, Box, Inequalities, StateSet, Union
 
 PROVED, VIOLATED, UNDECIDED = "proved", "violated", "undecided"
 
