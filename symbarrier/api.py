@@ -154,7 +154,7 @@ def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
     ``cert`` is checked as a document first (:meth:`Certificate.load`) and against the model
     (states, sha256, ``generator.expression``; a certificate of another model raises
     :class:`~symbarrier.errors.CertificateError`).  ``seconds`` bounds the whole re-check
-    (default: 10 times the seconds of the certificate's own proofs, at least 60 s); when it
+    (default: 100 times the seconds of the certificate's own proofs, at least 60 s); when it
     runs out the report is not ok and says "undecided".
     """
     from .verify.recheck import recheck_certificate

@@ -112,6 +112,9 @@ class Certificate:
         except json.JSONDecodeError as err:
             raise CertificateError(f"malformed certificate JSON: {err}", file=str(path),
                                    line=err.lineno) from err
+        except OSError as err:
+            raise CertificateError(f"cannot read the certificate: {err.strerror or err}",
+                                   file=str(path)) from err
         except RecursionError as err:
             raise CertificateError("certificate JSON nested too deeply",
                                    file=str(path)) from err

@@ -239,7 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("certificate")
     s.add_argument("--max-boxes", type=int, default=200000)
     s.add_argument("--seconds", type=float, default=None,
-                   help="time limit of the whole re-check (default: 10x the seconds of the "
+                   help="time limit of the whole re-check (default: 100x the seconds of the "
                         "certificate's own proofs, at least 60)")
     s.set_defaults(func=cmd_recheck)
     s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")

@@ -179,9 +179,11 @@ def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-
     return RecheckResult(query.name, True, boxes, time.perf_counter() - t0)
 
 
-def default_seconds(cert: Certificate, factor: float = 10.0, floor: float = 60.0) -> float:
+def default_seconds(cert: Certificate, factor: float = 100.0, floor: float = 60.0) -> float:
     """The default time limit of a recheck: ``factor`` times the seconds the certificate's
-    own proofs took (its ``conditions.*.seconds``), and at least ``floor``."""
+    own proofs took (its ``conditions.*.seconds``), and at least ``floor``.  The arb
+    re-check is much slower than the float proofs: measured 3.5x (dubins_tansig_10), 13x
+    (dubins_tansig_100) and 62x (vanderpol_roa, 25 s against 0.4 s)."""
     recorded = sum(float(c.get("seconds", 0.0)) for c in cert.conditions.values()
                    if isinstance(c, dict) and isinstance(c.get("seconds"), int | float))
     return max(floor, factor * recorded)
