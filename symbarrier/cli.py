@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from .errors import BackendUnavailableError, SymbarrierError
+from .errors import BackendUnavailableError, ModelFileError, SymbarrierError
 
 #: modules that add their own subcommands with ``register(subparsers)``
 PLUGIN_COMMANDS = ("symbarrier.export.cli", "symbarrier.train.cli", "symbarrier.batch.cli")
@@ -56,8 +56,36 @@ def cmd_check_model(args) -> int:
               f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
               f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
               f" max_iterations={spec.synthesis.max_iterations}", "OK"]
+    facts, problem, code = _set_facts(spec)
+    lines[-1:-1] = facts
+    if code:
+        print("\n".join(lines[:-1]))
+        if code == 2:
+            raise ModelFileError(problem, file=spec.path, key="sets.initial")
+        print(f"NOT OK: {problem}")
+        return code
     print("\n".join(lines))
     return 0
+
+
+def _set_facts(spec) -> tuple[list[str], str, int]:
+    """The two proved set facts for check-model: ``(lines, problem, exit code)``; code 2
+    when ``X0`` pokes out of the domain or meets ``U`` (a real point is named), 1 when a
+    proof is undecided (the model cannot be certified as it stands), 0 when both hold."""
+    from .system.relations import VIOLATED, inside_domain, meets_unsafe
+    inside = inside_domain(spec.initial, spec.domain)
+    lines = ["X0 inside domain: " + ("proved" if inside.proved else
+                                     f"{inside.status.upper()}: {inside.message}")]
+    if inside.status == VIOLATED:
+        return lines, inside.message + "; the initial set must lie inside the domain box", 2
+    meet = meets_unsafe(spec.initial, spec.unsafe, spec.domain)
+    lines.append("X0 ∩ U: " + ("empty (proved)" if meet.proved else
+                               f"{meet.status.upper()}: {meet.message}"))
+    if meet.status == VIOLATED:
+        return lines, meet.message + "; the initial and unsafe sets must be disjoint", 2
+    if not (inside.proved and meet.proved):
+        return lines, "the set facts above could not be proved", 1
+    return lines, "", 0
 
 
 def cmd_simulate(args) -> int:
@@ -226,7 +254,7 @@ def cmd_recheck(args) -> int:
     from .certificate import Certificate
     spec = _load_model(args.model)
     cert = Certificate.load(args.certificate)
-    report = recheck(spec, cert, max_boxes=args.max_boxes)
+    report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds)
     print(report.text())
     return 0 if report.ok else 1
 
@@ -265,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model")
     s.add_argument("certificate")
     s.add_argument("--max-boxes", type=int, default=200000)
+    s.add_argument("--seconds", type=float, default=None,
+                   help="time limit of the whole re-check (default: 100x the seconds of the "
+                        "certificate's own proofs, at least 60)")
     s.set_defaults(func=cmd_recheck)
     s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
     s.add_argument("model")
