@@ -28,6 +28,7 @@ import scipy.sparse as sp
 
 from .. import interval as iv
 from ..interval._base import rd, ru
+from .continuity import JUMP_RULES, JUMP_TESTS
 from .instructions import SSAGraph, read
 from .ops import OPS
 
@@ -220,6 +221,14 @@ class Program:
         self.forms = {self.index[v]: f for v, f in forms.items() if needed[v]}
         self.outputs = [[None if v is None else self.index[v] for v in out]
                         for out in graph.outputs]
+        self._jump_nodes = {self.index[v]: OPS[graph.nodes[v].code].rule for v in order
+                            if v not in forms and graph.nodes[v].kind == "op"
+                            and OPS[graph.nodes[v].code].rule in JUMP_RULES}
+        self._deps = {} if not self._jump_nodes else {
+            self.index[v]: [self.index[d] for d in
+                            (forms[v].terms if v in forms else graph.nodes[v].args)]
+            for v in order}
+        self._jump_checks: dict[int, list[tuple[str, np.ndarray, np.ndarray]]] = {}
 
     def _group(self, key, members, forms, graph):
         out = np.array([self.index[v] for v in members])
@@ -247,7 +256,48 @@ class Program:
         return _AffineGroup(out, used, pos.tocsr(), neg.tocsr(), mag, np.array(c0),
                             np.array(e0))
 
+    def jump_checks(self, output: int = 0) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """``(rule, rows, arg_rows)`` per discontinuous rule that output ``output`` depends on
+        (empty for a continuous graph, which costs nothing at evaluation)."""
+        if output in self._jump_checks:
+            return self._jump_checks[output]
+        checks: list[tuple[str, np.ndarray, np.ndarray]] = []
+        if self._jump_nodes:
+            seen: set[int] = set()
+            stack = [r for r in self.outputs[output] if r is not None]
+            while stack:
+                r = stack.pop()
+                if r not in seen:
+                    seen.add(r)
+                    stack.extend(d for d in self._deps[r] if d not in seen)
+            by_rule: dict[str, list[int]] = {}
+            for r in sorted(seen & set(self._jump_nodes)):
+                by_rule.setdefault(self._jump_nodes[r], []).append(r)
+            for rule, rows in sorted(by_rule.items()):
+                args = np.array([self._deps[r] for r in rows]).T
+                checks.append((rule, np.array(rows), args))
+        self._jump_checks[output] = checks
+        return checks
+
+    @property
+    def continuous(self) -> bool:
+        """True when no op of the graph is discontinuous (see :mod:`.continuity`)."""
+        return not self._jump_nodes
+
     # -- evaluation --------------------------------------------------------------------
+    def interval_jumps(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray],
+                       output: int = 0) -> tuple[list[tuple], np.ndarray]:
+        """:meth:`interval` and, per box, whether a discontinuity of output ``output`` may lie
+        in the box (``(B,)`` bool; the mean-value form must not be used where True)."""
+        LO, HI, B = self._evaluate(lo_in, hi_in)
+        jump = np.zeros(B, bool)
+        for rule, rows, args in self.jump_checks(output):
+            test = JUMP_TESTS[rule]
+            with np.errstate(invalid="ignore"):
+                flags = test(tuple((LO[a], HI[a]) for a in args), (LO[rows], HI[rows]))
+            jump |= flags.any(axis=0)
+        return [self._collect(out, LO, HI, B) for out in self.outputs], jump
+
     def interval(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray]) -> list[tuple]:
         """Enclose every output over boxes.
 
@@ -260,6 +310,11 @@ class Program:
         -------
         list of ``(lo, hi)``, one per output, each ``(numel, B)``.
         """
+        LO, HI, B = self._evaluate(lo_in, hi_in)
+        return [self._collect(out, LO, HI, B) for out in self.outputs]
+
+    def _evaluate(self, lo_in, hi_in) -> tuple[np.ndarray, np.ndarray, int]:
+        """The ``(rows, B)`` value arrays of every node."""
         B = max(np.shape(a)[1] for a in lo_in) if lo_in else 1
         LO = np.empty((self.n_rows, B))
         HI = np.empty((self.n_rows, B))
@@ -274,7 +329,7 @@ class Program:
             else:
                 lo, hi = _affine_eval(step, LO, HI)
             LO[step.out], HI[step.out] = lo, hi
-        return [self._collect(out, LO, HI, B) for out in self.outputs]
+        return LO, HI, B
 
     def _affine_arb(self, f: _Affine, vals: list, rg):
         """``sum a_j v_j + c0`` in arb, plus the exact coefficient errors as balls."""
@@ -303,6 +358,29 @@ class Program:
         Returns per output a list of ``arb`` balls.
         """
         from ..interval import rigorous as rg
+        vals = self._rigorous_values(boxes)
+        return [[rg.const(0.0) if row is None else vals[row] for row in out]
+                for out in self.outputs]
+
+    def rigorous_jumps(self, boxes: list[list[tuple[float, float]]],
+                       output: int = 0) -> tuple[list[list], bool]:
+        """:meth:`rigorous` and whether a discontinuity of output ``output`` may lie in the
+        box (the jump tests applied to the balls' outward double bounds)."""
+        from ..interval import rigorous as rg
+        vals = self._rigorous_values(boxes)
+        jump = False
+        for rule, rows, args in self.jump_checks(output):
+            def pair(r):
+                lo, hi = zip(*(rg.from_arb(vals[k]) for k in r))
+                return np.array(lo), np.array(hi)
+            with np.errstate(invalid="ignore"):
+                jump |= bool(JUMP_TESTS[rule](tuple(pair(a) for a in args), pair(rows)).any())
+        outs = [[rg.const(0.0) if row is None else vals[row] for row in out]
+                for out in self.outputs]
+        return outs, jump
+
+    def _rigorous_values(self, boxes) -> list:
+        from ..interval import rigorous as rg
         vals: list = [None] * self.n_rows
         for row, i, e in self.inputs:
             vals[row] = rg.to_arb(*boxes[i][e])
@@ -316,8 +394,7 @@ class Program:
             else:
                 for row in step.out:
                     vals[row] = self._affine_arb(self.forms[row], vals, rg)
-        return [[rg.const(0.0) if row is None else vals[row] for row in out]
-                for out in self.outputs]
+        return vals
 
 
 def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):

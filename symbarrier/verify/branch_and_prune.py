@@ -7,7 +7,10 @@ boxes and, a batch at a time:
    an ``exclude`` set certainly containing the box, or ``0`` outside the interval of the band);
 2. bounds the goal on each box twice, by the compiled interval program (naive form) and by
    the mean-value form ``g(c) + sum_i J_i(X) (X_i - c_i)`` with the interval Jacobian
-   ``J(X)``, and keeps the tighter upper bound; ``ub < 0`` proves the box;
+   ``J(X)``, and keeps the tighter upper bound; ``ub < 0`` proves the box.  Where a
+   discontinuity of the goal may lie in the box (:mod:`symbarrier.graph.continuity`: an
+   undecided comparison, ``floor`` argument spanning an integer, ``atan2`` cut ...), the
+   mean-value form is invalid and only the naive bound is used;
 3. evaluates the goal in floating point at the centre of every undecided box; a centre in
    the region with ``goal >= 0`` (or NaN) is a counterexample;
 4. stops with ``delta-sat`` on an undecided box narrower than ``delta``, else bisects the
@@ -52,13 +55,15 @@ class _Compiled:
         return np.asarray(self.goal(X.T)).reshape(-1)
 
     def enclose(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray):
-        """``(goal, grad)`` intervals on the boxes and the goal interval at the centres."""
+        """``(goal, grad)`` intervals on the boxes, the goal interval at the centres, and per
+        box whether a discontinuity of the goal may lie in it (no mean-value form there)."""
         b = len(lo)
         both_lo, both_hi = np.concatenate([lo, c]).T, np.concatenate([hi, c]).T
         if self.factor is None:
-            (g_lo, g_hi), (j_lo, j_hi) = self.program.interval([both_lo], [both_hi])
+            ((g_lo, g_hi), (j_lo, j_hi)), jump = self.program.interval_jumps([both_lo],
+                                                                            [both_hi])
         else:
-            (ulo, uhi), (Jlo, Jhi) = self.factor.enclose(lo, hi)
+            (ulo, uhi), (Jlo, Jhi), y_jump = self.factor.enclose(lo, hi, jumps=True)
             (uclo, uchi), _ = self.factor.enclose(c, c, jacobian=False)
             n, m = lo.shape[1], ulo.shape[1]
             zeros = np.zeros((m * n, b))
@@ -66,9 +71,10 @@ class _Compiled:
                       np.concatenate([Jlo.transpose(2, 1, 0).reshape(m * n, b), zeros], axis=1)]
             ins_hi = [both_hi, np.concatenate([uhi, uchi]).T,
                       np.concatenate([Jhi.transpose(2, 1, 0).reshape(m * n, b), zeros], axis=1)]
-            (g_lo, g_hi), (j_lo, j_hi) = self.program.interval(ins_lo, ins_hi)
+            ((g_lo, g_hi), (j_lo, j_hi)), jump = self.program.interval_jumps(ins_lo, ins_hi)
+            jump[:b] |= y_jump
         return ((g_lo[0, :b], g_hi[0, :b]), (j_lo[:, :b], j_hi[:, :b]),
-                (g_lo[0, b:], g_hi[0, b:]))
+                (g_lo[0, b:], g_hi[0, b:]), jump[:b])
 
     def in_region(self, X: np.ndarray) -> np.ndarray:
         ok = np.ones(len(X), bool)
@@ -186,16 +192,17 @@ class _Search:
         return keep
 
     def bound(self, lo: np.ndarray, hi: np.ndarray):
-        """Upper bound of the goal on each box (min of naive and mean-value forms), and J."""
+        """Upper bound of the goal on each box (min of naive and mean-value forms; the naive
+        form alone where a discontinuity may lie in the box), and J."""
         c = 0.5 * (lo + hi)
-        (_, naive), (j_lo, j_hi), gc = self.comp.enclose(lo, hi, c)
+        (_, naive), (j_lo, j_hi), gc, jump = self.comp.enclose(lo, hi, c)
         dx = iv.sub((lo.T, hi.T), (c.T, c.T))
         t_lo, t_hi = iv.mul((j_lo, j_hi), dx)
         acc = gc
         for i in range(lo.shape[1]):
             acc = iv.add(acc, (t_lo[i], t_hi[i]))
-        ub = np.fmin(naive, acc[1])
-        ub = np.where(np.isnan(naive) | np.isnan(acc[1]), np.inf, ub)
+        ub = np.where(jump, naive, np.fmin(naive, acc[1]))
+        ub = np.where(np.isnan(naive) | (np.isnan(acc[1]) & ~jump), np.inf, ub)
         sens = np.maximum(np.abs(j_lo), np.abs(j_hi)).T * (hi - lo)
         return ub, sens, c
 

@@ -47,10 +47,13 @@ class NetworkArb:
         self.layers = [(arb_mat(L.weights.tolist()), [rg.const(b) for b in L.bias],
                         ACTIVATIONS[L.activation]) for L in net.layers]
 
-    def enclose(self, box: list[tuple[float, float]], jacobian: bool = True):
-        """``(u, Ju)``: lists of balls ``u[k]`` and ``Ju[k][i]`` (``du_k/dx_i``) over the box."""
+    def enclose(self, box: list[tuple[float, float]], jacobian: bool = True,
+                jumps: bool = False):
+        """``(u, Ju)``: lists of balls ``u[k]`` and ``Ju[k][i]`` (``du_k/dx_i``) over the box;
+        with ``jumps`` also whether a discontinuity of ``u`` may lie in the box (only in the
+        network inputs ``y(x)``: the activations are continuous)."""
         net, n = self.net, len(box)
-        y, dy = self.y_program.rigorous([box])
+        (y, dy), jump = self.y_program.rigorous_jumps([box])
         q = len(net.inputs)
         gain = [rg.const(g) for g in net.input_gain]
         v = [(y[j] - rg.const(net.input_offset[j])) * gain[j] for j in range(q)]
@@ -68,4 +71,4 @@ class NetworkArb:
         og = [rg.const(g) for g in net.output_gain]
         u = [v[k] * og[k] + rg.const(net.output_offset[k]) for k in range(len(v))]
         Ju = None if J is None else [[J[k, i] * og[k] for i in range(n)] for k in range(len(v))]
-        return u, Ju
+        return (u, Ju, jump) if jumps else (u, Ju)

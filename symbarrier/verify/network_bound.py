@@ -56,9 +56,12 @@ class NetworkFactor:
         Y = np.asarray(self._cache["y_point"](X.T)).reshape(-1, len(X)).T
         return self.network.forward(Y)
 
-    def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True):
-        """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes."""
-        (ylo, yhi), (jlo, jhi) = self._y_program().interval([lo.T], [hi.T])
+    def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True,
+                jumps: bool = False):
+        """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes;
+        with ``jumps`` also ``(B,)`` "a discontinuity of ``u`` may lie in the box" (only the
+        network inputs ``y(x)`` can have one: the activations are continuous)."""
+        ((ylo, yhi), (jlo, jhi)), jump = self._y_program().interval_jumps([lo.T], [hi.T])
         B, n = lo.shape
         net = self.network
         v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)),
@@ -78,7 +81,7 @@ class NetworkFactor:
         u = iv.add(iv.mul(v, iv.const(net.output_gain)), iv.const(net.output_offset))
         if jacobian:
             J = iv.mul(J, iv.const(net.output_gain[None, :, None]))
-        return u, J
+        return (u, J, jump) if jumps else (u, J)
 
 
 _SPLITS: dict[int, tuple] = {}

@@ -6,7 +6,8 @@ is an ``arb`` ball (python-flint, 128-bit working precision) computed by
 :mod:`symbarrier.verify.network_arb`), every region test is exact (box comparisons of
 doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
 proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
-mean-value form.  It is slower than
+mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
+:mod:`symbarrier.graph.continuity`).  It is slower than
 the float verifier, and that is fine.
 """
 
@@ -110,14 +111,16 @@ class _Rigorous:
         return False
 
     def _goal_and_gradient(self, box):
+        """``(goal, grad, jump)``: balls over the box, and whether a discontinuity of the
+        goal may lie in it (then the mean-value form is invalid)."""
         if self.net is None:
-            (g,), J = self.gg.rigorous([box])
-            return g, J
-        u, Ju = self.net.enclose(box)
+            ((g,), J), jump = self.gg.rigorous_jumps([box])
+            return g, J, jump
+        u, Ju, y_jump = self.net.enclose(box, jumps=True)
         m, n = len(u), len(box)
         ju = [rg.from_arb(Ju[k][i]) for i in range(n) for k in range(m)]   # column-major
-        (g,), J = self.gg.rigorous([box, [rg.from_arb(x) for x in u], ju])
-        return g, J
+        ((g,), J), jump = self.gg.rigorous_jumps([box, [rg.from_arb(x) for x in u], ju])
+        return g, J, jump or y_jump
 
     def _goal(self, box):
         if self.net is None:
@@ -127,10 +130,12 @@ class _Rigorous:
 
     def proves(self, lo, hi) -> tuple[bool, np.ndarray]:
         """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
-        g, J = self._goal_and_gradient(list(zip(lo, hi)))
+        g, J, jump = self._goal_and_gradient(list(zip(lo, hi)))
         sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
         if g < 0:
             return True, sens
+        if jump:   # a jump may lie in the box: only the naive form is valid
+            return False, sens
         c = 0.5 * (lo + hi)
         acc = self._goal(list(zip(c, c)))
         for j, x, ci in zip(J, _box_arb(lo, hi), c):
