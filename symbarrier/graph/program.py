@@ -28,7 +28,7 @@ import scipy.sparse as sp
 
 from .. import interval as iv
 from ..interval._base import rd, ru
-from .continuity import JUMP_RULES, JUMP_TESTS
+from .continuity import JUMP_RULES, JUMP_TESTS, KINK_RULES, KINK_TESTS
 from .instructions import SSAGraph, read
 from .ops import OPS
 
@@ -221,14 +221,15 @@ class Program:
         self.forms = {self.index[v]: f for v, f in forms.items() if needed[v]}
         self.outputs = [[None if v is None else self.index[v] for v in out]
                         for out in graph.outputs]
-        self._jump_nodes = {self.index[v]: OPS[graph.nodes[v].code].rule for v in order
-                            if v not in forms and graph.nodes[v].kind == "op"
-                            and OPS[graph.nodes[v].code].rule in JUMP_RULES}
-        self._deps = {} if not self._jump_nodes else {
+        # nodes of ops that are not C^1 (jumps and kinks), for the continuity tests
+        self._special = {self.index[v]: OPS[graph.nodes[v].code].rule for v in order
+                         if v not in forms and graph.nodes[v].kind == "op"
+                         and OPS[graph.nodes[v].code].rule in KINK_RULES}
+        self._deps = {} if not self._special else {
             self.index[v]: [self.index[d] for d in
                             (forms[v].terms if v in forms else graph.nodes[v].args)]
             for v in order}
-        self._jump_checks: dict[int, list[tuple[str, np.ndarray, np.ndarray]]] = {}
+        self._checks: dict[tuple[int, bool], list[tuple[str, np.ndarray, np.ndarray]]] = {}
 
     def _group(self, key, members, forms, graph):
         out = np.array([self.index[v] for v in members])
@@ -256,13 +257,16 @@ class Program:
         return _AffineGroup(out, used, pos.tocsr(), neg.tocsr(), mag, np.array(c0),
                             np.array(e0))
 
-    def jump_checks(self, output: int = 0) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """``(rule, rows, arg_rows)`` per discontinuous rule that output ``output`` depends on
-        (empty for a continuous graph, which costs nothing at evaluation)."""
-        if output in self._jump_checks:
-            return self._jump_checks[output]
+    def jump_checks(self, output: int = 0,
+                    kinks: bool = False) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """``(rule, rows, arg_rows)`` per discontinuous rule (with ``kinks``: per rule that is
+        not C^1) that output ``output`` depends on; empty for a smooth graph."""
+        key = (output, kinks)
+        if key in self._checks:
+            return self._checks[key]
+        rules = KINK_RULES if kinks else JUMP_RULES
         checks: list[tuple[str, np.ndarray, np.ndarray]] = []
-        if self._jump_nodes:
+        if any(r in rules for r in self._special.values()):
             seen: set[int] = set()
             stack = [r for r in self.outputs[output] if r is not None]
             while stack:
@@ -271,18 +275,32 @@ class Program:
                     seen.add(r)
                     stack.extend(d for d in self._deps[r] if d not in seen)
             by_rule: dict[str, list[int]] = {}
-            for r in sorted(seen & set(self._jump_nodes)):
-                by_rule.setdefault(self._jump_nodes[r], []).append(r)
+            for r in sorted(seen & set(self._special)):
+                if self._special[r] in rules:
+                    by_rule.setdefault(self._special[r], []).append(r)
             for rule, rows in sorted(by_rule.items()):
                 args = np.array([self._deps[r] for r in rows]).T
                 checks.append((rule, np.array(rows), args))
-        self._jump_checks[output] = checks
+        self._checks[key] = checks
         return checks
 
     @property
     def continuous(self) -> bool:
         """True when no op of the graph is discontinuous (see :mod:`.continuity`)."""
-        return not self._jump_nodes
+        return not any(r in JUMP_RULES for r in self._special.values())
+
+    def kinks(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray],
+              output: int = 0) -> list[str]:
+        """Rules of the ops of output ``output`` that may fail to be C^1 somewhere in the box
+        (every box of the batch): ``[]`` proves the output C^1 on the boxes."""
+        LO, HI, _ = self._evaluate(lo_in, hi_in)
+        bad = []
+        for rule, rows, args in self.jump_checks(output, kinks=True):
+            with np.errstate(invalid="ignore"):
+                if KINK_TESTS[rule](tuple((LO[a], HI[a]) for a in args),
+                                    (LO[rows], HI[rows])).any():
+                    bad.append(rule)
+        return bad
 
     # -- evaluation --------------------------------------------------------------------
     def interval_jumps(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray],

@@ -50,7 +50,7 @@ def template_for_certificate(spec: ModelSpec, loop: ClosedLoop, cert: Certificat
                                  key="generator.monomials")
         template = polynomial_template(spec, loop, gen.monomials, cert.template)
     elif gen.basis:
-        template = custom_template(spec, loop, gen.basis)
+        template = custom_template(spec, loop, gen.basis, file=cert.model, key="generator.basis")
     else:
         raise ModelFileError("the certificate's generator lists neither monomials nor basis",
                              file=cert.model, key="generator")

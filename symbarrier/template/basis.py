@@ -191,13 +191,43 @@ def polynomial_template(spec: ModelSpec, loop: ClosedLoop, exps, name: str) -> T
     return _finish(spec, loop, name, phis, labels, exps)
 
 
-def custom_template(spec: ModelSpec, loop: ClosedLoop, basis) -> Template:
-    """The template whose basis is a list of grammar expressions in the states."""
+def custom_template(spec: ModelSpec, loop: ClosedLoop, basis, *, file: str | None = None,
+                    key: str = "synthesis.basis") -> Template:
+    """The template whose basis is a list of grammar expressions in the states.
+
+    Every basis function must be C^1 on the domain box (:func:`check_c1`); ``file`` and
+    ``key`` name where the basis comes from in error messages (default: the model file).
+    """
+    file = spec.path if file is None else file
     names = {s: loop.x[i] for i, s in enumerate(spec.states)}
     names.update({p: ca.SX(v) for p, v in spec.parameters})
-    phis = [to_sx(b, names, file=spec.path, key=f"synthesis.basis.{i}")
-            for i, b in enumerate(basis)]
+    phis = [to_sx(b, names, file=file, key=f"{key}.{i}") for i, b in enumerate(basis)]
+    for i, (phi, text) in enumerate(zip(phis, basis)):
+        check_c1(loop.x, phi, spec.domain.lo, spec.domain.hi, text, file, f"{key}.{i}")
     return _finish(spec, loop, "custom", phis, tuple(basis), None)
+
+
+def check_c1(x: ca.SX, phi: ca.SX, lo: np.ndarray, hi: np.ndarray, text: str,
+             file: str | None, key: str) -> None:
+    """Raise :class:`ModelFileError` unless ``phi`` is proved C^1 on the box ``[lo, hi]``.
+
+    The barrier argument needs a continuously differentiable ``W``.  An op that is not C^1
+    everywhere (``atan2``, ``floor``, ``sign``, comparisons, ``if_else``, ``fabs``, ``fmin``,
+    ``fmax``, ``sqrt`` ...) is accepted only when the interval enclosure of its arguments over
+    the whole box excludes its bad points (``atan2`` whose cut misses the box, ``fabs`` of a
+    nonzero argument, a decided ``fmin``; see :mod:`symbarrier.graph.continuity`).
+    """
+    from ..graph.program import compile_function
+    prog = compile_function(ca.Function("phi", [x], [phi]))
+    bad = prog.kinks([np.asarray(lo, float)[:, None]], [np.asarray(hi, float)[:, None]])
+    if bad:
+        ops = ", ".join(b.rstrip("_") for b in bad)
+        raise ModelFileError(
+            f"basis function '{text}' uses {ops}, which may fail to be continuously "
+            "differentiable on the domain box (a barrier generator must be C^1); use a smooth "
+            "expression, or one whose non-smooth points (atan2's branch cut y = 0, x <= 0; "
+            "fabs/sqrt at 0; fmin/fmax where the arguments are equal; floor/sign/comparison "
+            "switches) lie outside the domain", file=file, key=key)
 
 
 def _finish(spec, loop, name, phis, labels, exps) -> Template:
