@@ -363,3 +363,45 @@ def test_point_intervals_are_narrow(name, x):
     if not is_whole(lo, hi):
         v = float(evaluate(name, x))
         assert hi - lo <= 64 * EPS * abs(v) + 1e-290, (name, x, lo, hi)
+
+
+# -- huge trig arguments (issue 11, item 7a) ------------------------------------------------
+
+
+_NP_SIN = np.sin
+
+
+def _libm_wrong_sin(x):
+    """A stand-in for an inaccurate libm: sin values ~1e5 ulp off (glibc's large-|x| case)."""
+    return _NP_SIN(x) * (1 - 1e5 * EPS)
+
+
+@settings(max_examples=300, **SETTINGS)
+@given(st.sampled_from(["sin", "cos", "tan"]),
+       st.integers(0, 308).map(lambda e: 10.0 ** e), st.floats(0.5, 1.0),
+       st.sampled_from([1.0, -1.0]), st.sampled_from([0, 1, 3, 1 << 20]))
+def test_huge_trig_arguments_enclose_mpmath(name, scale, frac, sign, ulps):
+    """Degenerate and few-ulp boxes at magnitudes up to 1e308, against mpmath at 60 digits."""
+    lo = sign * scale * frac
+    hi = float(lo)
+    for _ in range(min(ulps, 3)):
+        hi = float(np.nextafter(hi, INF))
+    if ulps == 1 << 20:
+        hi = lo + abs(lo) * 1e-10
+    rlo, rhi = iv.RULES[name]((np.array([lo]), np.array([hi])))
+    for x in (lo, hi, 0.5 * (lo + hi)):
+        assert_encloses(name, rlo[0], rhi[0], evaluate(name, x), f"({x!r})")
+
+
+def test_huge_trig_arguments_do_not_trust_libm(monkeypatch):
+    """Beyond HUGE the rule must not depend on libm at all (a wrong libm cannot shrink it)."""
+    from symbarrier.interval import trig
+    x = np.array([1.5e14, -3e15, 2.0 ** 30])
+    monkeypatch.setattr(trig.np, "sin", _libm_wrong_sin)
+    lo, hi = trig.sin((x, x))
+    assert np.all(lo == -1.0) and np.all(hi == 1.0)
+    lo, hi = trig.tan((x, x))
+    assert np.all(lo == -INF) and np.all(hi == INF)
+    small = np.array([0.7, 1e8])          # below the threshold the enclosure stays tight
+    lo, hi = iv.cos((small, small))
+    assert np.all(hi - lo < 1e-14)

@@ -148,3 +148,15 @@ def test_recheck_factored_and_scalar_agree():
         q = lie_condition(loop, t, np.array(c), 1e-6)
         assert recheck_query(q, max_boxes=20000).ok == ok
         assert recheck_query(dc.replace(q, factor=None), max_boxes=20000).ok == ok
+
+
+def test_affine_has_an_absolute_underflow_term():
+    """Eight products that underflow to 0 (true sum ~1.8e-323) are enclosed by the layer
+    bound (without an absolute term the result was about +-5e-324)."""
+    from fractions import Fraction
+    W = np.full((1, 8), 0.45)
+    v = np.full((1, 8), 5e-324)
+    lo, hi = affine(W, np.zeros(1), (v, v))
+    exact = sum(Fraction(float(w)) * Fraction(float(a)) for w, a in zip(W[0], v[0]))
+    assert Fraction(float(lo[0, 0])) <= exact <= Fraction(float(hi[0, 0]))
+    assert hi[0, 0] - lo[0, 0] < 1e-320

@@ -14,11 +14,17 @@ Affine enclosure (outward): with ``A = A+ + A-``, ``lo = A+ lo_v + A- hi_v + a_0
 ``hi = A+ hi_v + A- lo_v + a_0``, widened by ``2 (k + 2) u (|A| m + |a_0|) + E m`` where
 ``m = max(|lo_v|, |hi_v|)``, ``k`` the row length, ``u = 2^-53`` (the classic bound
 ``gamma_k sum |a_j v_j|`` on floating-point dot products, doubled to cover the rounding
-of ``|A| m`` itself), then one more ulp outward (``rd``/``ru`` of the interval core).
+of ``|A| m`` itself), plus ``2 (k + 1) 2^-1074`` for products and sums that underflow (each
+loses less than one subnormal unit), then one more ulp outward (``rd``/``ru`` of the
+interval core).  The coefficient error bounds ``E`` and the widening terms are summed with
+upward rounding (``fsum`` and one ulp up).  A non-finite result from finite inputs is an
+overflowed partial sum and is redone on scaled inputs (:func:`_rescue_overflow`).  Constants
+and outputs are cleaned like rule results: NaN is the whole line.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -27,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import interval as iv
-from ..interval._base import rd, ru
+from ..interval._base import MAX, SUBNORMAL, rd, ru
 from .continuity import JUMP_RULES, JUMP_TESTS, KINK_RULES, KINK_TESTS
 from .instructions import SSAGraph, read
 from .ops import OPS
@@ -84,6 +90,19 @@ def _exact_add(a: float, b: float) -> tuple[float, float]:
     return s, (np.nextafter(float(err), np.inf) if err else 0.0)
 
 
+def _up_sum(*xs: float) -> float:
+    """An upper bound of the exact sum of nonnegative ``xs`` (fsum is correctly rounded,
+    then one ulp up; round-to-nearest sums can be half an ulp short)."""
+    t = math.fsum(xs)
+    return math.nextafter(t, math.inf) if t else 0.0
+
+
+def _up_mul(a: float, b: float) -> float:
+    """An upper bound of the exact product of nonnegative ``a``, ``b`` (one ulp up)."""
+    p = a * b
+    return math.nextafter(p, math.inf) if (a and b) else 0.0
+
+
 class _Affine:
     """``sum terms[v] * v + c0`` with accumulated coefficient errors ``errs[v]``, ``e0``."""
 
@@ -97,22 +116,22 @@ class _Affine:
     def scale(self, c: float) -> _Affine:
         for v, a in self.terms.items():
             self.terms[v], e = _exact_mul(a, c)
-            self.errs[v] = self.errs.get(v, 0.0) * abs(c) + e
+            self.errs[v] = _up_sum(_up_mul(self.errs.get(v, 0.0), abs(c)), e)
         self.c0, e = _exact_mul(self.c0, c)
-        self.e0 = self.e0 * abs(c) + e
+        self.e0 = _up_sum(_up_mul(self.e0, abs(c)), e)
         return self
 
     def absorb(self, other: _Affine) -> _Affine:
         for v, a in other.terms.items():
             if v in self.terms:
                 self.terms[v], e = _exact_add(self.terms[v], a)
-                self.errs[v] = self.errs.get(v, 0.0) + other.errs.get(v, 0.0) + e
+                self.errs[v] = _up_sum(self.errs.get(v, 0.0), other.errs.get(v, 0.0), e)
             else:
                 self.terms[v] = a
                 if v in other.errs:
                     self.errs[v] = other.errs[v]
         self.c0, e = _exact_add(self.c0, other.c0)
-        self.e0 += other.e0 + e
+        self.e0 = _up_sum(self.e0, other.e0, e)
         return self
 
 
@@ -240,13 +259,16 @@ class Program:
         for r, v in enumerate(members):
             f = forms[v]
             k = len(f.terms) + 1
+            gamma = 2 * (k + 2) * U                 # exact: a small integer times 2^-53
             for d, a in f.terms.items():
                 rows.append(r)
                 cols.append(self.index[d])
                 vals.append(a)
-                errs.append(2 * (k + 2) * U * abs(a) + f.errs.get(d, 0.0))
+                errs.append(_up_sum(_up_mul(gamma, abs(a)), f.errs.get(d, 0.0)))
             c0.append(f.c0)
-            e0.append(2 * (k + 2) * U * abs(f.c0) + f.e0)
+            # + the absolute term for products that underflow (each loses < 2^-1074), for
+            # the value sums and for the error sum itself
+            e0.append(_up_sum(_up_mul(gamma, abs(f.c0)), f.e0, 2 * (k + 1) * SUBNORMAL))
         used, local = np.unique(np.array(cols, dtype=np.int64), return_inverse=True)
         shape = (len(members), len(used))
         A = sp.csr_matrix((vals, (rows, local)), shape=shape)
@@ -338,8 +360,9 @@ class Program:
         HI = np.empty((self.n_rows, B))
         for row, i, e in self.inputs:
             LO[row], HI[row] = lo_in[i][e], hi_in[i][e]
-        for row, value in self.consts:
-            LO[row] = HI[row] = value
+        for row, value in self.consts:     # cleaned: NaN is unknown, inf "overflowed"
+            LO[row] = -np.inf if np.isnan(value) else min(value, MAX)
+            HI[row] = np.inf if np.isnan(value) else max(value, -MAX)
         for step in self.steps:
             if isinstance(step, _OpGroup):
                 rule = iv.RULES[step.rule]
@@ -363,10 +386,16 @@ class Program:
 
     @staticmethod
     def _collect(out, LO, HI, B):
+        """The output rows, cleaned like every rule's result: NaN means unknown (the whole
+        line), and ``lo = +inf`` / ``hi = -inf`` (a constant inf output) become
+        ``[DBL_MAX, inf]`` / ``[-inf, -DBL_MAX]``."""
         lo, hi = np.zeros((len(out), B)), np.zeros((len(out), B))
         for k, row in enumerate(out):
             if row is not None:
                 lo[k], hi[k] = LO[row], HI[row]
+        nan = np.isnan(lo) | np.isnan(hi)
+        lo = np.where(nan, -np.inf, np.minimum(lo, MAX))
+        hi = np.where(nan, np.inf, np.maximum(hi, -MAX))
         return lo, hi
 
     def rigorous(self, boxes: list[list[tuple[float, float]]]) -> list[list]:
@@ -415,18 +444,63 @@ class Program:
         return vals
 
 
-def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):
-    lo_v, hi_v = LO[step.cols], HI[step.cols]
+#: inputs are scaled by 2^-600 when a sum overflowed: values up to DBL_MAX become ~4e127
+_SCALE = 2.0 ** -600
+
+
+def _affine_raw(step: _AffineGroup, lo_v, hi_v, c0, c0_err):
+    """Unrounded ``[lo, hi]`` of the group's rows (see the module docstring)."""
     with np.errstate(invalid="ignore", over="ignore"):
         lo = step.pos @ lo_v + step.neg @ hi_v
         hi = step.pos @ hi_v + step.neg @ lo_v
         m = np.maximum(np.abs(lo_v), np.abs(hi_v))
-        err = step.mag @ m + step.c0_err[:, None]
-        lo = lo + step.c0[:, None] - err
-        hi = hi + step.c0[:, None] + err
+        err = step.mag @ m + c0_err[:, None]
+        return lo + c0[:, None] - err, hi + c0[:, None] + err
+
+
+def _affine_eval(step: _AffineGroup, LO: np.ndarray, HI: np.ndarray):
+    lo_v, hi_v = LO[step.cols], HI[step.cols]
+    lo, hi = _affine_raw(step, lo_v, hi_v, step.c0, step.c0_err)
+    lo, hi = rd(lo), ru(hi)
+    over = ~(np.isfinite(lo) & np.isfinite(hi))
+    if over.any():
+        _rescue_overflow(step, lo_v, hi_v, lo, hi, over)
     lo = np.where(np.isnan(lo), -np.inf, lo)
     hi = np.where(np.isnan(hi), np.inf, hi)
-    return rd(lo), ru(hi)
+    return lo, hi
+
+
+def _rescue_overflow(step: _AffineGroup, lo_v, hi_v, lo, hi, over) -> None:
+    """Redo, in place, the non-finite entries whose row reads only finite inputs: a partial
+    sum overflowed (``1e308 + 1e308 - 1e308``), so the result may be finite or even
+    ``lo = +inf``, which would exclude the true value.  The inputs are scaled by
+    ``S = 2^-600`` (exact, except that values below ``2^-422`` may lose up to ``2^-1075``:
+    the scaled endpoints are widened by ``2^-1074`` and the underflowed products, constants
+    and error terms are covered by ``2 (k + 3) 2^-1074`` per row), the sums redone, rounded
+    outward and scaled back exactly (a bound beyond the double range is clamped to
+    ``+-DBL_MAX`` on the inner side; NaN gives the whole line)."""
+    finite_in = np.isfinite(lo_v) & np.isfinite(hi_v)
+    absA = abs(step.pos) + abs(step.neg) + (step.mag != 0)
+    rows_ok = (absA @ (~finite_in).astype(float)) == 0          # (k, B)
+    fix = over & rows_ok
+    cols = np.flatnonzero(fix.any(axis=0))
+    if not len(cols):
+        return
+    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
+        slo_v = lo_v[:, cols] * _SCALE - SUBNORMAL
+        shi_v = hi_v[:, cols] * _SCALE + SUBNORMAL
+        k = np.asarray(absA.getnnz(axis=1), float)
+        tiny = 2 * (k + 3) * SUBNORMAL
+        slo, shi = _affine_raw(step, slo_v, shi_v, step.c0 * _SCALE,
+                               step.c0_err * _SCALE + tiny)
+        slo, shi = rd(slo) / _SCALE, ru(shi) / _SCALE
+    nan = np.isnan(slo) | np.isnan(shi)
+    # a lower bound beyond DBL_MAX: the true value is > DBL_MAX ("overflowed", [MAX, inf])
+    slo = np.where(nan, -np.inf, np.minimum(slo, MAX))
+    shi = np.where(nan, np.inf, np.maximum(shi, -MAX))
+    sub = fix[:, cols]
+    lo[:, cols] = np.where(sub, slo, lo[:, cols])
+    hi[:, cols] = np.where(sub, shi, hi[:, cols])
 
 
 def compile_function(f: ca.Function) -> Program:

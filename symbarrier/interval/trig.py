@@ -14,7 +14,10 @@ This is conservative: an extremum declared inside while actually outside is with
 (below 1e-16, i.e. invisible, for ``|x| < 1e6``); for ``|t| > 2^49`` (``|x| >~ 3.5e15``)
 the tolerance exceeds 1 and every critical point is included, which is the safe answer.
 Degenerate intervals skip the test (no double equals a critical point, which are
-irrational).  An infinite endpoint gives the whole line, as ``sin(inf)`` is NaN.
+irrational).  An infinite endpoint gives the whole line, as ``sin(inf)`` is NaN.  For
+``|x| >= HUGE = 2^30`` libm's values are not trusted at all (its argument reduction can be
+off by ~1e5 ulp for ``|x| >~ 1.4e14``): ``sin``/``cos`` give ``[-1, 1]``, ``tan`` the whole
+line.
 """
 
 from __future__ import annotations
@@ -40,8 +43,19 @@ def _hits(lo, hi, c: float, period: float):
     return (hit & (lo < hi)) | wide
 
 
+#: beyond this magnitude libm's argument reduction is not trusted: glibc's sin/cos were
+#: measured ~99 000 ulp off for |x| >~ 1.4e14 (issue 11), far beyond the 8-ulp margin, so
+#: sin/cos give [-1, 1] and tan the whole line there (2^30: 5 orders of magnitude of margin;
+#: a double near 2^30 is already 1.2e-7 from its neighbours, a useless angle anyway)
+HUGE = 2.0 ** 30
+
+
 def _bad_trig(lo, hi, w):
     return w | ~np.isfinite(lo) | ~np.isfinite(hi)
+
+
+def _huge(lo, hi):
+    return np.maximum(np.abs(lo), np.abs(hi)) >= HUGE
 
 
 def _periodic(lo, hi, w, f, c_max: float, c_min: float) -> Interval:
@@ -50,8 +64,9 @@ def _periodic(lo, hi, w, f, c_max: float, c_min: float) -> Interval:
         f_lo, f_hi = f(lo), f(hi)
     rlo = np.maximum(td(np.minimum(f_lo, f_hi)), -1.0)
     rhi = np.minimum(tu(np.maximum(f_lo, f_hi)), 1.0)
-    rlo = np.where(_hits(lo, hi, c_min, TWO_PI), -1.0, rlo)
-    rhi = np.where(_hits(lo, hi, c_max, TWO_PI), 1.0, rhi)
+    huge = _huge(lo, hi)
+    rlo = np.where(_hits(lo, hi, c_min, TWO_PI) | huge, -1.0, rlo)
+    rhi = np.where(_hits(lo, hi, c_max, TWO_PI) | huge, 1.0, rhi)
     return finish(rlo, rhi, _bad_trig(lo, hi, w))
 
 
@@ -72,7 +87,7 @@ def tan(a: Interval) -> Interval:
     lo, hi, w = as_pair(a)
     with quiet():
         rlo, rhi = td(np.tan(lo)), tu(np.tan(hi))
-    pole = _hits(lo, hi, HALF_PI, np.pi)
+    pole = _hits(lo, hi, HALF_PI, np.pi) | _huge(lo, hi)
     return finish(rlo, rhi, _bad_trig(lo, hi, w) | pole)
 
 

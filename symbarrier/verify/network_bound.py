@@ -6,8 +6,8 @@ through its scalar SX graph: for a layer ``z = W v + b`` over interval vectors `
     lo_z = W+ lo_v + W- hi_v + b,   hi_z = W+ hi_v + W- lo_v + b,
 
 widened by ``2 (q + 2) u (|W| max(|lo_v|, |hi_v|) + |b|)`` (``u = 2^-53``, ``q`` the row
-length: the floating-point dot-product bound, doubled to cover the rounding of the bound) and
-one ulp outward.  Activations use the outward-rounded interval rules; their derivatives are
+length: the floating-point dot-product bound, doubled to cover the rounding of the bound),
+plus ``2 (q + 1) 2^-1074`` for products that underflow, and one ulp outward.  Activations use the outward-rounded interval rules; their derivatives are
 enclosed by ``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
 ``relu' ∈ {0, 1}`` (``[0, 1]`` where ``z`` straddles 0, the generalised gradient), ``1`` for
 linear and ``sigmoid(z)`` for softplus.  The Jacobian follows the chain rule
@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import interval as iv
 from ..graph.program import compile_function
-from ..interval._base import rd, ru
+from ..interval._base import SUBNORMAL, rd, ru
 from ..system.network import ACTIVATIONS, Network
 
 U = 2.0 ** -53
@@ -116,7 +116,9 @@ def affine(W: np.ndarray, b: np.ndarray, v) -> tuple[np.ndarray, np.ndarray]:
         zc = c @ WT + b
         zr = r @ AT
         big = np.max(np.abs(c) + r, axis=1, keepdims=True)
-        err = 2 * (W.shape[1] + 2) * U * (big * rowsum + np.abs(b))
+        # + an absolute term for products/sums that underflow (< 2^-1074 each)
+        err = 2 * (W.shape[1] + 2) * U * (big * rowsum + np.abs(b)) \
+            + 2 * (W.shape[1] + 1) * SUBNORMAL
         lo = zc - zr - err
         hi = zc + zr + err
     bad = ~np.isfinite(c).all(axis=1, keepdims=True) | ~np.isfinite(r).all(axis=1, keepdims=True)
