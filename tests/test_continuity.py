@@ -363,3 +363,24 @@ def test_atan2_cut_model_is_not_certified(tmp_path, seed, lie_region):
     from symbarrier.api import verify
     cert = verify(_atan2_cut_model(tmp_path, lie_region), seed=seed)
     assert not cert.safe
+
+
+def test_network_inputs_with_a_jump_switch_the_mean_value_form_off():
+    """The network's activations are continuous; its inputs y(x) may not be."""
+    from symbarrier.system.network import Layer, Network
+    from symbarrier.verify.network_arb import NetworkArb
+    from symbarrier.verify.network_bound import NetworkFactor
+    rng = np.random.default_rng(0)
+    net = Network(("y1", "y2"), ("u",), (Layer(rng.normal(0, 1, (4, 2)), np.zeros(4), "relu"),
+                                         Layer(rng.normal(0, 1, (1, 4)), np.zeros(1), "purelin")),
+                  np.zeros(2), np.ones(2), np.ones(1), np.zeros(1))
+    x = ca.SX.sym("x", 2)
+    for y, jumpy in [(ca.vertcat(ca.floor(x[0]), x[1]), True),
+                     (ca.vertcat(ca.fmax(x[0], 0), ca.fabs(x[1])), False)]:
+        factor = NetworkFactor(net, x, y)
+        lo, hi = np.array([[0.5, -1.0], [0.2, -1.0]]), np.array([[1.0, 1.0], [0.8, 1.0]])
+        *_, jump = factor.enclose(lo, hi, jumps=True)
+        assert jump.tolist() == [jumpy, False]
+        arb = NetworkArb(factor)
+        assert arb.enclose([(0.5, 1.0), (-1.0, 1.0)], jumps=True)[2] is jumpy
+        assert arb.enclose([(0.2, 0.8), (-1.0, 1.0)], jumps=True)[2] is False

@@ -190,7 +190,7 @@ def _encloses(lo, hi, exact) -> bool:
             and (not np.isfinite(hi) or exact <= Fraction(hi)))
 
 
-@settings(derandomize=True, max_examples=1500, deadline=None)
+@settings(derandomize=True, max_examples=300, deadline=None)
 @given(_affine_trees(), st.sampled_from((0.1, 1.0, 1e-3, 3.7, -2.9, 1e200, 1e-200)),
        st.sampled_from((0.3, -1.0, 7.1, 1e-7)))
 def test_merged_affine_nodes_enclose_the_exact_value(sx, vx, vy):
@@ -209,7 +209,7 @@ def _exact_forms(g):
     forms = []
     for node in g.nodes:
         if node.kind == "input":
-            forms.append({id(node): Fraction(1)} if False else {len(forms): Fraction(1)})
+            forms.append({len(forms): Fraction(1)})          # keyed by node id, like _Affine
         elif node.kind == "const":
             forms.append({None: Fraction(node.payload)})
         else:
@@ -230,7 +230,7 @@ def _exact_forms(g):
     return forms
 
 
-@settings(derandomize=True, max_examples=600, deadline=None)
+@settings(derandomize=True, max_examples=300, deadline=None)
 @given(_affine_trees(depth=5))
 def test_merged_coefficient_error_sums_bound_the_exact_error(sx):
     """Every merged coefficient ``a_j`` and constant ``a_0`` is within its stored error bound

@@ -7,14 +7,24 @@ through its scalar SX graph: for a layer ``z = W v + b`` over interval vectors `
 
 widened by ``2 (q + 2) u (|W| max(|lo_v|, |hi_v|) + |b|)`` (``u = 2^-53``, ``q`` the row
 length: the floating-point dot-product bound, doubled to cover the rounding of the bound),
-plus ``2 (q + 1) 2^-1074`` for products that underflow, and one ulp outward.  Activations use the outward-rounded interval rules; their derivatives are
-enclosed by ``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
+plus ``2 (q + 1) 2^-1074`` for products that underflow, and one ulp outward.  Activations
+use the outward-rounded interval rules; their derivatives are enclosed by
+``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
 ``relu' ∈ {0, 1}`` (``[0, 1]`` where ``z`` straddles 0, the generalised gradient), ``1`` for
 linear and ``sigmoid(z)`` for softplus.  The Jacobian follows the chain rule
 ``dz/dx = W dv/dx`` with the same affine rule (no offset) and
 ``da/dx = act'(z) * dz/dx`` elementwise.  Every enclosure contains the real values, so a
 query bounded through it is as sound as the scalar-graph evaluation, and much faster for
 wide layers (one BLAS product per layer instead of one graph node per weight).
+
+Mean-value form.  The verifiers use ``du/dx`` in ``g(c) + J(X) (X - c)``, which needs ``u``
+continuous on the box.  Every activation is continuous and locally Lipschitz (relu =
+``fmax(z, 0)`` has a kink at 0, not a jump), and the enclosure above contains the Clarke
+generalized Jacobian there (``relu' ∈ [0, 1]``, products of enclosures by the chain rule),
+so by Lebourg's mean value theorem the form stays valid through the network.  Only the
+network inputs ``y(x)`` are arbitrary model expressions: :meth:`NetworkFactor.enclose` with
+``jumps=True`` reports per box whether a discontinuity of ``y`` may lie in it (the jump
+tests of :mod:`symbarrier.graph.continuity`), and the verifiers then use the naive bound.
 """
 
 from __future__ import annotations
