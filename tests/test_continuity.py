@@ -213,7 +213,7 @@ def _goal_query(problem):
     return q, ca.Function("g", [x], [e - t]), terms, lo, hi
 
 
-@settings(derandomize=True, max_examples=120, deadline=None)
+@settings(derandomize=True, max_examples=300, deadline=None)
 @given(_problems())
 def test_float_verifier_proofs_survive_sampling_at_jumps(problem):
     q, g, terms, lo, hi = _goal_query(problem)
@@ -222,11 +222,11 @@ def test_float_verifier_proofs_survive_sampling_at_jumps(problem):
         assert _dense_max(g, terms, lo, hi) < 0
 
 
-@settings(derandomize=True, max_examples=30, deadline=None)
+@settings(derandomize=True, max_examples=60, deadline=None)
 @given(_problems())
 def test_rigorous_proofs_survive_sampling_at_jumps(problem):
     q, g, terms, lo, hi = _goal_query(problem)
-    if recheck_query(q, max_boxes=300).ok:
+    if recheck_query(q, max_boxes=1000).ok:
         assert _dense_max(g, terms, lo, hi) < 0
 
 
