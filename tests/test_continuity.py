@@ -384,3 +384,19 @@ def test_network_inputs_with_a_jump_switch_the_mean_value_form_off():
         arb = NetworkArb(factor)
         assert arb.enclose([(0.5, 1.0), (-1.0, 1.0)], jumps=True)[2] is jumpy
         assert arb.enclose([(0.2, 0.8), (-1.0, 1.0)], jumps=True)[2] is False
+
+
+def test_recheck_rejects_the_old_atan2_cut_certificate(tmp_path):
+    """The certificate the old verifier issued for atan2_cut (W = 0.275 (x1^2 + x2^2), l = 1;
+    its Lie condition fails on the cut x2 = 0, x1 < 0) is not re-proved any more."""
+    from symbarrier.certificate import Certificate, Generator
+    from symbarrier.model.loader import load_model
+    from symbarrier.verify.recheck import recheck_certificate
+    spec = load_model(_atan2_cut_model(tmp_path, "level_set"))
+    c = (0.2749972267263912, -0.0, 0.2749989317456326)
+    cert = Certificate(str(spec.path), spec.sha256, "safe", None, spec.states,
+                       Generator("W", c, ((2, 0), (1, 1), (0, 2))), 1.0, 1e-6, "level_set",
+                       "interval", 0, 1)
+    report = recheck_certificate(spec, cert, max_boxes=20_000)
+    assert not report.ok
+    assert [r.query for r in report.results if not r.ok] == ["lie"]
