@@ -400,3 +400,11 @@ def test_recheck_rejects_the_old_atan2_cut_certificate(tmp_path):
     report = recheck_certificate(spec, cert, max_boxes=20_000)
     assert not report.ok
     assert [r.query for r in report.results if not r.ok] == ["lie"]
+
+
+def test_c1_check_refines_the_domain_before_rejecting(tmp_path):
+    """|x1^2 - x1 + 1| is smooth (the argument is >= 3/4), though its natural enclosure over
+    the whole domain, [-1, 7], contains 0: the check bisects before it rejects."""
+    assert _template(tmp_path, "abs(x1^2 - x1 + 1)").size == 4
+    with pytest.raises(ModelFileError, match="abs"):
+        _template(tmp_path, "abs(x1^2 - x1 - 1)")          # roots at (1 +- sqrt 5) / 2

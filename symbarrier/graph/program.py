@@ -312,16 +312,18 @@ class Program:
         return not any(r in JUMP_RULES for r in self._special.values())
 
     def kinks(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray],
-              output: int = 0) -> list[str]:
-        """Rules of the ops of output ``output`` that may fail to be C^1 somewhere in the box
-        (every box of the batch): ``[]`` proves the output C^1 on the boxes."""
+              output: int = 0) -> dict[str, np.ndarray]:
+        """Per rule of output ``output`` that is not C^1: ``(B,)`` "a point where that op is
+        not C^1 may lie in the box"; rules clear on every box are left out, so ``{}``
+        proves the output C^1 on the boxes."""
         LO, HI, _ = self._evaluate(lo_in, hi_in)
-        bad = []
+        bad = {}
         for rule, rows, args in self.jump_checks(output, kinks=True):
             with np.errstate(invalid="ignore"):
-                if KINK_TESTS[rule](tuple((LO[a], HI[a]) for a in args),
-                                    (LO[rows], HI[rows])).any():
-                    bad.append(rule)
+                hit = KINK_TESTS[rule](tuple((LO[a], HI[a]) for a in args),
+                                       (LO[rows], HI[rows])).any(axis=0)
+            if hit.any():
+                bad[rule] = hit
         return bad
 
     # -- evaluation --------------------------------------------------------------------

@@ -208,26 +208,45 @@ def custom_template(spec: ModelSpec, loop: ClosedLoop, basis, *, file: str | Non
 
 
 def check_c1(x: ca.SX, phi: ca.SX, lo: np.ndarray, hi: np.ndarray, text: str,
-             file: str | None, key: str) -> None:
+             file: str | None, key: str, max_boxes: int = 4096) -> None:
     """Raise :class:`ModelFileError` unless ``phi`` is proved C^1 on the box ``[lo, hi]``.
 
     The barrier argument needs a continuously differentiable ``W``.  An op that is not C^1
     everywhere (``atan2``, ``floor``, ``sign``, comparisons, ``if_else``, ``fabs``, ``fmin``,
-    ``fmax``, ``sqrt`` ...) is accepted only when the interval enclosure of its arguments over
-    the whole box excludes its bad points (``atan2`` whose cut misses the box, ``fabs`` of a
-    nonzero argument, a decided ``fmin``; see :mod:`symbarrier.graph.continuity`).
+    ``fmax``, ``sqrt`` ...) is accepted only when interval enclosures of its arguments
+    exclude its bad points on every box of a cover of ``[lo, hi]`` (``atan2`` whose cut
+    misses the box, ``fabs`` of a nonzero argument, a decided ``fmin``; see
+    :mod:`symbarrier.graph.continuity`).  The cover is refined by bisecting the undecided
+    boxes while fewer than ``max_boxes`` remain; a kink that really lies in the box keeps
+    its boxes undecided and is reported.
     """
     from ..graph.program import compile_function
     prog = compile_function(ca.Function("phi", [x], [phi]))
-    bad = prog.kinks([np.asarray(lo, float)[:, None]], [np.asarray(hi, float)[:, None]])
-    if bad:
-        ops = ", ".join(b.rstrip("_") for b in bad)
-        raise ModelFileError(
-            f"basis function '{text}' uses {ops}, which may fail to be continuously "
-            "differentiable on the domain box (a barrier generator must be C^1); use a smooth "
-            "expression, or one whose non-smooth points (atan2's branch cut y = 0, x <= 0; "
-            "fabs/sqrt at 0; fmin/fmax where the arguments are equal; floor/sign/comparison "
-            "switches) lie outside the domain", file=file, key=key)
+    LO, HI = np.asarray(lo, float)[None, :], np.asarray(hi, float)[None, :]
+    span = np.where(HI[0] > LO[0], HI[0] - LO[0], 1.0)
+    while True:
+        bad = prog.kinks([LO.T], [HI.T])
+        if not bad:
+            return
+        undecided = np.any(list(bad.values()), axis=0)
+        LO, HI = LO[undecided], HI[undecided]
+        if 2 * len(LO) > max_boxes:
+            break
+        d = np.argmax((HI - LO) / span, axis=1)          # bisect the widest side
+        rows = np.arange(len(LO))
+        mid = 0.5 * (LO[rows, d] + HI[rows, d])
+        left_hi, right_lo = HI.copy(), LO.copy()
+        left_hi[rows, d] = mid
+        right_lo[rows, d] = mid
+        LO, HI = np.concatenate([LO, right_lo]), np.concatenate([left_hi, HI])
+    ops = ", ".join(b.rstrip("_") for b in bad)
+    where = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in zip(LO[0], HI[0]))
+    raise ModelFileError(
+        f"basis function '{text}' uses {ops}, which may fail to be continuously "
+        f"differentiable on the domain box (for example in {where}); a barrier generator "
+        "must be C^1: use a smooth expression, or one whose non-smooth points (atan2's branch "
+        "cut y = 0, x <= 0; abs/sqrt at 0; min/max where the arguments are equal; "
+        "floor/sign/comparison switches) lie outside the domain", file=file, key=key)
 
 
 def _finish(spec, loop, name, phis, labels, exps) -> Template:
