@@ -77,10 +77,13 @@ def template_for_certificate(spec: ModelSpec, loop: ClosedLoop, cert: Certificat
         template = polynomial_template(spec, loop, gen.monomials, cert.template)
     elif gen.basis:
         try:
-            template = custom_template(spec, loop, gen.basis)
+            template = custom_template(spec, loop, gen.basis, file=where["file"],
+                                       key="generator.basis")
+        except CertificateError:
+            raise
         except ModelFileError as err:
-            raise CertificateError(f"cannot read the custom basis: {err.detail}",
-                                   key="generator.basis", **where) from err
+            raise CertificateError(f"cannot use the custom basis: {err.detail}",
+                                   key=err.key or "generator.basis", **where) from err
     else:
         raise CertificateError("the certificate's generator lists neither monomials nor basis",
                                key="generator", **where)

@@ -6,15 +6,25 @@ through its scalar SX graph: for a layer ``z = W v + b`` over interval vectors `
     lo_z = W+ lo_v + W- hi_v + b,   hi_z = W+ hi_v + W- lo_v + b,
 
 widened by ``2 (q + 2) u (|W| max(|lo_v|, |hi_v|) + |b|)`` (``u = 2^-53``, ``q`` the row
-length: the floating-point dot-product bound, doubled to cover the rounding of the bound) and
-one ulp outward.  Activations use the outward-rounded interval rules; their derivatives are
-enclosed by ``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
+length: the floating-point dot-product bound, doubled to cover the rounding of the bound),
+plus ``2 (q + 1) 2^-1074`` for products that underflow, and one ulp outward.  Activations
+use the outward-rounded interval rules; their derivatives are enclosed by
+``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
 ``relu' ∈ {0, 1}`` (``[0, 1]`` where ``z`` straddles 0, the generalised gradient), ``1`` for
 linear and ``sigmoid(z)`` for softplus.  The Jacobian follows the chain rule
 ``dz/dx = W dv/dx`` with the same affine rule (no offset) and
 ``da/dx = act'(z) * dz/dx`` elementwise.  Every enclosure contains the real values, so a
 query bounded through it is as sound as the scalar-graph evaluation, and much faster for
 wide layers (one BLAS product per layer instead of one graph node per weight).
+
+Mean-value form.  The verifiers use ``du/dx`` in ``g(c) + J(X) (X - c)``, which needs ``u``
+continuous on the box.  Every activation is continuous and locally Lipschitz (relu =
+``fmax(z, 0)`` has a kink at 0, not a jump), and the enclosure above contains the Clarke
+generalized Jacobian there (``relu' ∈ [0, 1]``, products of enclosures by the chain rule),
+so by Lebourg's mean value theorem the form stays valid through the network.  Only the
+network inputs ``y(x)`` are arbitrary model expressions: :meth:`NetworkFactor.enclose` with
+``jumps=True`` reports per box whether a discontinuity of ``y`` may lie in it (the jump
+tests of :mod:`symbarrier.graph.continuity`), and the verifiers then use the naive bound.
 """
 
 from __future__ import annotations
@@ -26,7 +36,7 @@ import numpy as np
 
 from .. import interval as iv
 from ..graph.program import compile_function
-from ..interval._base import rd, ru
+from ..interval._base import SUBNORMAL, rd, ru
 from ..system.network import ACTIVATIONS, Network
 
 U = 2.0 ** -53
@@ -56,9 +66,12 @@ class NetworkFactor:
         Y = np.asarray(self._cache["y_point"](X.T)).reshape(-1, len(X)).T
         return self.network.forward(Y)
 
-    def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True):
-        """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes."""
-        (ylo, yhi), (jlo, jhi) = self._y_program().interval([lo.T], [hi.T])
+    def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True,
+                jumps: bool = False):
+        """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes;
+        with ``jumps`` also ``(B,)`` "a discontinuity of ``u`` may lie in the box" (only the
+        network inputs ``y(x)`` can have one: the activations are continuous)."""
+        ((ylo, yhi), (jlo, jhi)), jump = self._y_program().interval_jumps([lo.T], [hi.T])
         B, n = lo.shape
         net = self.network
         v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)),
@@ -78,7 +91,7 @@ class NetworkFactor:
         u = iv.add(iv.mul(v, iv.const(net.output_gain)), iv.const(net.output_offset))
         if jacobian:
             J = iv.mul(J, iv.const(net.output_gain[None, :, None]))
-        return u, J
+        return (u, J, jump) if jumps else (u, J)
 
 
 _SPLITS: dict[int, tuple] = {}
@@ -113,7 +126,9 @@ def affine(W: np.ndarray, b: np.ndarray, v) -> tuple[np.ndarray, np.ndarray]:
         zc = c @ WT + b
         zr = r @ AT
         big = np.max(np.abs(c) + r, axis=1, keepdims=True)
-        err = 2 * (W.shape[1] + 2) * U * (big * rowsum + np.abs(b))
+        # + an absolute term for products/sums that underflow (< 2^-1074 each)
+        err = 2 * (W.shape[1] + 2) * U * (big * rowsum + np.abs(b)) \
+            + 2 * (W.shape[1] + 1) * SUBNORMAL
         lo = zc - zr - err
         hi = zc + zr + err
     bad = ~np.isfinite(c).all(axis=1, keepdims=True) | ~np.isfinite(r).all(axis=1, keepdims=True)
