@@ -28,8 +28,10 @@ def cmd_check_model(args) -> int:
     from .graph.instructions import read
     from .system.closed_loop import build_closed_loop
     spec = _load_model(args.model)
+    from .template.basis import build_template
     loop = build_closed_loop(spec)
     n_instr = len(read(loop.f).nodes)
+    template = build_template(spec, loop)   # reads a template file, checks a custom basis
     lines = [f"model       {spec.name}  ({spec.path})", f"description {spec.description}",
              f"states      {', '.join(spec.states)}",
              f"inputs      {', '.join(spec.inputs) or '(none: autonomous)'}",
@@ -55,7 +57,8 @@ def cmd_check_model(args) -> int:
               f"synthesis   template={spec.synthesis.template} verifier={spec.synthesis.verifier}"
               f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
               f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
-              f" max_iterations={spec.synthesis.max_iterations}", "OK"]
+              f" max_iterations={spec.synthesis.max_iterations}",
+              f"template    {template.name}: {template.size} basis functions", "OK"]
     print("\n".join(lines))
     return 0
 

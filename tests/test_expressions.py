@@ -64,7 +64,12 @@ def expressions(draw):
 def test_casadi_matches_numpy(pair):
     text, ref = pair
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
-    f = ca.Function("f", [a, b], [to_sx(text, {"a": a, "b": b})])
+    try:
+        sx = to_sx(text, {"a": a, "b": b})
+    except ExpressionError as err:   # the only allowed rejection: a constant folds to inf/NaN
+        assert "gives" in str(err) and ("nan" in str(err) or "inf" in str(err))
+        return
+    f = ca.Function("f", [a, b], [sx])
     rng = np.random.default_rng(0)
     env = {"a": rng.uniform(-2, 2, 50), "b": rng.uniform(-2, 2, 50)}
     got = np.asarray(f(env["a"][None, :], env["b"][None, :])).ravel()
@@ -83,13 +88,13 @@ def test_caret_is_power_with_power_precedence():
 
 @pytest.mark.parametrize("text,fragment", [
     ("__import__('os')", "unknown function"),
-    ("x.real", "Attribute"),
-    ("(lambda y: y)(x)", "only calls"),
-    ("[x for x in (1, 2)]", "ListComp"),
+    ("x.real", "attribute access"),
+    ("(lambda y: y)(x)", "'lambda' is a Python keyword"),
+    ("[x for x in (1, 2)]", "lists and subscripts"),
     ("'abc'", "only numbers"),
-    ("x if x else 1", "IfExp"),
+    ("x if x else 1", "'if' is a Python keyword"),
     ("sin(x, x)", "takes 1 positional"),
-    ("x <= 1", "Compare"),
+    ("x <= 1", "comparison ('<=') is not allowed here"),
     ("y + 1", "undeclared name 'y'"),
     ("sin(", "cannot parse"),
 ])

@@ -1,20 +1,23 @@
-"""The model-file expression grammar: a whitelist over Python's ``ast``, built into CasADi SX.
+"""The model-file expression grammar, built into CasADi SX.
 
 Grammar (DESIGN.md): numbers, declared names, ``+ - * / ^ **``, unary minus, parentheses,
 the constants ``pi`` and ``e``, and the functions in :data:`FUNCTIONS`.  ``^`` means power
-(it is rewritten to ``**`` before parsing, so it binds like ``**``).  Nothing is ever
-``eval``-ed: the parse tree is walked node by node and anything not listed is rejected.
+(it binds like ``**``).  It is a subset of Python's expression syntax with Python's precedence
+and Python's NFKC normalisation of names, parsed by the iterative parser in :mod:`.grammar`
+(limits: :data:`~.grammar.MAX_CHARS` characters, :data:`~.grammar.MAX_DEPTH` levels of
+nesting).  Nothing is ever ``eval``-ed, and a constant that folds to inf or NaN is an error.
 """
 
 from __future__ import annotations
 
-import ast
 import math
 from collections.abc import Callable, Mapping
 
 import casadi as ca
 
 from ..errors import ExpressionError, did_you_mean
+from .grammar import RELATIONS, GrammarError, Parser
+from .names import describe, lookalike_hint, normalize
 
 Builder = Callable[..., ca.SX]
 
@@ -32,73 +35,53 @@ FUNCTIONS: dict[str, tuple[int, Builder]] = {
     "abs": (1, ca.fabs), "min": (2, ca.fmin), "max": (2, ca.fmax), "sigmoid": (1, _sigmoid),
 }
 CONSTANTS: dict[str, float] = {"pi": math.pi, "e": math.e}
-_BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
-           ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b,
-           ast.Pow: lambda a, b: a ** b}
-RELATIONS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
+__all__ = ["FUNCTIONS", "CONSTANTS", "RELATIONS", "to_sx", "to_relation", "to_number"]
 
 
-class _Builder:
-    """Walks a parsed expression and builds SX, rejecting everything outside the grammar."""
+def _short(text: str, limit: int = 60) -> str:
+    return text if len(text) <= limit else text[:limit] + "..."
 
-    def __init__(self, names: Mapping[str, ca.SX], where: dict) -> None:
-        self.names, self.where = names, where
 
-    def fail(self, message: str) -> ExpressionError:
-        return ExpressionError(message, **self.where)
+def _source(text: object, what: str, where: dict) -> str:
+    """The expression text of a YAML value: a string, or a finite int/float (not a bool)."""
+    if isinstance(text, bool) or not isinstance(text, (str, int, float)):
+        raise ExpressionError(f"expected {what} as a string or number, got "
+                              f"{type(text).__name__}", **where)
+    if isinstance(text, float) and not math.isfinite(text):
+        raise ExpressionError(f"'{text}' is not a finite number", **where)
+    if isinstance(text, int) and abs(text) > 1.7976931348623157e308:
+        raise ExpressionError("the integer is too large (above 1.8e308, the largest double)",
+                              **where)
+    return text if isinstance(text, str) else repr(float(text)) if isinstance(text, float) \
+        else str(float(text)) if abs(text) >= 2 ** 53 else str(text)
 
-    def build(self, node: ast.AST) -> ca.SX:
-        if isinstance(node, ast.Expression):
-            return self.build(node.body)
-        if isinstance(node, ast.Constant):
-            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-                raise self.fail(f"only numbers are allowed as literals, got {node.value!r}")
-            return ca.SX(float(node.value))
-        if isinstance(node, ast.Name):
-            return self.name(node.id)
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            return _BINOPS[type(node.op)](self.build(node.left), self.build(node.right))
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-            value = self.build(node.operand)
-            return -value if isinstance(node.op, ast.USub) else value
-        if isinstance(node, ast.Call):
-            return self.call(node)
-        raise self.fail(f"'{type(node).__name__}' syntax is not allowed in an expression; "
-                        "use numbers, declared names, + - * / ^, parentheses and the functions "
-                        + ", ".join(sorted(FUNCTIONS)))
 
-    def name(self, ident: str) -> ca.SX:
-        if ident in self.names:
-            return self.names[ident]
+def _parse(text: object, names: Mapping[str, ca.SX], what: str, where: dict,
+           relation: bool = False):
+    source = _source(text, what, where)
+    table = {normalize(k): v for k, v in names.items()}
+    known = list(table) + [c for c in CONSTANTS if c not in table]
+
+    def lookup(ident: str, column: int) -> ca.SX:
+        if ident in table:
+            return table[ident]
         if ident in CONSTANTS:
             return ca.SX(CONSTANTS[ident])
-        known = list(self.names) + list(CONSTANTS)
-        raise self.fail(f"undeclared name '{ident}'{did_you_mean(ident, known)}; "
-                        f"declared names are {', '.join(known)}")
+        raise GrammarError(f"undeclared name {describe(ident)}{lookalike_hint(ident, known)}"
+                           f"{did_you_mean(ident, known)}; declared names are "
+                           f"{', '.join(known)}", column)
 
-    def call(self, node: ast.Call) -> ca.SX:
-        if not isinstance(node.func, ast.Name):
-            raise self.fail("only calls of the listed functions are allowed "
-                            "(no attribute access or computed calls)")
-        fname = node.func.id
-        if fname not in FUNCTIONS:
-            raise self.fail(f"unknown function '{fname}'{did_you_mean(fname, FUNCTIONS)}; "
-                            f"allowed: {', '.join(sorted(FUNCTIONS))}")
-        arity, builder = FUNCTIONS[fname]
-        if node.keywords or len(node.args) != arity:
-            raise self.fail(f"{fname}() takes {arity} positional argument(s)")
-        return builder(*(self.build(a) for a in node.args))
+    def unknown(fname: str) -> str:
+        return (f"unknown function '{fname}'{did_you_mean(fname, FUNCTIONS)}; "
+                f"allowed: {', '.join(sorted(FUNCTIONS))}")
 
-
-def _parse(text: object, mode_what: str, where: dict) -> ast.AST:
-    if isinstance(text, bool) or not isinstance(text, (str, int, float)):
-        raise ExpressionError(f"expected {mode_what} as a string or number, got "
-                              f"{type(text).__name__}", **where)
-    source = str(text).replace("^", "**")
     try:
-        return ast.parse(source, mode="eval")
-    except SyntaxError as err:
-        raise ExpressionError(f"cannot parse {mode_what} '{text}': {err.msg}", **where) from err
+        return Parser(lookup, FUNCTIONS, unknown, normalize).parse(source, relation)
+    except GrammarError as err:
+        at = f" (column {err.column})" if err.column else ""
+        head = "cannot parse" if err.syntax else "cannot use"
+        raise ExpressionError(f"{head} {what} '{_short(source)}'{at}: {err}",
+                              **where) from None
 
 
 def to_sx(text: object, names: Mapping[str, ca.SX], *, file: str | None = None,
@@ -110,38 +93,35 @@ def to_sx(text: object, names: Mapping[str, ca.SX], *, file: str | None = None,
     text : str or number
         The expression, e.g. ``"-V*sin(theta_r - theta_err)"``.
     names : mapping
-        Declared names (states, inputs, parameters) to SX symbols or values.
+        Declared names (states, inputs, parameters) to SX symbols or values; the keys are
+        compared after NFKC normalisation, as the names in ``text`` are.
     file, key, line : optional
         Where the expression came from, for error messages.
     """
-    where = {"file": file, "key": key, "line": line}
-    return _Builder(names, where).build(_parse(text, "an expression", where))
+    return _parse(text, names, "an expression", {"file": file, "key": key, "line": line})
 
 
 def to_relation(text: object, names: Mapping[str, ca.SX], *, file: str | None = None,
                 key: str | None = None, line: int | None = None) -> tuple[ca.SX, bool]:
     """Parse ``"lhs REL rhs"`` into ``(g, strict)`` meaning ``g(x) < 0`` (strict) or ``<= 0``."""
     where = {"file": file, "key": key, "line": line}
-    tree = _parse(text, "an inequality", where)
-    body = tree.body  # type: ignore[attr-defined]
-    if not (isinstance(body, ast.Compare) and len(body.ops) == 1
-            and type(body.ops[0]) in RELATIONS):
-        raise ExpressionError(f"expected one comparison 'lhs <= rhs' (with <, <=, > or >=), "
-                              f"got '{text}'", **where)
-    b = _Builder(names, where)
-    lhs, rhs = b.build(body.left), b.build(body.comparators[0])
-    op = RELATIONS[type(body.ops[0])]
+    if not isinstance(text, str):
+        raise ExpressionError(f"expected an inequality 'lhs <= rhs' as a string, got "
+                              f"{type(text).__name__}", **where)
+    lhs, op, rhs = _parse(text, names, "an inequality", where, relation=True)
     g = lhs - rhs if op in ("<", "<=") else rhs - lhs
     return g, op in ("<", ">")
 
 
 def to_number(text: object, *, file: str | None = None, key: str | None = None,
               line: int | None = None) -> float:
-    """Evaluate a constant expression (no names but ``pi``/``e``) to a float."""
+    """Evaluate a constant expression (no names but ``pi``/``e``) to a finite float."""
     value = to_sx(text, {}, file=file, key=key, line=line)
     if not value.is_constant():
-        raise ExpressionError(f"expected a constant, got '{text}'", file=file, key=key, line=line)
+        raise ExpressionError(f"expected a constant, got '{_short(str(text))}'", file=file,
+                              key=key, line=line)
     number = float(ca.evalf(value))
     if not math.isfinite(number):
-        raise ExpressionError(f"'{text}' is not a finite number", file=file, key=key, line=line)
+        raise ExpressionError(f"'{_short(str(text))}' is not a finite number", file=file,
+                              key=key, line=line)
     return number

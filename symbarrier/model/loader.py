@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 from dataclasses import fields
 from pathlib import Path
@@ -15,6 +16,7 @@ from ..errors import ModelFileError, did_you_mean
 from ..system.network import load_network
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
 from .expr import to_number, to_relation, to_sx
+from .names import describe, lookalike_pairs, normalize
 from .spec import ControllerSpec, ModelSpec, SynthesisOptions, VerifierBudget
 from .yamlio import KeyPath, YamlDoc
 
@@ -24,6 +26,7 @@ SET_KINDS = ("box", "outside_box", "ball", "inequalities", "union")
 TEMPLATES = ("quadratic", "polynomial", "custom")
 LIE_REGIONS = ("domain", "level_set")
 POSITIVITY = ("samples", "dsos")
+logger = logging.getLogger(__name__)
 
 
 class _Loader:
@@ -33,29 +36,48 @@ class _Loader:
         self.data = self.doc.mapping(self.doc.data, (), TOP_KEYS, ("states", "dynamics", "sets"))
 
     def names(self) -> None:
+        """States, inputs and parameters, NFKC-normalised as the expression parser reads
+        names: two that normalise alike are one name declared twice (exit 2, naming both)."""
         d = self.doc
         self.states = d.name_list(self.data["states"], ("states",))
         if not self.states:
             raise d.error("declare at least one state", ("states",))
         self.inputs = d.name_list(self.data.get("inputs") or [], ("inputs",))
-        raw = self.data.get("parameters") or {}
-        d.mapping(raw, ("parameters",), list(raw))
-        self.parameters = tuple((str(k), to_number(v, **d.where(("parameters", k))))
+        raw = self.data.get("parameters")
+        raw = d.name_keys({} if raw is None else raw, ("parameters",))
+        self.parameters = tuple((k, to_number(v, **d.where(("parameters", k))))
                                 for k, v in raw.items())
-        seen = set()
+        where = {**{s: "states" for s in self.states}, **{s: "inputs" for s in self.inputs}}
         for name in (*self.states, *self.inputs, *(p for p, _ in self.parameters)):
-            if name in seen or name in ("pi", "e"):
-                raise d.error(f"name '{name}' is declared twice (or shadows pi/e)")
-            seen.add(name)
+            if name in ("pi", "e"):
+                raise d.error(f"the name '{name}' is the constant {name}; choose another name",
+                              (where.get(name, "parameters"),))
+        self._distinct([("states", self.states), ("inputs", self.inputs),
+                        ("parameters", tuple(p for p, _ in self.parameters))])
         self.x = ca.SX.sym("x", len(self.states))
         self.u = ca.SX.sym("u", len(self.inputs))
         self.symbols = {s: self.x[i] for i, s in enumerate(self.states)}
         self.symbols.update({s: self.u[i] for i, s in enumerate(self.inputs)})
         self.symbols.update({p: ca.SX(v) for p, v in self.parameters})
 
+    def _distinct(self, groups: list[tuple[str, tuple[str, ...]]]) -> None:
+        """No name in two groups; warn about declared names that only look alike."""
+        seen: dict[str, str] = {}
+        for group, names in groups:
+            for name in names:
+                if name in seen:
+                    raise self.doc.error(f"name '{name}' is declared twice (in {seen[name]} and "
+                                         f"{group}; names are compared after Unicode NFKC "
+                                         "normalisation)", (group,))
+                seen[name] = group
+        for a, b in lookalike_pairs(seen):
+            logger.warning("%s: the declared names %s and %s look alike but are different "
+                           "names; consider renaming one", self.doc.file, describe(a),
+                           describe(b))
+
     def dynamics(self) -> tuple[tuple[str, ...], ca.SX]:
-        d, raw = self.doc, self.data["dynamics"]
-        d.mapping(raw, ("dynamics",), self.states)
+        d = self.doc
+        raw = d.name_keys(self.data["dynamics"], ("dynamics",), self.states)
         missing = [s for s in self.states if s not in raw]
         if missing:
             raise d.error(f"missing dynamics for state(s) {', '.join(missing)}: give dx/dt for "
@@ -65,18 +87,28 @@ class _Loader:
         return texts, ca.vertcat(*sx)
 
     def outputs(self) -> tuple[tuple[str, ...], ca.SX]:
+        """``y = g(x)``: a list of expressions (named by the expression when it is a name,
+        else ``y1, y2, ...``) or a mapping name: expression; names NFKC-normalised."""
         d, raw = self.doc, self.data.get("outputs", list(self.states))
         state_syms = {k: v for k, v in self.symbols.items() if k not in self.inputs}
         if isinstance(raw, dict):
-            items = list(raw.items())
+            items = [(k, e, ("outputs", k)) for k, e in d.name_keys(raw, ("outputs",)).items()]
         elif isinstance(raw, list):
-            items = [(str(e) if str(e).isidentifier() else f"y{i + 1}", e)
-                     for i, e in enumerate(raw)]
+            items = [(normalize(e) if isinstance(e, str) and e.isidentifier() else f"y{i + 1}",
+                      e, ("outputs", i)) for i, e in enumerate(raw)]
         else:
             raise d.error("expected a list of output expressions or a mapping name: expression",
                           ("outputs",))
-        sx = [to_sx(e, state_syms, **d.where(("outputs", i))) for i, (_, e) in enumerate(items)]
-        return tuple(n for n, _ in items), ca.vertcat(*sx)
+        if not items:
+            raise d.error("declare at least one output (or omit 'outputs' to use the states)",
+                          ("outputs",))
+        names = [n for n, _, _ in items]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise d.error(f"two outputs are named '{name}'; give distinct names with the "
+                              "mapping form {name: expression}", items[i][2])
+        sx = [to_sx(e, state_syms, **d.where(path)) for _, e, path in items]
+        return tuple(names), ca.vertcat(*sx)
 
     def controller(self, output_names, y_sx) -> tuple[ControllerSpec, ca.SX | None]:
         d, raw = self.doc, self.data.get("controller")
@@ -102,8 +134,8 @@ class _Loader:
                 raise d.error(f"the network outputs {list(net.outputs)} but the model inputs are "
                               f"{list(self.inputs)}", ("controller", "network"))
             return ControllerSpec(network=net), net.sx(y_sx)
-        exprs = d.mapping(raw["expression"], ("controller", "expression"), self.inputs,
-                          self.inputs)
+        exprs = d.name_keys(raw["expression"], ("controller", "expression"), self.inputs,
+                            self.inputs)
         ysyms = ca.SX.sym("y", y_sx.numel())
         names = {n: ysyms[i] for i, n in enumerate(output_names)}
         sx = [to_sx(exprs[u], names, **d.where(("controller", "expression", u)))
@@ -114,7 +146,7 @@ class _Loader:
 
     def bounds(self, raw: Any, path: KeyPath, need_all: bool) -> Box:
         d = self.doc
-        d.mapping(raw, path, self.states, self.states if need_all else ())
+        raw = d.name_keys(raw, path, self.states, self.states if need_all else ())
         lo, hi = np.full(len(self.states), -np.inf), np.full(len(self.states), np.inf)
         for i, s in enumerate(self.states):
             if s not in raw:

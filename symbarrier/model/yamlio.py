@@ -10,22 +10,80 @@ from typing import Any
 import yaml
 
 from ..errors import ModelFileError, did_you_mean
+from ..fileio import MAX_TEXT_BYTES, read_text_file
+from .names import describe, lookalike_hint, normalize
 
 KeyPath = tuple[Any, ...]
 #: libyaml's C loader when PyYAML was built with it (10-20x faster on large network files)
 SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def _walk(node: yaml.Node, path: KeyPath, lines: dict[KeyPath, int]) -> None:
-    lines.setdefault(path, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode):
-        for key_node, value_node in node.value:
-            sub = (*path, key_node.value)
-            lines[sub] = key_node.start_mark.line + 1
-            _walk(value_node, sub, lines)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            _walk(item, (*path, i), lines)
+#: bounds on a YAML document's node graph (aliases are expanded in the walk)
+MAX_DEPTH = 200
+MAX_ALIAS_NODES = 100_000
+
+
+def _walk(doc: YamlDoc, root: yaml.Node, lines: dict[KeyPath, int]) -> None:
+    """Record the line of every key path, iteratively.
+
+    Refuses what Python code could not traverse in bounded time: a recursive alias (a node
+    inside itself), nesting deeper than :data:`MAX_DEPTH`, aliases whose expansion visits more
+    than :data:`MAX_ALIAS_NODES` nodes a second time (an alias bomb), and duplicate keys
+    (YAML forbids them; PyYAML would keep the last one silently).
+    """
+    stack: list[tuple[yaml.Node, KeyPath, bool]] = [(root, (), False)]
+    on_path: set[int] = set()
+    seen: set[int] = set()
+    revisits = 0
+    while stack:
+        node, path, leaving = stack.pop()
+        if leaving:
+            on_path.discard(id(node))
+            continue
+        if id(node) in on_path:
+            raise doc.error("recursive YAML alias: a node contains itself", path)
+        if id(node) in seen:
+            revisits += 1
+            if revisits > MAX_ALIAS_NODES:
+                raise doc.error(f"YAML aliases expand to more than {MAX_ALIAS_NODES} repeated "
+                                "nodes (an alias bomb?); write the values out", path)
+        seen.add(id(node))
+        if len(path) > MAX_DEPTH:
+            raise doc.error(f"the YAML is nested more than {MAX_DEPTH} levels deep", path)
+        lines.setdefault(path, node.start_mark.line + 1)
+        if isinstance(node, yaml.MappingNode):
+            on_path.add(id(node))
+            stack.append((node, path, True))
+            keys: dict[tuple[str, Any], int] = {}
+            children = []
+            for key_node, value_node in node.value:
+                ident = (key_node.tag, key_node.value if isinstance(key_node, yaml.ScalarNode)
+                         else id(key_node))
+                line = key_node.start_mark.line + 1
+                if ident in keys and key_node.tag != "tag:yaml.org,2002:merge":
+                    raise doc.error(f"duplicate key '{key_node.value}' (lines {keys[ident]} "
+                                    f"and {line}); a key may appear once per mapping",
+                                    (*path, key_node.value))
+                keys[ident] = line
+                sub = (*path, key_node.value)
+                lines[sub] = line
+                children.append((value_node, sub, False))
+            stack.extend(reversed(children))
+        elif isinstance(node, yaml.SequenceNode):
+            on_path.add(id(node))
+            stack.append((node, path, True))
+            stack.extend(reversed([(item, (*path, i), False)
+                                   for i, item in enumerate(node.value)]))
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict:
+    """``object_pairs_hook`` for JSON: duplicate keys are an error, not "last one wins"."""
+    out: dict = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key '{key}'")
+        out[key] = value
+    return out
 
 
 class YamlDoc:
@@ -39,33 +97,40 @@ class YamlDoc:
         What the file is, for messages ("model file", "network file", ...).
     """
 
-    def __init__(self, path: str | Path, what: str = "file") -> None:
+    def __init__(self, path: str | Path, what: str = "file", max_bytes: int = MAX_TEXT_BYTES,
+                 hint: str = "") -> None:
         self.path = Path(path)
         self.file = str(path)
         self.what = what
         self.lines: dict[KeyPath, int] = {}
+        self.text = read_text_file(path, what, max_bytes, hint)
+        json_file = self.path.suffix.lower() == ".json"
         try:
-            self.text = self.path.read_text(encoding="utf-8")
-        except FileNotFoundError as err:
-            raise ModelFileError(f"{what} not found; check the path", file=self.file) from err
-        except (OSError, UnicodeDecodeError) as err:
-            raise ModelFileError(f"cannot read {what}: {err}", file=self.file) from err
-        try:
-            if self.path.suffix.lower() == ".json":
-                self.data = json.loads(self.text)
+            if json_file:
+                self.data = json.loads(self.text, object_pairs_hook=_no_duplicates)
             else:
                 root = yaml.compose(self.text, Loader=SafeLoader)
                 if root is None:
                     self.data = None
                 else:
+                    _walk(self, root, self.lines)
                     self.data = yaml.SafeLoader(self.text).construct_document(root)
-                    _walk(root, (), self.lines)
         except (yaml.YAMLError, json.JSONDecodeError) as err:
             line = getattr(getattr(err, "problem_mark", None), "line", None)
             line = line + 1 if line is not None else getattr(err, "lineno", None)
-            raise ModelFileError(f"malformed {'JSON' if self.path.suffix == '.json' else 'YAML'}"
+            raise ModelFileError(f"malformed {'JSON' if json_file else 'YAML'}"
                                  f": {str(err).splitlines()[0]}", file=self.file,
                                  line=line) from err
+        except ModelFileError:
+            raise
+        except RecursionError as err:
+            raise ModelFileError(f"malformed {'JSON' if json_file else 'YAML'}: nested too "
+                                 "deeply", file=self.file) from err
+        except (ValueError, OverflowError, MemoryError) as err:
+            # e.g. an integer of more than 4300 digits, or a duplicate JSON key
+            text = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ModelFileError(f"cannot read a value in the {what}: {text}",
+                                 file=self.file) from err
 
     def error(self, message: str, path: KeyPath = ()) -> ModelFileError:
         """A :class:`ModelFileError` located at ``path`` in this file."""
@@ -85,7 +150,7 @@ class YamlDoc:
     def mapping(self, value: Any, path: KeyPath, allowed: Iterable[str],
                 required: Iterable[str] = ()) -> Mapping[str, Any]:
         """Check that ``value`` is a mapping with only ``allowed`` keys and all ``required``."""
-        allowed = list(allowed)
+        allowed = [str(a) for a in allowed]
         if not isinstance(value, Mapping):
             raise self.error(f"expected a mapping with keys {', '.join(allowed)}, "
                              f"got {type(value).__name__}", path)
@@ -98,24 +163,67 @@ class YamlDoc:
                 raise self.error(f"missing required key '{key}'", path)
         return value
 
+    def name_keys(self, value: Any, path: KeyPath, allowed: Iterable[str] | None = None,
+                  required: Iterable[str] = ()) -> dict[str, Any]:
+        """A mapping whose keys are names, with the keys NFKC-normalised (as the parser reads
+        names).  Keys must be identifiers, distinct after normalisation, and (when ``allowed``
+        is given) among the ``allowed`` (already normalised) names."""
+        if not isinstance(value, Mapping):
+            raise self.error(f"expected a mapping name: value, got {type(value).__name__}", path)
+        out: dict[str, Any] = {}
+        original: dict[str, str] = {}
+        for key, item in value.items():
+            if not isinstance(key, str) or not key.isidentifier():
+                raise self.error(f"'{key}' is not a valid name (letters, digits, _)",
+                                 (*path, key))
+            norm = normalize(key)
+            if norm in out:
+                raise self.error(self._collision(original[norm], key), (*path, key))
+            if allowed is not None and norm not in allowed:
+                names = list(allowed)
+                raise self.error(f"unknown name {describe(key)}{did_you_mean(norm, names)}"
+                                 f"{lookalike_hint(key, names)}; declared: {', '.join(names)}",
+                                 (*path, key))
+            out[norm], original[norm] = item, key
+            if norm != key and (*path, key) in self.lines:
+                self.lines.setdefault((*path, norm), self.lines[(*path, key)])
+        for key in required:
+            if key not in out:
+                raise self.error(f"missing required key '{key}'", path)
+        return out
+
+    @staticmethod
+    def _collision(first: str, second: str) -> str:
+        return (f"{describe(first)} and {describe(second)} are the same name after Unicode "
+                f"NFKC normalisation ('{normalize(second)}'), which is how names in "
+                "expressions are read; rename one of them")
+
     def name_list(self, value: Any, path: KeyPath) -> tuple[str, ...]:
-        """A list of distinct identifier strings."""
+        """A list of distinct identifier strings, NFKC-normalised (see :mod:`.names`)."""
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise self.error("expected a list of names, e.g. [x1, x2]", path)
+        seen: dict[str, str] = {}
         for i, name in enumerate(value):
             if not name.isidentifier():
                 raise self.error(f"'{name}' is not a valid name (letters, digits, _)", (*path, i))
-        if len(set(value)) != len(value):
-            raise self.error("names must be distinct", path)
-        return tuple(value)
+            norm = normalize(name)
+            if norm in seen:
+                raise self.error(f"names must be distinct: {self._collision(seen[norm], name)}"
+                                 if seen[norm] != name else
+                                 f"names must be distinct: '{name}' is listed twice", (*path, i))
+            seen[norm] = name
+        return tuple(seen)
 
     def version(self, key: str, supported: int) -> None:
-        """Check the format-version key, e.g. ``symbarrier: 1``."""
+        """Check the format-version key, e.g. ``symbarrier: 1`` (an integer, not ``true``)."""
         if not isinstance(self.data, Mapping):
             raise self.error(f"a {self.what} must be a YAML mapping starting with "
                              f"'{key}: {supported}'")
         if key not in self.data:
             raise self.error(f"missing format version: add '{key}: {supported}' at the top")
-        if self.data[key] != supported:
-            raise self.error(f"unsupported format version {self.data[key]!r}; this symbarrier "
-                             f"reads version {supported}", (key,))
+        value = self.data[key]
+        if type(value) is not int or value != supported:
+            raise self.error(f"unsupported format version {value!r}"
+                             f"{'' if type(value) is int else f' ({type(value).__name__})'}; "
+                             f"this symbarrier reads version {supported} (the integer "
+                             f"'{key}: {supported}')", (key,))

@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import io
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +19,8 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from ..errors import ModelFileError
+from ..errors import ModelFileError, did_you_mean
+from ..fileio import MAX_BINARY_BYTES, MAX_NETWORK_TEXT_BYTES, read_file_bytes
 from ..model.yamlio import YamlDoc
 
 #: activation name -> canonical name
@@ -129,13 +132,33 @@ def _vector(doc: YamlDoc, value, path, size: int, default: float) -> np.ndarray:
     return arr
 
 
+def _check_numbers(doc: YamlDoc, value, path) -> None:
+    """Every leaf of nested lists is an int or float (not a bool, string or null)."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list):
+            stack.extend(item)
+        elif isinstance(item, bool) or not isinstance(item, (int, float, np.number)):
+            raise doc.error(f"expected numbers (a list, or a list of rows), found "
+                            f"{type(item).__name__} {str(item)[:40]!r}", path)
+
+
 def _finite_array(doc: YamlDoc, value, path) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise doc.error("expected numbers (a list, or a list of rows)", path) from err
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise doc.error(f"expected a numeric array, got dtype {value.dtype}", path)
+        arr = value.astype(float)
+    else:
+        _check_numbers(doc, value, path)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError, OverflowError, RecursionError) as err:
+            raise doc.error("expected numbers in a regular shape (a list, or a list of rows of "
+                            "equal length)", path) from err
     if not np.all(np.isfinite(arr)):
-        raise doc.error("weights must be finite numbers (found NaN or inf)", path)
+        raise doc.error("weights must be finite numbers (found NaN, inf, or a number above "
+                        "1.8e308)", path)
     return arr
 
 
@@ -147,40 +170,85 @@ def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
         path = ("layers", i)
         doc.mapping(item, path, ("weights", "bias", "activation"), ("weights", "bias"))
         W = _finite_array(doc, item["weights"], (*path, "weights"))
-        if W.ndim != 2 or W.shape[1] != width:
+        if W.ndim != 2 or W.shape[1] != width or W.shape[0] < 1:
             cols = "inputs" if i == 0 else "previous layer"
             raise doc.error(f"layer {i + 1} weights must be a ? x {width} matrix "
-                            f"(rows = neurons, columns = {cols} size {width}), "
+                            f"(rows = neurons, at least one; columns = {cols} size {width}), "
                             f"got shape {W.shape}", (*path, "weights"))
         b = _vector(doc, item["bias"], (*path, "bias"), W.shape[0], 0.0)
         act = item.get("activation", "purelin")
-        if act not in ACTIVATIONS:
-            from ..errors import did_you_mean
-            raise doc.error(f"unknown activation '{act}'{did_you_mean(str(act), ACTIVATIONS)}; "
-                            f"allowed: {', '.join(ACTIVATIONS)}", (*path, "activation"))
+        if not isinstance(act, str) or act not in ACTIVATIONS:
+            shown = f"'{act}'" if isinstance(act, str) else f"{type(act).__name__} {act!r:.40}"
+            raise doc.error(f"unknown activation {shown}{did_you_mean(str(act), ACTIVATIONS)}; "
+                            f"expected one name of {', '.join(ACTIVATIONS)}",
+                            (*path, "activation"))
         layers.append(Layer(W, b, act))
         width = W.shape[0]
     return tuple(layers)
 
 
-def _from_npz(path: Path) -> dict:
+def _npz_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` (a zip of ``.npy`` files), read with bounded memory."""
+    data = read_file_bytes(path, "network file", MAX_BINARY_BYTES)
     try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as err:
-        raise ModelFileError(f"cannot read network .npz: {err}", file=str(path)) from err
-    acts = [str(a) for a in data["activations"]] if "activations" in data else None
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            total = sum(info.file_size for info in archive.infolist())
+    except (zipfile.BadZipFile, ValueError, OSError) as err:
+        raise ModelFileError(f"not a valid .npz file (numpy.savez writes a zip archive of .npy "
+                             f"arrays): {err}", file=str(path)) from err
+    if total > MAX_BINARY_BYTES:
+        raise ModelFileError(f"the .npz arrays unpack to {total} bytes, more than the limit of "
+                             f"{MAX_BINARY_BYTES}", file=str(path))
+    arrays = {}
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            for key in npz.files:
+                arrays[key] = npz[key]
+    except Exception as err:    # numpy raises many types for a damaged member
+        raise ModelFileError(f"cannot read the .npz arrays ({type(err).__name__}: "
+                             f"{str(err)[:200]}); write them with numpy.savez",
+                             file=str(path)) from err
+    return arrays
+
+
+def _strings(doc: YamlDoc, arr: np.ndarray, key: str) -> list[str]:
+    if arr.dtype.kind not in "US" or arr.ndim > 1:
+        raise doc.error(f"'{key}' must be a 1-D array of strings, got dtype {arr.dtype} "
+                        f"shape {arr.shape}", (key,))
+    return [str(v) for v in np.atleast_1d(arr)]
+
+
+def _from_npz(doc: YamlDoc, path: Path) -> dict:
+    data = _npz_arrays(path)
+    known = {"activations", "inputs", "outputs", "input_offset", "input_gain", "output_gain",
+             "output_offset"}
+    for key in data:
+        if key not in known and not (key[:1] in "Wb" and key[1:].isdigit()):
+            raise doc.error(f"unknown array '{key}' in the .npz; expected W1 b1 W2 b2 ... and "
+                            f"optionally {', '.join(sorted(known))}", (key,))
+    acts = _strings(doc, data["activations"], "activations") if "activations" in data else None
     layers, k = [], 1
-    while f"W{k}" in data:
-        layers.append({"weights": data[f"W{k}"].tolist(), "bias": data[f"b{k}"].tolist(),
+    while f"W{k}" in data or f"b{k}" in data:
+        for name in (f"W{k}", f"b{k}"):
+            if name not in data:
+                raise doc.error(f"layer {k} needs both W{k} and b{k}; {name} is missing", (name,))
+        layers.append({"weights": data[f"W{k}"], "bias": data[f"b{k}"],
                        "activation": acts[k - 1] if acts and k <= len(acts) else "purelin"})
         k += 1
+    extra = [key for key in data if key[:1] in "Wb" and key[1:].isdigit() and int(key[1:]) >= k]
+    if extra:
+        raise doc.error(f"arrays {', '.join(sorted(extra))} do not follow W1 b1 ... W{k - 1} "
+                        f"b{k - 1} without a gap", (extra[0],))
+    if acts is not None and len(acts) != len(layers):
+        raise doc.error(f"'activations' lists {len(acts)} names for {len(layers)} layers",
+                        ("activations",))
     out = {"symbarrier-network": 1, "layers": layers}
     for key in ("inputs", "outputs"):
         if key in data:
-            out[key] = [str(v) for v in data[key]]
+            out[key] = _strings(doc, data[key], key)
     for key in ("input_offset", "input_gain", "output_gain", "output_offset"):
         if key in data:
-            out[key] = data[key].tolist()
+            out[key] = data[key]
     return out
 
 
@@ -196,15 +264,13 @@ def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None)
         and checked against the file's ``inputs`` otherwise.
     """
     path = Path(path)
-    if not path.exists():
-        raise ModelFileError("network file not found; the path is relative to the model file",
-                             file=str(path))
+    hint = " (the path is relative to the model file)"
     if path.suffix == ".npz":
         doc = YamlDoc.__new__(YamlDoc)
-        doc.path, doc.file, doc.what, doc.lines, doc.data = path, str(path), "network file", {}, \
-            _from_npz(path)
+        doc.path, doc.file, doc.what, doc.lines = path, str(path), "network file", {}
+        doc.data = _from_npz(doc, path)
     else:
-        doc = YamlDoc(path, "network file")
+        doc = YamlDoc(path, "network file", MAX_NETWORK_TEXT_BYTES, hint)
     doc.version("symbarrier-network", 1)
     data = doc.mapping(doc.data, (), _KEYS, ("layers",))
     inputs = data.get("inputs", list(expected_inputs) if expected_inputs else None)

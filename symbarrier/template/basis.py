@@ -166,10 +166,18 @@ def _template_spec(spec: ModelSpec, opts) -> tuple[str, int, int, tuple[str, ...
                                       "basis", "description"), ("kind",))
     if data["kind"] not in ("polynomial", "custom"):
         raise doc.error("kind must be 'polynomial' or 'custom'", ("kind",))
-    basis = tuple(data.get("basis") or ())
+    degrees = []
+    for key, default in (("degree", 2), ("min_degree", 2)):
+        value = data.get(key, default)
+        if type(value) is not int or not 0 <= value <= 100:
+            raise doc.error(f"expected an integer from 0 to 100, got {value!r}", (key,))
+        degrees.append(value)
+    basis = data.get("basis") or ()
+    if not isinstance(basis, list) or not all(isinstance(b, str) for b in basis):
+        raise doc.error("expected a list of expressions (strings)", ("basis",))
     if data["kind"] == "custom" and not basis:
         raise doc.error("a custom template needs 'basis: [expr, ...]'", ("basis",))
-    return data["kind"], int(data.get("degree", 2)), int(data.get("min_degree", 2)), basis
+    return data["kind"], degrees[0], degrees[1], tuple(basis)
 
 
 def build_template(spec: ModelSpec, loop: ClosedLoop, options=None) -> Template:
