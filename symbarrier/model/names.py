@@ -44,8 +44,8 @@ def lookalike_hint(given: str, declared: Iterable[str]) -> str:
     hint = f" (read as '{norm}' after Unicode NFKC normalisation)" if norm != given else ""
     for name in declared:
         if name != norm and skeleton(name) == skeleton(norm):
-            return (f"{hint}; it looks like the declared name {describe(name)} but is "
-                    f"{describe(norm)}, a different name")
+            return (f"{hint}; it looks like the declared name {describe(name)} but is a "
+                    "different name (other characters)")
     return hint
 
 

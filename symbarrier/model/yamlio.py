@@ -135,6 +135,9 @@ class YamlDoc:
     def error(self, message: str, path: KeyPath = ()) -> ModelFileError:
         """A :class:`ModelFileError` located at ``path`` in this file."""
         key = ".".join(str(p) for p in path) or None
+        if key and len(path) > 12:    # a deeply nested path: its ends say enough
+            key = ".".join(str(p) for p in path[:6]) + ".(...)." + \
+                ".".join(str(p) for p in path[-4:])
         line = None
         for i in range(len(path), -1, -1):
             if path[:i] in self.lines:

@@ -142,6 +142,8 @@ def _check_numbers(doc: YamlDoc, value, path) -> None:
         elif isinstance(item, bool) or not isinstance(item, (int, float, np.number)):
             raise doc.error(f"expected numbers (a list, or a list of rows), found "
                             f"{type(item).__name__} {str(item)[:40]!r}", path)
+        elif isinstance(item, int) and abs(item) > 1.7976931348623157e308:
+            raise doc.error("found an integer above 1.8e308, the largest double", path)
 
 
 def _finite_array(doc: YamlDoc, value, path) -> np.ndarray:

@@ -172,7 +172,8 @@ def _template_spec(spec: ModelSpec, opts) -> tuple[str, int, int, tuple[str, ...
         if type(value) is not int or not 0 <= value <= 100:
             raise doc.error(f"expected an integer from 0 to 100, got {value!r}", (key,))
         degrees.append(value)
-    basis = data.get("basis") or ()
+    basis = data.get("basis")
+    basis = [] if basis is None else basis
     if not isinstance(basis, list) or not all(isinstance(b, str) for b in basis):
         raise doc.error("expected a list of expressions (strings)", ("basis",))
     if data["kind"] == "custom" and not basis:
