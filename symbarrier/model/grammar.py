@@ -333,7 +333,7 @@ class Parser:
     @staticmethod
     def _make(sx: ca.SX, args, pos: int, what: str) -> _Val:
         if sx.is_constant():
-            value = float(ca.evalf(sx))
+            value = float(sx)
             if not math.isfinite(value):
                 raise GrammarError(f"{what} gives {value} here (a division by zero, an overflow "
                                    "or a value outside the function's domain in constant "

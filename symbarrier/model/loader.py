@@ -124,7 +124,10 @@ class _Loader:
         if ("network" in raw) == ("expression" in raw):
             raise d.error("give exactly one of 'network' or 'expression'", ("controller",))
         if "network" in raw:
-            path = Path(self.doc.file).parent / str(raw["network"])
+            if not isinstance(raw["network"], str) or not raw["network"]:
+                raise d.error("expected the network file's path (relative to this model file)",
+                              ("controller", "network"))
+            path = Path(self.doc.file).parent / raw["network"]
             try:
                 net = load_network(path, output_names)
             except ModelFileError as err:
