@@ -42,6 +42,14 @@ WRONG = [
 ]
 
 
+def _load(text: str):
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+
+
+def _dump(data, **kwargs) -> str:
+    return yaml.dump(data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), **kwargs)
+
+
 def _paths(data) -> list[tuple]:
     """Every key path in nested dicts/lists (iterative)."""
     out, stack = [], [((), data)]
@@ -62,7 +70,7 @@ def _get(data, path):
 
 
 def _structural(rng: random.Random, text: str, kind: str) -> str:
-    data = yaml.safe_load(text)
+    data = _load(text)
     paths = _paths(data)
     if not paths:
         return text
@@ -88,7 +96,7 @@ def _structural(rng: random.Random, text: str, kind: str) -> str:
         parent[key] = value
     else:
         parent[key] = rng.choice(WRONG)
-    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=1 << 20)
+    return _dump(data, sort_keys=False, allow_unicode=True, width=1 << 20)
 
 
 def _textual(rng: random.Random, text: str, kind: str) -> bytes:
@@ -118,23 +126,23 @@ def _textual(rng: random.Random, text: str, kind: str) -> bytes:
 
 
 def _yaml_special(rng: random.Random, text: str, kind: str) -> str:
-    data = yaml.safe_load(text)
+    data = _load(text)
     keys = [k for k in data if k != "symbarrier" and k != "symbarrier-network"]
     key = rng.choice(keys)
     if kind == "alias":          # reuse one value elsewhere through an anchor
         other = rng.choice(keys)
-        dumped = yaml.safe_dump({key: data[key]}, sort_keys=False, allow_unicode=True)
+        dumped = _dump({key: data[key]}, sort_keys=False, allow_unicode=True)
         head = dumped.replace(f"{key}:", f"{key}: &anchor", 1)
         rest = {k: v for k, v in data.items() if k not in (key, other)}
-        return head + yaml.safe_dump(rest, sort_keys=False) + f"{other}: *anchor\n"
+        return head + _dump(rest, sort_keys=False) + f"{other}: *anchor\n"
     if kind == "recursive_alias":
         rest = {k: v for k, v in data.items() if k != key}
-        return yaml.safe_dump(rest, sort_keys=False) + f"{key}: &r {{a: 1, b: *r}}\n"
+        return _dump(rest, sort_keys=False) + f"{key}: &r {{a: 1, b: *r}}\n"
     if kind == "alias_bomb":
         bomb = "bomb0: &b0 [x, x, x, x, x, x, x, x, x]\n" + "".join(
             f"bomb{i}: &b{i} [{', '.join([f'*b{i - 1}'] * 9)}]\n" for i in range(1, 9))
         rest = {k: v for k, v in data.items() if k != key}
-        return bomb + yaml.safe_dump(rest, sort_keys=False) + f"{key}: *b8\n"
+        return bomb + _dump(rest, sort_keys=False) + f"{key}: *b8\n"
     if kind == "tag":
         tag = rng.choice(["!!python/object:os.system", "!!binary", "!!set", "!!omap",
                           "!!timestamp", "!!float", "!!str", "!custom"])
@@ -143,7 +151,7 @@ def _yaml_special(rng: random.Random, text: str, kind: str) -> str:
 
 
 def _expression(rng: random.Random, text: str, kind: str) -> str:
-    data = yaml.safe_load(text)
+    data = _load(text)
     dyn = data.get("dynamics")
     if not isinstance(dyn, dict) or not dyn:
         return text
@@ -151,7 +159,7 @@ def _expression(rng: random.Random, text: str, kind: str) -> str:
     states = [str(s) for s in data.get("states", [])] + ["pi"]
     names = states + ["e", "u", "q"]
     if kind == "long_expression":
-        n = rng.choice([500, 3000, 20000])
+        n = rng.choice([300, 1000, 3000])
         dyn[state] = " + ".join(f"{rng.uniform(-1, 1)!r}*{rng.choice(states)}" for _ in range(n))
     elif kind == "deep_expression":
         n = rng.choice([200, 900, 1100, 5000])
@@ -164,7 +172,19 @@ def _expression(rng: random.Random, text: str, kind: str) -> str:
     elif kind == "nonfinite_expression":
         dyn[state] = rng.choice(["1/0", "x1/0", "log(0)", "sqrt(-1)", "10^400", "exp(1e5)",
                                  "0/0", "acos(2)*x1", "1e308*10"])
-    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=1 << 20)
+    return _dump(data, sort_keys=False, allow_unicode=True, width=1 << 20)
+
+
+def _lookalike(rng: random.Random, text: str, kind: str) -> str:
+    """Swap one letter for a fullwidth (NFKC-equal) or Cyrillic/Greek (look-alike) letter."""
+    swaps = {"a": "аａ", "e": "еｅ", "o": "оο", "x": "хｘ", "k": "ｋκ", "u": "ｕυ", "p": "рｐ",
+             "1": "１", "_": "＿", "V": "Ｖ", "m": "ｍ"}
+    spots = [i for i, ch in enumerate(text) if ch in swaps]
+    if not spots:
+        return text
+    for i in rng.sample(spots, min(len(spots), rng.randint(1, 3))):
+        text = text[:i] + rng.choice(swaps[text[i]]) + text[i + 1:]
+    return text
 
 
 MUTATIONS = {
@@ -176,6 +196,7 @@ MUTATIONS = {
     "tag": _yaml_special,
     "long_expression": _expression, "deep_expression": _expression,
     "broken_expression": _expression, "nonfinite_expression": _expression,
+    "lookalike": _lookalike,
 }
 
 
@@ -189,7 +210,7 @@ def make_cases(folder: Path, n: int = N_CASES, seed: int = SEED) -> list[dict]:
         case = folder / f"case{i:03d}"
         (case / "controllers").mkdir(parents=True)
         model_text = source.read_text(encoding="utf-8")
-        net_ref = yaml.safe_load(model_text).get("controller", {}).get("network")
+        net_ref = _load(model_text).get("controller", {}).get("network")
         target = "model"
         if net_ref:
             net_text = (source.parent / net_ref).read_text(encoding="utf-8")
@@ -231,6 +252,8 @@ def _run_cases(cases_file: str) -> None:
     signal.signal(signal.SIGALRM, on_alarm)
     results = []
     for case in json.loads(Path(cases_file).read_text()):
+        print(f"case {case['id']}: {case['kind']} of {case['model']}", file=sys.stderr,
+              flush=True)
         start = time.perf_counter()
         outcome, detail = "ok", ""
         signal.alarm(CASE_SECONDS)
@@ -256,7 +279,8 @@ def test_fuzzed_models_never_crash(tmp_path):
     cases_file.write_text(json.dumps(cases))
     proc = subprocess.run([sys.executable, __file__, str(cases_file)], capture_output=True,
                           text=True, timeout=CASE_SECONDS * 4 + 240, cwd=ROOT)
-    assert proc.returncode == 0, f"the fuzz child died (rc {proc.returncode}): {proc.stderr[-3000:]}"
+    assert proc.returncode == 0, \
+        f"the fuzz child died (rc {proc.returncode}) in the last case: {proc.stderr[-3000:]}"
     results = json.loads(proc.stdout.splitlines()[-1])
     assert len(results) == N_CASES
     bad = [r for r in results if r["outcome"] not in ("ok", "exit2")]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import keyword
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,13 @@ def _walk(doc: YamlDoc, root: yaml.Node, lines: dict[KeyPath, int]) -> None:
             stack.append((node, path, True))
             stack.extend(reversed([(item, (*path, i), False)
                                    for i, item in enumerate(node.value)]))
+
+
+def _not_keyword(doc: YamlDoc, name: str, path: KeyPath) -> None:
+    """Expressions are a subset of Python's, so a Python keyword cannot be a name."""
+    if keyword.iskeyword(normalize(name)):
+        raise doc.error(f"'{name}' is a Python keyword and cannot be used as a name in "
+                        "expressions; choose another name", path)
 
 
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict:
@@ -179,6 +187,7 @@ class YamlDoc:
             if not isinstance(key, str) or not key.isidentifier():
                 raise self.error(f"'{key}' is not a valid name (letters, digits, _)",
                                  (*path, key))
+            _not_keyword(self, key, (*path, key))
             norm = normalize(key)
             if norm in out:
                 raise self.error(self._collision(original[norm], key), (*path, key))
@@ -209,6 +218,7 @@ class YamlDoc:
         for i, name in enumerate(value):
             if not name.isidentifier():
                 raise self.error(f"'{name}' is not a valid name (letters, digits, _)", (*path, i))
+            _not_keyword(self, name, (*path, i))
             norm = normalize(name)
             if norm in seen:
                 raise self.error(f"names must be distinct: {self._collision(seen[norm], name)}"
