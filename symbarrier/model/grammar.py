@@ -166,73 +166,26 @@ class Parser:
             raise GrammarError(f"the expression has {len(text)} characters; the limit is "
                                f"{MAX_CHARS}", syntax=False)
         self.lhs: tuple[_Val, str] | None = None
-        vals: list = []
+        self.relation = relation
+        vals: list = []    # _Val | _Chain | ("name", tok) until the next token says "call"
         ops: list = []     # ("bin", op, pos) | ("neg", pos) | ("(", pos) | ("call", f, pos, args)
         expect_operand, prev = True, None
         for tok in _tokens(text, self.normalize):
             if expect_operand:
-                if tok.kind == "num":
-                    vals.append(_Val(ca.SX(tok.value), 0))
-                    expect_operand = False
-                elif tok.kind == "name":
-                    vals.append(("name", tok))    # resolved below: a call if '(' follows
-                    expect_operand = False
-                elif tok.text == "(":
-                    ops.append(("(", tok.pos))
-                elif tok.text in ("-", "+"):
-                    if tok.text == "-":
-                        ops.append(("neg", tok.pos))
-                elif tok.text == ")" and prev is not None and prev.text == "(" and ops \
-                        and ops[-1][0] == "call":
-                    self._close_call(ops.pop(), vals, empty=True)
-                    expect_operand = False
-                else:
-                    what = "the end" if tok.kind == "end" else f"'{tok.text}'"
-                    raise GrammarError(f"expected a number, a name or '(' but found {what}",
-                                       tok.pos + 1)
-                prev = tok
-                continue
-            top = vals[-1]
-            if isinstance(top, tuple):      # a name just read: a call or a name
-                vals.pop()
-                name_tok = top[1]
-                if tok.text == "(":
-                    if name_tok.text not in self.functions:
-                        raise GrammarError(self.unknown_function(name_tok.text), name_tok.pos + 1)
-                    ops.append(("call", name_tok.text, name_tok.pos, []))
-                    expect_operand, prev = True, tok
-                    continue
-                vals.append(_Val(self.lookup(name_tok.text, name_tok.pos + 1), 0))
-            if tok.kind == "end":
-                break
-            if tok.kind != "op" or tok.text == "(":
-                raise GrammarError(f"expected an operator before '{tok.text}'"
-                                   + (" (only the listed functions can be called)"
-                                      if tok.text == "(" else ""), tok.pos + 1)
-            if tok.text in _BINARY and _BINARY[tok.text][0] == 0:
-                self._relation(tok, ops, vals, relation)
+                expect_operand = self._operand(tok, prev, ops, vals)
+            elif isinstance(vals[-1], tuple) and tok.text == "(":    # a call: name(
+                name_tok = vals.pop()[1]
+                if name_tok.text not in self.functions:
+                    raise GrammarError(self.unknown_function(name_tok.text), name_tok.pos + 1)
+                ops.append(("call", name_tok.text, name_tok.pos, []))
                 expect_operand = True
-            elif tok.text in _BINARY:
-                prec, right = _BINARY[tok.text]
-                self._reduce(ops, vals, prec, right)
-                ops.append(("bin", tok.text, tok.pos))
-                expect_operand = True
-            elif tok.text in (")", ","):
-                self._reduce(ops, vals, -1, False, stop_at_marker=True)
-                if not ops or ops[-1][0] not in ("(", "call"):
-                    raise GrammarError(f"unmatched '{tok.text}'" if tok.text == ")" else
-                                       "',' outside a function call", tok.pos + 1)
-                if tok.text == ",":
-                    if ops[-1][0] != "call":
-                        raise GrammarError("',' outside a function call", tok.pos + 1)
-                    ops[-1][3].append(self._finish(vals.pop()))
-                    expect_operand = True
-                elif ops[-1][0] == "call":
-                    self._close_call(ops.pop(), vals)
-                else:
-                    ops.pop()
             else:
-                raise GrammarError(f"'{tok.text}' is not allowed", tok.pos + 1)
+                if isinstance(vals[-1], tuple):
+                    name_tok = vals.pop()[1]
+                    vals.append(_Val(self.lookup(name_tok.text, name_tok.pos + 1), 0))
+                if tok.kind == "end":
+                    break
+                expect_operand = self._operator(tok, ops, vals)
             prev = tok
         self._reduce(ops, vals, -1, False, stop_at_marker=True)
         if ops:
@@ -243,6 +196,58 @@ class Parser:
         if self.lhs is None:
             raise GrammarError("expected one comparison 'lhs <= rhs' (with <, <=, > or >=)")
         return self.lhs[0].sx, self.lhs[1], value.sx
+
+    def _operand(self, tok: _Tok, prev: _Tok | None, ops: list, vals: list) -> bool:
+        """Read a token where an operand must start; return whether one is still expected."""
+        if tok.kind == "num":
+            vals.append(_Val(ca.SX(tok.value), 0))
+            return False
+        if tok.kind == "name":
+            vals.append(("name", tok))
+            return False
+        if tok.text == "(":
+            ops.append(("(", tok.pos))
+            return True
+        if tok.text in ("-", "+"):       # unary; '+' changes nothing
+            if tok.text == "-":
+                ops.append(("neg", tok.pos))
+            return True
+        if tok.text == ")" and prev is not None and prev.text == "(" and ops \
+                and ops[-1][0] == "call":    # f(): no arguments
+            self._close_call(ops.pop(), vals, empty=True)
+            return False
+        what = "the end" if tok.kind == "end" else f"'{tok.text}'"
+        raise GrammarError(f"expected a number, a name or '(' but found {what}", tok.pos + 1)
+
+    def _operator(self, tok: _Tok, ops: list, vals: list) -> bool:
+        """Read a token after a complete operand; return whether an operand is expected next."""
+        if tok.kind != "op" or tok.text == "(":
+            raise GrammarError(f"expected an operator before '{tok.text}'"
+                               + (" (only the listed functions can be called)"
+                                  if tok.text == "(" else ""), tok.pos + 1)
+        if tok.text in RELATIONS:
+            self._relation(tok, ops, vals, self.relation)
+            return True
+        if tok.text in _BINARY:
+            prec, right = _BINARY[tok.text]
+            self._reduce(ops, vals, prec, right)
+            ops.append(("bin", tok.text, tok.pos))
+            return True
+        if tok.text not in (")", ","):
+            raise GrammarError(f"'{tok.text}' is not allowed", tok.pos + 1)
+        self._reduce(ops, vals, -1, False, stop_at_marker=True)
+        if tok.text == ",":
+            if not ops or ops[-1][0] != "call":
+                raise GrammarError("',' outside a function call", tok.pos + 1)
+            ops[-1][3].append(self._finish(vals.pop()))
+            return True
+        if not ops:
+            raise GrammarError("unmatched ')'", tok.pos + 1)
+        if ops[-1][0] == "call":
+            self._close_call(ops.pop(), vals)
+        else:
+            ops.pop()
+        return False
 
     def _relation(self, tok: _Tok, ops: list, vals: list, relation: bool) -> None:
         """``lhs REL``: only one, only at the top level, only where ``relation`` allows."""
