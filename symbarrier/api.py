@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import numbers
 import time
 from collections.abc import Mapping
@@ -165,7 +166,12 @@ def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
     from .verify.recheck import recheck_certificate
     spec = model if isinstance(model, ModelSpec) else load_model(model)
     cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
-    if seconds is not None and not (isinstance(seconds, int | float) and seconds > 0):
-        raise ModelFileError(f"seconds must be a positive number, got {seconds!r}",
-                             key="seconds")
+    if seconds is not None and (isinstance(seconds, bool) or not isinstance(
+            seconds, int | float) or not 0 < seconds < math.inf):
+        raise UsageError(f"keyword argument 'seconds': expected a positive number, got "
+                         f"{seconds!r}", key="seconds")
+    if isinstance(max_boxes, bool) or not isinstance(max_boxes, numbers.Integral) or \
+            max_boxes < 1:
+        raise UsageError(f"keyword argument 'max_boxes': expected an integer >= 1, got "
+                         f"{max_boxes!r}", key="max_boxes")
     return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds)

@@ -29,8 +29,15 @@ from symbarrier.batch.worker import run_job
 from symbarrier.cli import _overrides, main
 from symbarrier.errors import ModelFileError, SymbarrierError, UsageError
 from symbarrier.model.loader import load_model
-from symbarrier.options import (MAX_BASIS, MAX_TRACE_VALUES, Rule, SynthesisOptions,
-                                VerifierBudget, rules, validate_options)
+from symbarrier.options import (
+    MAX_BASIS,
+    MAX_TRACE_VALUES,
+    Rule,
+    SynthesisOptions,
+    VerifierBudget,
+    rules,
+    validate_options,
+)
 from symbarrier.synth.cegis import RunClock
 from symbarrier.verify.base import Verdict
 

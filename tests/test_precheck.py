@@ -15,8 +15,15 @@ from hypothesis import strategies as st
 import symbarrier
 from symbarrier.cli import main
 from symbarrier.errors import ModelFileError
-from symbarrier.system.relations import (PROVED, UNDECIDED, VIOLATED, enclosure,
-                                         inside_domain, meets_unsafe, prove_empty)
+from symbarrier.system.relations import (
+    PROVED,
+    UNDECIDED,
+    VIOLATED,
+    enclosure,
+    inside_domain,
+    meets_unsafe,
+    prove_empty,
+)
 from symbarrier.system.sets import Ball, Box
 
 MODEL = """symbarrier: 1
