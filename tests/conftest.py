@@ -30,7 +30,8 @@ _OPTIONAL = {
 def pytest_collection_modifyitems(config, items):
     for item in items:
         for marker, (ok, reason) in _OPTIONAL.items():
-            if marker in item.keywords and not ok:
+            # the marker itself, not a keyword: a checkout directory named "dreal" is one
+            if item.get_closest_marker(marker) is not None and not ok:
                 item.add_marker(pytest.mark.skip(reason=reason))
 
 

@@ -2,28 +2,33 @@
 
 cvc5 tests carry ``@pytest.mark.smt`` and dReal tests ``@pytest.mark.dreal``; both become
 skips with a reason when the backend is missing.  The dReal wrapper itself (output parsing,
-witness checks, lowering to dReal's Python API) is tested with a fake executable and a fake
-module, so it is covered on machines without dReal.
+witness checks, lowering to dReal's Python API, the SMT-LIB runs of the ``dreal`` program,
+the availability probe) is tested with the fakes of ``tests/fake_dreal.py``, which mirror
+dReal's real Python API and program (the names checked, and where, are listed there), so it
+is covered on machines without dReal.
 """
 
 from __future__ import annotations
 
-import importlib.machinery
+import glob
+import math
+import os
 import subprocess
 import sys
-import types
+import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError
-from symbarrier.export.smt2 import query_to_smt2, region_mask
+from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
+from symbarrier.export.smt2 import export_queries, query_to_smt2, region_mask
 from symbarrier.export.smt2_reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
 from symbarrier.verify.base import Verdict
 from symbarrier.verify.branch_and_prune import BranchAndPrune
+from symbarrier.verify import dreal as dreal_backend
 from symbarrier.verify.cvc5 import CVC5, Cvc5Verifier
 from symbarrier.verify.dreal import DRealVerifier, _to_dreal, parse_dreal_output
 from symbarrier.verify.query import Query
@@ -35,7 +40,8 @@ from symbarrier.verify.registry import (
     verifier_class,
 )
 
-from .test_smt2 import MODELS, _cli, model_queries
+from . import fake_dreal
+from .test_smt2 import MODELS, ROOT, _cli, _layer_query, model_queries
 from .verifier_corpus import CORPUS
 
 DREAL_MISSING = DRealVerifier.unavailable_reason()
@@ -103,13 +109,17 @@ def test_cli_unavailable_backend_exit_3(tmp_path, capsys):
     assert "IBEX 2.7.4" in capsys.readouterr().err
 
 
-def test_availability_check_imports_nothing():
-    code = ("import sys; from symbarrier.verify.registry import backend_table; backend_table();"
-            "print(sorted(m for m in ('dreal', 'cvc5') if m in sys.modules))")
+def test_availability_check_imports_only_installed_dreal():
+    """cvc5 is checked without importing it; dReal's module is imported only when it is
+    installed (that import is the check: a wheel without libibex.so fails there)."""
+    code = ("import sys, importlib.util; from symbarrier.verify.registry import backend_table;"
+            "backend_table(); print(sorted(m for m in ('dreal', 'cvc5') if m in sys.modules),"
+            " importlib.util.find_spec('dreal') is not None)")
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=root).stdout.strip()
-    assert out == "[]"
+    imported, installed = out.rsplit(" ", 1)
+    assert imported == ("['dreal']" if installed == "True" else "[]")
 
 
 # -- dReal wrapper without dReal -----------------------------------------------------------------
@@ -118,10 +128,18 @@ def test_parse_dreal_output():
     status, box = parse_dreal_output("delta-sat with delta = 0.001\nx1 : [0.5, 0.75]\n"
                                      "|x 2| : [-1, -1]\n")
     assert status == "delta-sat" and box == {"x1": (0.5, 0.75), "x 2": (-1.0, -1.0)}
+    # dReal's Box printer: 19 significant digits; IBEX builds print [lo, hi] or [lo,hi]
+    status, box = parse_dreal_output("delta-sat with delta = 0.0001\n"
+                                     "x1 : [0.4999000000000000110,0.5]\n"
+                                     "x2 : [-inf, 1.000000000000000000]")
+    assert box == {"x1": (0.4999, 0.5), "x2": (-math.inf, 1.0)}
     assert parse_dreal_output("")[0] == "unknown"
+    assert parse_dreal_output("(error \"line 1: syntax error\")")[0] == "unknown"
 
 
 def _fake_dreal(tmp_path, stdout: str):
+    """A scripted ``dreal``: prints ``stdout`` whatever the file (for answers the realistic
+    fake of tests/fake_dreal.py would not give, like a box that misses)."""
     exe = tmp_path / "dreal"
     exe.write_text("#!/bin/sh\n" + "".join(f"echo '{ln}'\n" for ln in stdout.splitlines()))
     exe.chmod(0o755)
@@ -143,125 +161,191 @@ def test_dreal_executable_counterexample_and_delta_sat(tmp_path):
     assert DRealVerifier(executable=ok).check(q).verdict is Verdict.PROVED
 
 
-class _E:
-    """A fake dReal expression: a function of a dict of point arrays."""
-
-    def __init__(self, f):
-        self.f = f
-
-    @staticmethod
-    def of(v):
-        return v if isinstance(v, _E) else _E(lambda env, v=float(v): v)
-
-    def _bin(self, other, op, swap=False):
-        a, b = (self.of(other), self) if swap else (self, self.of(other))
-        return _E(lambda env: op(a.f(env), b.f(env)))
-
-    def __add__(self, o): return self._bin(o, np.add)
-    def __radd__(self, o): return self._bin(o, np.add, True)
-    def __sub__(self, o): return self._bin(o, np.subtract)
-    def __rsub__(self, o): return self._bin(o, np.subtract, True)
-    def __mul__(self, o): return self._bin(o, np.multiply)
-    def __rmul__(self, o): return self._bin(o, np.multiply, True)
-    def __truediv__(self, o): return self._bin(o, np.divide)
-    def __rtruediv__(self, o): return self._bin(o, np.divide, True)
-    def __pow__(self, o): return self._bin(o, np.power)
-    def __neg__(self): return _E(lambda env: -self.f(env))
-    def __le__(self, o): return _F(self._bin(o, np.less_equal).f)
-    def __lt__(self, o): return _F(self._bin(o, np.less).f)
-    def __ge__(self, o): return _F(self._bin(o, np.greater_equal).f)
-    def __gt__(self, o): return _F(self._bin(o, np.greater).f)
-    def __eq__(self, o): return _F(self._bin(o, np.equal).f)
-    __hash__ = object.__hash__
+# -- the fake dReal module: dReal's real Python API -------------------------------------------
+@pytest.fixture
+def fake_module(monkeypatch, tmp_path):
+    """The fake module installed as ``dreal``, with no dReal executable to be found."""
+    fake = fake_dreal.make_module(sample_box=(-2.0, 2.0))
+    monkeypatch.setitem(sys.modules, "dreal", fake)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setattr(dreal_backend, "OPT_GLOB", str(tmp_path / "none" / "dreal"))
+    return fake
 
 
-class _F:
-    def __init__(self, f):
-        self.f = f
+def test_fake_module_has_dreal_names_only():
+    m = fake_dreal.make_module()
+    for name in ("Variable", "Expression", "Formula", "Interval", "Box", "Config", "exp",
+                 "log", "sqrt", "pow", "sin", "cos", "tan", "asin", "acos", "atan", "atan2",
+                 "sinh", "cosh", "tanh", "Min", "Max", "if_then_else", "logical_and",
+                 "logical_or", "logical_not", "And", "Or", "Not", "Implies", "Iff",
+                 "CheckSatisfiability", "Minimize", "__version__"):
+        assert hasattr(m, name), name
+    for name in ("abs", "min", "max", "logical_xor", "CheckSat"):
+        with pytest.raises(AttributeError):
+            getattr(m, name)
+    x = m.Variable("x")
+    assert isinstance(abs(x), m.Expression) and isinstance(abs(x + 1), m.Expression)
+    with pytest.raises(TypeError):
+        2.0 ** x                                        # Expression has no __rpow__
+    with pytest.raises(TypeError):
+        m.And(x <= 1, True)                             # only Formulas
+    with pytest.raises(AssertionError):
+        m.And()
+    f = m.And(x <= 1, 0 <= x)
+    assert m.CheckSatisfiability(f, 1e-3) is not None
+    assert m.CheckSatisfiability(m.And(x <= 1, x >= 2), 1e-3) is None
 
 
-def _fake_module(sample_box=(-3.0, 3.0), samples=200_000):
-    m = types.ModuleType("dreal")
-    m.__spec__ = importlib.machinery.ModuleSpec("dreal", None)
+def _abs_min_max_query() -> Query:
+    """abs, min, max, a constant-base pow and an ite: the words dReal spells differently."""
+    x = ca.SX.sym("x", 2)
+    box = ((np.array([-1.0, -1.0]), np.array([1.0, 1.0])),)
+    g = (ca.fabs(x[0]) + ca.fmin(x[0], x[1]) - ca.fmax(x[1], 0.3) + 2 ** x[0] + x[1] ** 3
+         + ca.sqrt(x[0] + 2) + ca.if_else(x[0] > 0, x[1], -x[1]) - 2.5)
+    return Query("abs_min_max", x, g, box)
 
-    class Variable(_E):
-        def __init__(self, name):
-            super().__init__(lambda env: env[name])
-            self.name = name
 
-    class Interval:
-        def __init__(self, v):
-            self.v = v
-
-        def lb(self):
-            return self.v
-
-        def ub(self):
-            return self.v
-
-    def unary(fn):
-        return lambda a: _E(lambda env: fn(_E.of(a).f(env)))
-
-    for name, fn in (("exp", np.exp), ("log", np.log), ("sin", np.sin), ("cos", np.cos),
-                     ("tan", np.tan), ("asin", np.arcsin), ("acos", np.arccos),
-                     ("atan", np.arctan), ("sinh", np.sinh), ("cosh", np.cosh),
-                     ("tanh", np.tanh), ("sqrt", np.sqrt), ("abs", np.abs)):
-        setattr(m, name, unary(fn))
-    m.atan2 = lambda a, b: _E(lambda env: np.arctan2(_E.of(a).f(env), _E.of(b).f(env)))
-    m.min = lambda a, b: _E(lambda env: np.minimum(_E.of(a).f(env), _E.of(b).f(env)))
-    m.max = lambda a, b: _E(lambda env: np.maximum(_E.of(a).f(env), _E.of(b).f(env)))
-    m.And = lambda *fs: _F(lambda env: np.all([f.f(env) for f in fs], axis=0))
-    m.Or = lambda *fs: _F(lambda env: np.any([f.f(env) for f in fs], axis=0))
-    m.Not = lambda f: _F(lambda env: ~f.f(env))
-    m.if_then_else = lambda c, a, b: _E(lambda env: np.where(c.f(env), _E.of(a).f(env),
-                                                             _E.of(b).f(env)))
-    m.Variable = Variable
-    m.variables = {}
-
-    def check(formula, delta):
-        rng = np.random.default_rng(0)
-        names = m.last_names
-        P = rng.uniform(*sample_box, size=(samples, len(names)))
-        env = {n: P[:, i] for i, n in enumerate(names)}
-        ok = np.flatnonzero(formula.f(env))
-        if not len(ok):
-            return None
-        return {v: Interval(P[ok[0], i]) for i, v in enumerate(m.last_vars)}
-
-    m.CheckSatisfiability = check
-    return m
+def _lowered_values(fake, q: Query, P: np.ndarray) -> np.ndarray:
+    formula, variables = _to_dreal(read_smt2(query_to_smt2(q)), fake)
+    env = {v: P[:, i] for i, v in enumerate(variables)}
+    return np.broadcast_to(fake_dreal._evaluate(formula, env), (len(P),))
 
 
 def test_dreal_lowering_matches_casadi():
-    fake = _fake_module()
+    fake = fake_dreal.make_module()
     rng = np.random.default_rng(1)
-    for name, build, _ in CORPUS:
-        q = build()
-        problem = read_smt2(query_to_smt2(q))
-        formula, variables = _to_dreal(problem, fake)
+    cases = [(name, build()) for name, build, _ in CORPUS]
+    cases.append(("abs_min_max", _abs_min_max_query()))
+    for name, q in cases:
         P = rng.uniform(-2, 2, size=(2000, q.n))
-        got = formula.f({v.name: P[:, i] for i, v in enumerate(variables)})
+        got = _lowered_values(fake, q, P)
         g = np.asarray(q.goal()(P.T)).ravel()
         want = region_mask(q, P) & (g >= 0)
         np.testing.assert_array_equal(got, want, err_msg=name)
+    assert 0 < want.sum() < len(P)                      # abs_min_max: both answers occur
 
 
-def test_dreal_module_path_agrees_with_corpus(monkeypatch):
-    fake = _fake_module(sample_box=(-2.0, 2.0))
-    monkeypatch.setitem(sys.modules, "dreal", fake)
-    orig = _to_dreal
-
-    def spy(problem, dreal):
-        formula, variables = orig(problem, dreal)
-        fake.last_names, fake.last_vars = problem.names, variables
-        return formula, variables
-
-    monkeypatch.setattr("symbarrier.verify.dreal._to_dreal", spy)
+def test_dreal_module_path_agrees_with_corpus(fake_module):
     for name, build, expected in CORPUS:
         if name == "tiny_corner":
             continue                            # a 5e-4 triangle: sampling cannot hit it
         r = DRealVerifier().check(build())
         assert r.verdict.value == expected, name
+    assert len(fake_module.calls) == len(CORPUS) - 1   # every query went to the module
+
+
+def test_dreal_module_converts_10000_neurons_iteratively(fake_module):
+    """A 10 000-neuron tanh layer in closed loop: read back and lowered with no
+    RecursionError, in bounded time, to the same function as the CasADi graph."""
+    q = _layer_query(10_000)
+    t0 = time.perf_counter()
+    text = query_to_smt2(q)
+    problem = read_smt2(text)
+    t1 = time.perf_counter()
+    formula, variables = _to_dreal(problem, fake_module)
+    t2 = time.perf_counter()
+    assert t2 - t1 < 20, f"lowering took {t2 - t1:.1f} s"
+    rng = np.random.default_rng(3)
+    P = rng.uniform(-1, 1, size=(64, 2))
+    got = np.broadcast_to(fake_dreal._evaluate(formula, {v: P[:, i] for i, v in
+                                                        enumerate(variables)}), (64,))
+    g = np.asarray(q.goal()(P.T)).ravel()
+    np.testing.assert_array_equal(got, region_mask(q, P) & (g >= 0))
+    print(f"10k neurons: export+read {t1 - t0:.2f} s, lowering {t2 - t1:.2f} s")
+
+
+# -- availability: the import is tried for real -------------------------------------------------
+LIBIBEX = "libibex.so: cannot open shared object file: No such file or directory"
+
+
+@pytest.fixture
+def broken_module(monkeypatch, tmp_path):
+    """A ``dreal`` package on sys.path whose import fails like a wheel without IBEX."""
+    pkg = tmp_path / "site" / "dreal"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text(f"raise ImportError({LIBIBEX!r})\n")
+    monkeypatch.delitem(sys.modules, "dreal", raising=False)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setattr(dreal_backend, "OPT_GLOB", str(tmp_path / "none" / "dreal"))
+    return tmp_path / "site"
+
+
+def test_backends_reports_a_module_that_fails_to_import(broken_module, capsys):
+    module, why = dreal_backend.probe_module()
+    assert module is None and LIBIBEX in why and "libibex-dev" in why
+    rows = {name: (ok, reason) for name, ok, reason in backend_table()}
+    ok, reason = rows["dreal"]
+    assert not ok and LIBIBEX in reason and "ppa:dreal/dreal" in reason
+    assert "dreal/dreal4" in reason
+    assert _cli(["backends"]) == 0
+    line = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("dreal")][0]
+    assert "unavailable" in line and LIBIBEX in line
+    with pytest.raises(BackendUnavailableError, match="libibex"):
+        get_verifier("dreal")
+
+
+def test_solve_smt2_with_broken_module_is_exit_3(broken_module, tmp_path, capsys):
+    f = tmp_path / "q.smt2"
+    f.write_text("(declare-fun x () Real)(assert (<= 0 x))(assert (<= x 1))(check-sat)")
+    assert _cli(["solve-smt2", str(f), "--verifier", "dreal"]) == 3
+    err = capsys.readouterr().err
+    assert LIBIBEX in err and "Traceback" not in err
+
+
+def test_verify_with_broken_module_is_exit_3(broken_module):
+    if glob.glob(dreal_backend.OPT_GLOB_DEFAULT):
+        pytest.skip("a dreal executable is installed under /opt/dreal: dReal is available")
+    env = {**os.environ, "PYTHONPATH": f"{broken_module}{os.pathsep}{ROOT}"}
+    proc = subprocess.run([sys.executable, "-m", "symbarrier.cli", "verify",
+                           str(ROOT / MODELS["poly_balls"][0]), "--verifier", "dreal"],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert proc.returncode == 3, proc.stderr
+    assert LIBIBEX in proc.stderr and "Traceback" not in proc.stderr
+
+
+# -- the dreal program through SMT-LIB ------------------------------------------------------------
+@pytest.fixture
+def dreal_on_path(monkeypatch, tmp_path):
+    """The realistic fake ``dreal`` program, alone on PATH (no module)."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    fake_dreal.write_executable(bindir, ROOT)
+    monkeypatch.setenv("PATH", f"{bindir}{os.pathsep}/usr/bin{os.pathsep}/bin")
+    monkeypatch.setattr(dreal_backend, "OPT_GLOB", str(tmp_path / "none" / "dreal"))
+    monkeypatch.setitem(sys.modules, "dreal", None)      # import dreal -> ImportError
+    return bindir / "dreal"
+
+
+def test_dreal_program_is_used_through_smt2(dreal_on_path, tmp_path, capsys):
+    assert DRealVerifier.unavailable_reason() is None
+    assert "dreal --precision D --model FILE.smt2" in DRealVerifier.status()
+    spec, qs, header = model_queries("poly_balls")
+    good = export_queries(qs, tmp_path / "good", spec.states, header)
+    for p in good:
+        assert _cli(["solve-smt2", str(p), "--verifier", "dreal"]) == 0, p.name
+    assert capsys.readouterr().out.split() == ["unsat"] * len(good)
+    _, broken, _ = model_queries("poly_balls", MODELS["poly_balls"][4])
+    unsafe = export_queries(broken, tmp_path / "bad", spec.states)[2]
+    assert _cli(["solve-smt2", str(unsafe), "--verifier", "dreal", "--delta", "1e-4"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "delta-sat with delta = 0.0001"
+    assert [ln.split(" : ")[0] for ln in out[1:]] == ["x1", "x2"]
+    r = DRealVerifier().check(broken[2])                 # the centre is a real violation
+    assert r.verdict is Verdict.COUNTEREXAMPLE and region_mask(broken[2], r.counterexamples)[0]
+
+
+def test_dreal_program_refusals_are_errors(dreal_on_path, tmp_path, capsys):
+    big = tmp_path / "big.smt2"
+    big.write_text("(declare-fun x () Real)(assert (<= 0 x))(assert (<= x 1))\n"
+                   "(assert (>= x (/ 4166924400529135 72057594037927936)))(check-sat)\n")
+    assert _cli(["solve-smt2", str(big), "--verifier", "dreal"]) == 2
+    err = capsys.readouterr().err
+    assert "exited with status 134" in err and "Fail to convert a int64_t value" in err
+    junk = tmp_path / "junk.smt2"
+    junk.write_text("(declare-fun x () Real)(assert (>= (frobnicate x) 1))(check-sat)\n")
+    with pytest.raises(VerificationError, match="gave no answer"):
+        DRealVerifier().solve_file(junk, 1e-3)
 
 
 # -- real dReal --------------------------------------------------------------------------------

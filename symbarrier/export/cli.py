@@ -97,7 +97,7 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
         return _fail("solve-smt2", err)
     try:
         if verifier.name == "dreal":                 # dReal reads the file itself
-            answer = _dreal_answer(verifier, text, args.delta, args.seconds)
+            answer = _dreal_answer(verifier, args.file, text, args.delta, args.seconds)
             print(answer)
             return 0 if answer == "unsat" else 1
         answer, result = solve_smt2_text(text, args.delta, verifier=verifier,
@@ -110,17 +110,20 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
     return 0 if result.proved else 1
 
 
-def _dreal_answer(verifier, text: str, delta: float, seconds: float) -> str:
-    from ..verify.base import Verdict
-    from .smt2_reader import format_answer, read_smt2
-    answer, box = verifier.solve_text(text, delta, seconds)
+def _dreal_answer(verifier, path: str, text: str, delta: float, seconds: float) -> str:
+    """dReal's answer on the file (``dreal --precision D --model FILE``), in dReal's format:
+    ``unsat``, ``unknown`` (time budget), or ``delta-sat with delta = D`` and the box."""
+    from .smt2_reader import Smt2Error, read_smt2
+    answer, box = verifier.solve_file(path, delta, seconds)
     if answer != "delta-sat":
         return "unsat" if answer == "unsat" else "unknown"
-    names = read_smt2(text).names
-    nan = (float("nan"), float("nan"))
-    lo = [box.get(n, nan)[0] for n in names]
-    hi = [box.get(n, nan)[1] for n in names]
-    return format_answer(Verdict.DELTA_SAT, names, delta, (lo, hi))
+    try:
+        names = [n for n in read_smt2(text).names if n in box] or list(box)
+    except Smt2Error:                                # dReal read it; print its order
+        names = list(box)
+    lines = [f"delta-sat with delta = {delta!r}"]
+    lines += [f"{n} : [{box[n][0]!r}, {box[n][1]!r}]" for n in names]
+    return "\n".join(lines)
 
 
 def run_backends(args: argparse.Namespace) -> int:

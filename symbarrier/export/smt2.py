@@ -20,10 +20,12 @@ Printing walks the SSA graph of one Function ``x -> (goal, band, set atoms...)``
 * only dReal's function words (:data:`~symbarrier.graph.ops.DREAL_FUNCTIONS`) and core
   SMT-LIB (:data:`CORE_WORDS`) are printed; an op without a dReal word raises
   :class:`~symbarrier.errors.UnsupportedOperatorError`;
-* every double is printed exactly: an integer, or ``(/ p q)`` from
-  ``float.as_integer_ratio()``, negatives as ``(- ...)``.  dReal reads numerals as 64-bit
-  integers and divides in doubles, so ``p`` and ``q`` are kept below ``2^62`` (larger powers
-  of two are split into nested exact divisions/products).
+* every double is printed exactly, and every numeral in the file is at most
+  :data:`NUMERAL_LIMIT` ``= 2^53`` in magnitude: dReal converts each numeral to a double and
+  refuses larger ones (``convert_int64_to_double`` in dReal's ``dreal/util/math.cc``).  A
+  double is ``m * 2^e`` with ``m < 2^53``; it is printed as ``m``, ``(* m 2^a 2^b ...)`` or
+  ``(/ m 2^a 2^b ...)`` with every factor ``2^a <= 2^53`` (n-ary ``*``/``/`` fold left, so
+  each step is an exact operation on doubles, also for subnormals), negatives as ``(- ...)``.
 """
 
 from __future__ import annotations
@@ -53,16 +55,20 @@ RESERVED = frozenset({
     *CORE_WORDS, "=>", "xor", "distinct", *DREAL_FUNCTIONS})
 #: deepest single-use chain printed inline before a binding is introduced
 MAX_INLINE_DEPTH = 48
-_INT_LIMIT = 2 ** 62
+#: largest numeral magnitude dReal reads (``convert_int64_to_double``: 2^digits of a double)
+NUMERAL_LIMIT = 2 ** 53
+_POW_STEP = 53                                   # 2^53 is the largest power-of-two numeral
 _SIMPLE_SYMBOL = re.compile(r"[A-Za-z~!@$%^&*_+=<>.?/-][0-9A-Za-z~!@$%^&*_+=<>.?/-]*")
 _PLACEHOLDER = re.compile(r"\{(\d+)\}")
+_NUMERAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
 # -- numbers and names ---------------------------------------------------------------------
 def smt_number(value: float) -> str:
-    """The exact SMT-LIB term of a finite double.
+    """The exact SMT-LIB term of a finite double, with numerals ``<= 2^53``.
 
-    ``0.1`` -> ``(/ 3602879701896397 36028797018963968)``, ``-3.0`` -> ``(- 3)``.
+    ``0.1`` -> ``(/ 3602879701896397 36028797018963968)``, ``-3.0`` -> ``(- 3)``,
+    ``2.0**-60`` -> ``(/ 1 9007199254740992 128)``.
     """
     v = float(value)
     if not math.isfinite(v):
@@ -74,25 +80,45 @@ def smt_number(value: float) -> str:
     return f"(- {text})" if v < 0 else text
 
 
+def _powers(k: int) -> list[str]:
+    """``2^k`` as numerals ``2^53, 2^53, ..., 2^r`` whose product is ``2^k``."""
+    out = []
+    while k > 0:
+        step = min(k, _POW_STEP)
+        out.append(str(2 ** step))
+        k -= step
+    return out
+
+
 def _ratio_text(p: int, q: int) -> str:
+    """``p / q`` (``q`` a power of two, from ``as_integer_ratio``) with numerals <= 2^53."""
     if q == 1:
-        if p < _INT_LIMIT:
+        if p <= NUMERAL_LIMIT:
             return str(p)
         k = (p & -p).bit_length() - 1          # p = m * 2^k, m odd < 2^53
-        factors = [str(p >> k)]
-        while k > 0:
-            step = min(k, 62)
-            factors.append(str(2 ** step))
-            k -= step
-        return "(* " + " ".join(factors) + ")"
-    if q <= _INT_LIMIT:
-        return f"(/ {p} {q})"
-    text, k = str(p), q.bit_length() - 1       # q = 2^k, p odd < 2^53
-    while k > 0:
-        step = min(k, 62)
-        text = f"(/ {text} {2 ** step})"
-        k -= step
-    return text
+        return "(* " + " ".join([str(p >> k), *_powers(k)]) + ")"
+    if q <= NUMERAL_LIMIT:
+        return f"(/ {p} {q})"                  # p odd < 2^53
+    return "(/ " + " ".join([str(p), *_powers(q.bit_length() - 1)]) + ")"
+
+
+def numeral_tokens(text: str) -> list[str]:
+    """Every numeral or decimal token of SMT-LIB ``text`` (comments, ``|quoted|`` symbols
+    and ``"strings"`` skipped)."""
+    out = []
+    for line in text.splitlines():
+        if line.lstrip().startswith(";"):
+            continue
+        code = re.sub(r"\|[^|]*\||\"[^\"]*\"", " ", line).split(";", 1)[0]
+        out.extend(t for t in re.findall(r"[^\s()]+", code) if _NUMERAL.fullmatch(t))
+    return out
+
+
+def numerals_beyond(text: str, limit: int = NUMERAL_LIMIT) -> list[str]:
+    """Integer numerals of ``text`` above ``limit`` in magnitude: dReal stops on those
+    (``Fail to convert a int64_t value ... to double``)."""
+    return [t for t in numeral_tokens(text)
+            if t.lstrip("+-").isdigit() and abs(int(t)) > limit]
 
 
 def smt_symbol(name: str) -> str:

@@ -3,21 +3,31 @@
 Each query is exported with :func:`symbarrier.export.smt2.query_to_smt2` (the same text
 ``symbarrier export-smt2`` writes) and answered by dReal at precision ``delta``:
 
-* with the ``dreal`` Python module when it imports: the exported text is read back by
-  :mod:`symbarrier.export.smt2_reader` and lowered to dReal expressions (the module has no
-  SMT-LIB entry point); the time budget cannot be enforced there;
-* else with a ``dreal`` executable on ``PATH``: ``dreal --precision D --model FILE``.
+* with a ``dreal`` executable (on ``PATH``, or where dReal's Ubuntu install script puts it,
+  ``/opt/dreal/<version>/bin/dreal``) through its SMT-LIB interface:
+  ``dreal --precision D --model FILE.smt2`` (``--model`` makes dReal print its box after
+  ``delta-sat``); the time budget is enforced by killing the process;
+* else with the ``dreal`` Python module when it imports: the exported text is read back by
+  :mod:`symbarrier.export.smt2_reader` and lowered to dReal's Python API (the module has no
+  SMT-LIB entry point); the time budget cannot be enforced there.
 
 ``unsat`` -> ``proved``.  ``delta-sat`` -> the centre of dReal's box is evaluated in floating
 point on the CasADi graph: a centre in the region with ``goal >= 0`` is a ``counterexample``;
 otherwise the answer stays ``delta-sat`` (never called a counterexample).
 
-Nothing here imports dReal at module level.
+Availability is probed for real (:func:`probe_module` imports the module inside
+``try/except``), so a module that is installed but cannot load (``libibex.so`` missing) is
+reported with the exact error and its fix instead of failing later.  Nothing here imports
+dReal at module level.
 """
 
 from __future__ import annotations
 
+import builtins
+import glob
+import importlib
 import importlib.util
+import os
 import shutil
 import subprocess
 import tempfile
@@ -31,18 +41,56 @@ from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
 from .query import Query
 
-INSTALL_HINT = (
-    "dReal is not installed: neither the 'dreal' Python module nor a 'dreal' executable on "
-    "PATH was found. dReal needs IBEX 2.7.4, which PyPI and Debian here do not provide. "
-    "dReal's own install instructions provide it: on Ubuntu run their script "
-    "setup/ubuntu/<release>/install.sh (it installs IBEX 2.7.4 and the dreal executable; "
-    "install_prereqs.sh installs IBEX alone, after which 'pip install dreal' works), or use "
-    "their Docker image dreal/dreal4 (docker run --rm -v \"$PWD\":/w dreal/dreal4 dreal "
-    "/w/lie.smt2).")
+HOW_TO_GET = (
+    "dReal needs IBEX 2.7.4 (dReal's fork), which PyPI and Debian do not provide. Get it "
+    "with dReal's Docker image (docker run --rm -v \"$PWD\":/w dreal/dreal4 dreal --model "
+    "/w/lie.smt2), or on Ubuntu 22.04 with dReal's script setup/ubuntu/22.04/install.sh from "
+    "github.com/dreal/dreal4 (it adds ppa:dreal/dreal, installs libibex-dev and the dreal "
+    "executable as /opt/dreal/4.21.06.2/bin/dreal); after that 'pip install dreal' imports.")
+INSTALL_HINT = ("dReal is not installed: neither the 'dreal' Python module nor a 'dreal' "
+                "executable was found. " + HOW_TO_GET)
+IBEX_FIX = ("the dreal module cannot load IBEX: install IBEX 2.7.4 from dReal's PPA "
+            "(sudo add-apt-repository ppa:dreal/dreal && sudo apt-get install libibex-dev, as "
+            "dReal's setup/ubuntu/22.04/install_prereqs.sh does), or use the Docker image "
+            "dreal/dreal4")
+#: where dReal's Ubuntu install script puts the executable (not on PATH by default)
+OPT_GLOB_DEFAULT = "/opt/dreal/*/bin/dreal"
+OPT_GLOB = OPT_GLOB_DEFAULT
 
 
-def _have_module() -> bool:
-    return importlib.util.find_spec("dreal") is not None
+# -- finding dReal ------------------------------------------------------------------------
+def probe_module():
+    """``(module, None)`` when ``import dreal`` works, else ``(None, reason)``; ``reason`` is
+    ``None`` when no module is installed, else the exact import failure and its fix.
+
+    The import runs inside ``try/except`` catching everything an extension module can raise
+    on load (``ImportError`` for a missing ``libibex.so``, ``OSError``, any ``Exception``)."""
+    if importlib.util.find_spec("dreal") is None:
+        return None, None
+    try:
+        module = importlib.import_module("dreal")
+    except Exception as err:  # noqa: BLE001 (a broken optional backend must not crash us)
+        text = f"{type(err).__name__}: {err}"
+        fix = IBEX_FIX if "ibex" in text.lower() else (
+            "reinstall it (pip install --force-reinstall dreal) on a machine with IBEX 2.7.4; "
+            + HOW_TO_GET)
+        return None, (f"the 'dreal' Python module is installed but importing it failed "
+                      f"({text}); fix: {fix}")
+    missing = [n for n in ("Variable", "CheckSatisfiability", "And", "Not") if
+               not hasattr(module, n)]
+    if missing:
+        return None, (f"the 'dreal' module at {getattr(module, '__file__', '?')} is not dReal 4's "
+                      f"Python API (it lacks {', '.join(missing)}); " + HOW_TO_GET)
+    return module, None
+
+
+def find_executable() -> str | None:
+    """The ``dreal`` executable: on ``PATH``, else the newest ``/opt/dreal/*/bin/dreal``."""
+    exe = shutil.which("dreal")
+    if exe:
+        return exe
+    found = [p for p in sorted(glob.glob(OPT_GLOB)) if os.access(p, os.X_OK)]
+    return found[-1] if found else None
 
 
 class DRealVerifier(Verifier):
@@ -54,15 +102,15 @@ class DRealVerifier(Verifier):
         dReal's delta; default: the budget's ``delta`` raised to at least ``1e-6``
         (dReal's own default is ``1e-3``).
     executable : str, optional
-        Path of the ``dreal`` binary; default: ``dreal`` on ``PATH``.
+        Path of the ``dreal`` binary; default: :func:`find_executable`.
     use_module : bool
-        Prefer the Python module when it is importable (default True).
+        Use the Python module when no executable is found (default True).
     seed : int
         Accepted for a uniform constructor; dReal is deterministic.
     """
 
     name = "dreal"
-    description = "dReal 4 delta-complete SMT solver on the exported .smt2 (module or executable)"
+    description = "dReal 4 delta-complete SMT solver on the exported .smt2 (executable or module)"
     capabilities = frozenset({"band", "counterexample", "delta-sat", "export"})
 
     def __init__(self, precision: float | None = None, executable: str | None = None,
@@ -71,65 +119,67 @@ class DRealVerifier(Verifier):
 
     @classmethod
     def unavailable_reason(cls) -> str | None:
-        if _have_module() or shutil.which("dreal"):
+        if find_executable():
             return None
-        return INSTALL_HINT
+        module, why = probe_module()
+        if module is not None:
+            return None
+        if why is None:
+            return INSTALL_HINT
+        return why + "; and no 'dreal' executable is on PATH"
+
+    @classmethod
+    def status(cls) -> str:
+        """What ``symbarrier backends`` prints for an available dReal: which one is used."""
+        exe = find_executable()
+        module, why = probe_module()
+        if exe:
+            note = f"executable {exe} (dreal --precision D --model FILE.smt2)"
+            if why:
+                note += f"; Python module unusable: {why}"
+            return f"{cls.description}: {note}"
+        version = getattr(module, "__version__", "?")
+        return (f"{cls.description}: Python module dreal {version} at "
+                f"{getattr(module, '__file__', '?')} (no executable found; time budgets are "
+                "not enforced)")
+
+    def _backend(self):
+        """``("exe", path)`` or ``("module", dreal)``; raises BackendUnavailableError."""
+        if self.executable is not None:
+            return "exe", self.executable
+        exe = find_executable()
+        if exe:
+            return "exe", exe
+        if self.use_module:
+            module, _ = probe_module()
+            if module is not None:
+                return "module", module
+        raise BackendUnavailableError(self.unavailable_reason() or INSTALL_HINT)
 
     # -- running dReal on text ---------------------------------------------------------
     def solve_text(self, text: str, precision: float, seconds: float = 120.0):
         """Run dReal on SMT-LIB2 ``text``: ``(answer, box)``, answer ``unsat``/``delta-sat``/
-        ``unknown``, ``box`` a dict name -> ``(lo, hi)`` (empty unless delta-sat)."""
-        if self.use_module and _have_module() and self.executable is None:
-            return self._run_module(text, precision)
-        exe = self.executable or shutil.which("dreal")
-        if exe is None:
-            raise BackendUnavailableError(INSTALL_HINT)
-        return self._run_executable(exe, text, precision, seconds)
-
-    @staticmethod
-    def _run_executable(exe: str, text: str, precision: float, seconds: float):
+        ``timeout``, ``box`` a dict name -> ``(lo, hi)`` (empty unless delta-sat)."""
+        kind, how = self._backend()
+        if kind == "module":
+            return _run_module(how, text, precision)
         with tempfile.TemporaryDirectory(prefix="symbarrier-dreal-") as tmp:
             path = Path(tmp) / "query.smt2"
             path.write_text(text)
-            try:
-                proc = subprocess.run([exe, "--precision", repr(float(precision)), "--model",
-                                       str(path)], capture_output=True, text=True,
-                                      timeout=seconds, check=False)
-            except subprocess.TimeoutExpired:
-                return "timeout", {}
-        if proc.returncode != 0 and not proc.stdout.strip():
-            raise VerificationError(f"dreal exited with status {proc.returncode}: "
-                                    f"{proc.stderr.strip()[:500]}")
-        return parse_dreal_output(proc.stdout)
+            return run_executable(how, path, precision, seconds)
 
-    @staticmethod
-    def _run_module(text: str, precision: float):
-        import dreal  # noqa: PLC0415 (optional backend, imported only here)
-
-        from ..export.smt2_reader import read_smt2
-        problem = read_smt2(text)
-        formula, variables = _to_dreal(problem, dreal)
-        if formula is True:
-            return "delta-sat", {n: (0.0, 0.0) for n in problem.names}
-        if formula is False:
-            return "unsat", {}
-        box = dreal.CheckSatisfiability(formula, float(precision))
-        if box is None:
-            return "unsat", {}
-        out = {}
-        for name, var in zip(problem.names, variables, strict=True):
-            iv = box[var]
-            out[name] = (float(iv.lb()), float(iv.ub()))
-        return "delta-sat", out
+    def solve_file(self, path: str | Path, precision: float, seconds: float = 120.0):
+        """:meth:`solve_text` on a file; an executable reads the file itself."""
+        kind, how = self._backend()
+        if kind == "module":
+            return _run_module(how, Path(path).read_text(), precision)
+        return run_executable(how, Path(path), precision, seconds)
 
     # -- the Verifier interface ----------------------------------------------------------
     def check(self, query: Query, budget: VerifierBudget | None = None, *,
               want: int = 1) -> QueryResult:
         budget = budget or VerifierBudget()
         from ..export.smt2 import query_to_smt2, violations
-        reason = self.unavailable_reason() if self.executable is None else None
-        if reason:
-            raise BackendUnavailableError(reason)
         t0 = time.perf_counter()
         precision = self.precision or max(float(budget.delta), 1e-6)
         names = [f"x{i + 1}" for i in range(query.n)]
@@ -140,11 +190,11 @@ class DRealVerifier(Verifier):
         if answer == "timeout":
             return QueryResult(query.name, Verdict.TIMEOUT, seconds=dt, verifier=self.name,
                                message=f"dreal ran longer than {budget.seconds} s")
-        if answer != "delta-sat" or not box:
-            return QueryResult(query.name, Verdict.UNKNOWN, seconds=dt, verifier=self.name,
-                               message=f"dreal answered {answer!r}")
-        lo = np.array([box.get(n, (np.nan, np.nan))[0] for n in names])
-        hi = np.array([box.get(n, (np.nan, np.nan))[1] for n in names])
+        if not box or any(n not in box for n in names):
+            return QueryResult(query.name, Verdict.DELTA_SAT, seconds=dt, verifier=self.name,
+                               message=f"dreal: delta-sat at precision {precision}, no box")
+        lo = np.array([box[n][0] for n in names])
+        hi = np.array([box[n][1] for n in names])
         centre = 0.5 * (lo + hi)
         bad, g = violations(query, centre[None, :])
         if bad[0]:
@@ -158,22 +208,49 @@ class DRealVerifier(Verifier):
                                    "does not violate the condition in floating point")
 
 
+def run_executable(exe: str, path: Path, precision: float, seconds: float):
+    """``exe --precision D --model FILE`` (``--format smt2`` unless FILE ends in .smt2):
+    ``(answer, box)``.  A non-zero exit (dReal aborts on a numeral it cannot read) or an
+    output with no answer (a syntax error) raises VerificationError with dReal's stderr."""
+    cmd = [exe, "--precision", repr(float(precision)), "--model"]
+    if path.suffix != ".smt2":
+        cmd += ["--format", "smt2"]
+    try:
+        proc = subprocess.run([*cmd, str(path)], capture_output=True, text=True,
+                              timeout=seconds, check=False)
+    except subprocess.TimeoutExpired:
+        return "timeout", {}
+    except OSError as err:
+        raise BackendUnavailableError(f"cannot run {exe}: {err}") from None
+    stderr = " ".join(proc.stderr.split())[-600:] or "(nothing on stderr)"
+    if proc.returncode != 0:
+        how = (f"was killed by signal {-proc.returncode}" if proc.returncode < 0
+               else f"exited with status {proc.returncode}")
+        raise VerificationError(f"dreal {how} on {path}: {stderr}")
+    answer, box = parse_dreal_output(proc.stdout)
+    if answer == "unknown":
+        raise VerificationError(f"dreal gave no answer on {path} (stdout: "
+                                f"{proc.stdout.strip()[:200]!r}): {stderr}")
+    return answer, box
+
+
 def parse_dreal_output(stdout: str):
-    """``(answer, box)`` from dReal's output (``unsat`` or ``delta-sat with delta = d`` and
-    ``name : [lo, hi]`` lines)."""
+    """``(answer, box)`` from dReal's output: ``unsat``, or ``delta-sat with delta = d``
+    followed (with ``--model``) by one ``name : [lo, hi]`` line per variable (dReal's
+    ``Box`` printer; IBEX prints ``[lo, hi]`` or ``[lo,hi]``, ``[ empty ]``)."""
     lines = [ln.strip() for ln in stdout.splitlines() if ln.strip()]
     if not lines:
         return "unknown", {}
     head = lines[0]
-    if head.startswith("unsat"):
+    if head == "unsat":
         return "unsat", {}
     if not (head.startswith("delta-sat") or head == "sat"):
         return "unknown", {}
     box = {}
     for ln in lines[1:]:
-        name, _, rest = ln.partition(" : ")
+        name, sep, rest = ln.rpartition(" : ")
         rest = rest.strip()
-        if not (rest.startswith("[") and rest.endswith("]")):
+        if not sep or not (rest.startswith("[") and rest.endswith("]")):
             continue
         a, _, b = rest[1:-1].partition(",")
         try:
@@ -183,38 +260,78 @@ def parse_dreal_output(stdout: str):
     return "delta-sat", box
 
 
+# -- the Python module -------------------------------------------------------------------
+def _run_module(dreal, text: str, precision: float):
+    from ..export.smt2_reader import read_smt2
+    problem = read_smt2(text)
+    formula, variables = _to_dreal(problem, dreal)
+    if formula is True:
+        return "delta-sat", {}
+    if formula is False:
+        return "unsat", {}
+    box = dreal.CheckSatisfiability(formula, float(precision))
+    if box is None:
+        return "unsat", {}
+    out = {}
+    for name, var in zip(problem.names, variables, strict=True):
+        iv = box[var]
+        out[name] = (float(iv.lb()), float(iv.ub()))
+    return "delta-sat", out
+
+
+def _functions(dreal) -> dict:
+    """SMT-LIB word -> callable of dReal's Python API (``dreal/dreal_py.cc``): ``abs`` is
+    the builtin (``Expression.__abs__``), ``min``/``max`` are ``Min``/``Max``, ``pow`` is
+    ``dreal.pow`` (a float base has no ``__rpow__`` with an Expression)."""
+    funcs = {w: getattr(dreal, w) for w in ("exp", "log", "sin", "cos", "tan", "asin", "acos",
+                                             "atan", "atan2", "sinh", "cosh", "tanh", "sqrt",
+                                             "pow")}
+    funcs.update(abs=builtins.abs, min=dreal.Min, max=dreal.Max)
+    return funcs
+
+
+def _apply(word: str, a: list, funcs: dict):
+    if word in ("+", "-", "*", "/"):
+        if word == "-" and len(a) == 1:
+            return -a[0]
+        acc = a[0]
+        for b in a[1:]:
+            acc = acc + b if word == "+" else acc - b if word == "-" else \
+                acc * b if word == "*" else acc / b
+        return acc
+    if word in ("min", "max"):
+        acc = a[0]
+        for b in a[1:]:
+            acc = funcs[word](acc, b)
+        return acc
+    return funcs[word](*a)
+
+
+def _atom_terms(f, out: list) -> None:
+    """Append the terms of formula ``f``'s atoms to ``out``."""
+    stack = [f]
+    while stack:
+        g = stack.pop()
+        if g[0] == "atom":
+            out.extend((g[2], g[3]))
+        elif g[0] in ("and", "or"):
+            stack.extend(g[1])
+        elif g[0] == "not":
+            stack.append(g[1])
+
+
 def _to_dreal(problem, dreal):
-    """Lower a parsed problem to a dReal Formula (or True/False when constant)."""
+    """Lower a parsed problem to a dReal Formula (or True/False when constant).
+
+    Terms are lowered bottom-up with an explicit stack over the reader's term DAG (memoized
+    by identity, so let-shared subterms are built once); no recursion on the term depth, so
+    a 10 000-neuron graph is fine.  Formulas (and/or/not trees) are shallow."""
     from fractions import Fraction
 
-    from ..export.smt2_reader import FALSE, TRUE, Ite, Num, Var, _logic, apply_word, nnf
+    from ..export.smt2_reader import FALSE, TRUE, Ite, Num, Var, _logic, nnf
     variables = [dreal.Variable(n) for n in problem.names]
-    funcs = {w: getattr(dreal, w) for w in ("exp", "log", "sin", "cos", "tan", "asin",
-                                             "acos", "atan", "atan2", "sinh", "cosh", "tanh",
-                                             "sqrt", "abs", "min", "max")}
-    both = {"and": getattr(dreal, "And", None) or dreal.logical_and,
-            "or": getattr(dreal, "Or", None) or dreal.logical_or}
+    funcs = _functions(dreal)
     memo: dict[int, object] = {}
-
-    def term(t):
-        hit = memo.get(id(t))
-        if hit is not None:
-            return hit
-        if isinstance(t, Num):
-            out = float(t.value)
-        elif isinstance(t, Var):
-            out = variables[t.index]
-        elif isinstance(t, Ite):
-            cond = fold(nnf(t.cond))
-            out = term(t.then) if cond == TRUE else term(t.other) if cond == FALSE else \
-                dreal.if_then_else(formula(cond), term(t.then), term(t.other))
-        else:
-            out = _apply(t.word, [term(a) for a in t.args])
-        memo[id(t)] = out
-        return out
-
-    def _apply(word, a):
-        return apply_word(word, a, funcs)
 
     def fold(f):
         if f[0] == "atom":
@@ -227,6 +344,37 @@ def _to_dreal(problem, dreal):
         if f[0] in ("and", "or"):
             return _logic(f[0], [fold(p) for p in f[1]])
         return f
+
+    def term(root):
+        stack = [(root, False)]
+        while stack:
+            t, ready = stack.pop()
+            if id(t) in memo:
+                continue
+            if isinstance(t, Num):
+                memo[id(t)] = float(t.value)
+                continue
+            if isinstance(t, Var):
+                memo[id(t)] = variables[t.index]
+                continue
+            kids: list = []
+            if isinstance(t, Ite):
+                cond = fold(nnf(t.cond))
+                kids = [t.then, t.other]
+                _atom_terms(cond, kids)
+            else:
+                kids = list(t.args)
+            if not ready:
+                stack.append((t, True))
+                stack.extend((k, False) for k in kids if id(k) not in memo)
+                continue
+            if isinstance(t, Ite):
+                memo[id(t)] = (memo[id(t.then)] if cond == TRUE else memo[id(t.other)]
+                               if cond == FALSE else dreal.if_then_else(
+                                   formula(cond), memo[id(t.then)], memo[id(t.other)]))
+            else:
+                memo[id(t)] = _apply(t.word, [memo[id(a)] for a in t.args], funcs)
+        return memo[id(root)]
 
     def formula(f):
         kind = f[0]
@@ -241,10 +389,9 @@ def _to_dreal(problem, dreal):
                 return x >= y
             return x > y if rel == ">" else x == y
         if kind == "not":
-            return dreal.Not(formula(f[1])) if hasattr(dreal, "Not") else \
-                dreal.logical_not(formula(f[1]))
+            return dreal.Not(formula(f[1]))
         if kind in ("and", "or"):
-            return both[kind](*[formula(p) for p in f[1]])
+            return (dreal.And if kind == "and" else dreal.Or)(*[formula(p) for p in f[1]])
         raise VerificationError(f"cannot lower formula node {kind!r} to dReal")
 
     f = fold(nnf(problem.formula))

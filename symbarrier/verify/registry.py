@@ -1,7 +1,10 @@
 """The ordered registry of verifier back-ends.
 
 ``interval`` (built-in, always available) comes first and is the default; ``dreal`` and
-``cvc5`` are optional and report why they are unavailable without importing anything.
+``cvc5`` are optional and say why they are unavailable and how to get them.  ``cvc5`` is
+checked without importing it; ``dreal`` is imported for real when installed (inside
+``try/except``), because an installed module that cannot load its ``libibex.so`` is the
+common failure.
 """
 
 from __future__ import annotations
@@ -62,9 +65,14 @@ def get_verifier(name_or_class: str | type[Verifier] | Verifier, **kw) -> Verifi
 
 def backend_table() -> list[tuple[str, bool, str]]:
     """``(name, available, reason)`` for every registered verifier; ``reason`` is the
-    description when available, else why not and how to install it."""
+    description (or the class's ``status()``: which installation is used) when available,
+    else why not and how to install it."""
     rows = []
     for cls in VERIFIERS:
         reason = cls.unavailable_reason()
-        rows.append((cls.name, reason is None, cls.description if reason is None else reason))
+        if reason is None:
+            status = getattr(cls, "status", None)
+            rows.append((cls.name, True, status() if callable(status) else cls.description))
+        else:
+            rows.append((cls.name, False, reason))
     return rows
