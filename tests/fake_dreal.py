@@ -11,7 +11,8 @@ The Python module (:func:`make_module`) has exactly these names of ``dreal``:
   ``Expression`` (``__abs__``, the same arithmetic and comparisons, ``__pow__``, unary ``-``
   only: unary ``+`` is commented out there, ``Evaluate``), ``Formula`` (``TRUE``, ``FALSE``,
   ``GetFreeVariables``, ``EqualTo``), ``Interval`` (``lb``, ``ub``, ``mid``, ``diam``),
-  ``Box`` (``__getitem__`` by Variable or index, ``keys``, ``values``, ``items``, ``size``),
+  ``Box`` (``__getitem__`` by Variable or index, ``has_key``, ``keys``, ``values``, ``items``,
+  ``size``),
   ``Config`` (``precision``); functions ``log exp sqrt pow sin cos tan asin acos atan atan2
   sinh cosh tanh``, ``Min`` and ``Max`` (the source: '"Min" not "min" to avoid conflicts with
   python built-in function'), ``if_then_else`` (Formula, Expression, Expression) and
@@ -44,6 +45,7 @@ aborts the program, exit status 134 from a shell), ``dreal/smt2/driver.cc`` (``u
 ``name : [lo, hi]`` line per variable, precision ``max_digits10 + 2`` = 19).  A syntax error
 is reported on stderr with exit status 0 and nothing on stdout (``RunSmt2`` ignores the
 parse result).  The answer itself comes from symbarrier's own interval solver on the file.
+With ``FAKE_DREAL_LOG`` set, each command line is appended to that file.
 """
 
 from __future__ import annotations
@@ -193,6 +195,7 @@ class Box:
     def __setitem__(self, key, iv):
         self._iv[self._vars[key] if isinstance(key, int) else key] = iv
 
+    def has_key(self, var): return var in self._iv
     def keys(self): return list(self._vars)
     def values(self): return [self._iv[v] for v in self._vars]
     def items(self): return [(v, self._iv[v]) for v in self._vars]
@@ -399,6 +402,9 @@ if len(files) != 1:
     sys.stderr.write("dreal [OPTIONS] <input file> (.smt2 or .dr)\n")
     sys.exit(1)
 import os
+if os.environ.get("FAKE_DREAL_LOG"):
+    with open(os.environ["FAKE_DREAL_LOG"], "a") as log:
+        log.write(" ".join(["dreal", *args]) + "\n")
 path = files[0]
 if not os.path.isfile(path):
     sys.stderr.write(f"File not found: {{path}}\n\n")

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
-from symbarrier.export.smt2 import export_queries, query_to_smt2, region_mask
+from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2, region_mask
 from symbarrier.export.smt2_reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
 from symbarrier.verify.base import Verdict
@@ -333,6 +333,28 @@ def test_dreal_program_is_used_through_smt2(dreal_on_path, tmp_path, capsys):
     assert [ln.split(" : ")[0] for ln in out[1:]] == ["x1", "x2"]
     r = DRealVerifier().check(broken[2])                 # the centre is a real violation
     assert r.verdict is Verdict.COUNTEREXAMPLE and region_mask(broken[2], r.counterexamples)[0]
+
+
+def test_dubins_tansig_10_with_the_dreal_program(dreal_on_path, tmp_path, monkeypatch):
+    """What a user with dReal runs on dubins_tansig_10 (here with the fake program):
+    verify --verifier dreal, export-smt2, solve-smt2 --verifier dreal on each file."""
+    from symbarrier.cli import main
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("FAKE_DREAL_LOG", str(log))
+    model = ROOT / "models" / "dubins" / "dubins_tansig_10.yaml"
+    cert = tmp_path / "cert.json"
+    assert main(["verify", str(model), "--verifier", "dreal", "--certificate", str(cert)]) == 0
+    calls = log.read_text().splitlines()
+    assert len(calls) >= 3 and all(c.startswith("dreal --precision ") and " --model " in c
+                                   and c.endswith(".smt2") for c in calls)
+    out = tmp_path / "smt2"
+    assert _cli(["export-smt2", str(model), str(cert), "--out", str(out)]) == 0
+    files = sorted(out.glob("*.smt2"))
+    assert [p.name for p in files] == ["initial.smt2", "lie.smt2", "unsafe.smt2"]
+    for p in files:
+        assert not numerals_beyond(p.read_text()), p.name
+        assert _cli(["solve-smt2", str(p), "--verifier", "dreal"]) == 0, p.name
+    assert log.read_text().splitlines()[-1] == f"dreal --precision 0.001 --model {files[-1]}"
 
 
 def test_dreal_program_refusals_are_errors(dreal_on_path, tmp_path, capsys):

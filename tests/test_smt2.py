@@ -24,8 +24,11 @@ from symbarrier.errors import UnsupportedOperatorError
 from symbarrier.export.cli import register
 from symbarrier.export.smt2 import (
     CORE_WORDS,
+    NUMERAL_LIMIT,
     Header,
     export_queries,
+    numeral_tokens,
+    numerals_beyond,
     query_to_smt2,
     region_mask,
     smt_number,
@@ -241,11 +244,52 @@ def test_number_forms():
     assert smt_number(0.5) == "(/ 1 2)"
     assert smt_number(-3.0) == "(- 3)"
     assert smt_number(0.0) == smt_number(-0.0) == "0"
-    assert smt_number(0.1) == "(/ 3602879701896397 36028797018963968)"
-    for v in (1e-300, 5e-324, 1.7e308, 2.0 ** 70):
-        assert all(int(tok) < 2 ** 63 for tok in re.findall(r"\d+", smt_number(v)))
+    assert smt_number(2.0 ** 53) == "9007199254740992"
+    assert smt_number(0.1) == "(/ 3602879701896397 9007199254740992 4)"     # 0.1 = p / 2^55
+    assert smt_number(2.0 ** 70) == "(* 1 9007199254740992 131072)"
+    assert smt_number(-(2.0 ** 53 + 2)) == "(- (* 4503599627370497 2))"
+    for v in (1e-300, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 2.0 ** 70):
+        assert not numerals_beyond(smt_number(v)), v
     with pytest.raises(ValueError):
         smt_number(math.inf)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_every_numeral_of_a_number_is_within_drealss_limit(v):
+    """dReal reads an integer numeral only if |n| <= 2^53 (dreal/util/math.cc,
+    convert_int64_to_double); every double is still printed exactly (read back above)."""
+    text = smt_number(v)
+    tokens = numeral_tokens(text)
+    assert tokens and all(t.isdigit() and int(t) <= NUMERAL_LIMIT for t in tokens), text
+
+
+def test_numeral_scanner():
+    text = ("; comment 72057594037927936\n(declare-fun |x 99999999999999999999| () Real)\n"
+            "(assert (<= (/ 1 72057594037927936) x t123 -9007199254740993 1.5 9007199254740992))")
+    assert numeral_tokens(text) == ["1", "72057594037927936", "-9007199254740993", "1.5",
+                                    "9007199254740992"]
+    assert numerals_beyond(text) == ["72057594037927936", "-9007199254740993"]
+
+
+def _exported_texts() -> list[tuple[str, str]]:
+    """(label, text) of every golden file and of every file the exporter writes in tests."""
+    out = [(str(p.relative_to(HERE)), p.read_text()) for p in sorted(GOLDEN.glob("**/*.smt2"))]
+    out += [(label, query_to_smt2(q, s.states)) for label, s, q in CASES]
+    out.append(("layer-250", query_to_smt2(_layer_query(250))))
+    return out
+
+
+def test_no_numeral_beyond_drealss_limit_in_exported_and_golden_files():
+    texts = _exported_texts()
+    assert len([t for t in texts if t[0].startswith("golden")]) == 7
+    counts = 0
+    for label, text in texts:
+        tokens = numeral_tokens(text)
+        counts += len(tokens)
+        assert not numerals_beyond(text), (label, numerals_beyond(text)[:5])
+        assert all(t.isdigit() for t in tokens), (label, "decimal or signed numeral")
+    assert counts > 1000
 
 
 # -- size -----------------------------------------------------------------------------------
@@ -417,6 +461,7 @@ def test_shipped_model_verify_export_solve(model, tmp_path, capsys):
         head = [ln for ln in p.read_text().splitlines() if ln.startswith(";")]
         assert any(ln.startswith("; certificate: " + str(cert_path)) for ln in head)
         assert f"; model sha256: {cert.model_sha256}" in head
+        assert not numerals_beyond(p.read_text()), p.name          # dReal reads it
         assert _cli(["solve-smt2", str(p)]) == 0, p.name
         assert capsys.readouterr().out.strip() == "unsat"
 

@@ -274,8 +274,9 @@ def _run_module(dreal, text: str, precision: float):
         return "unsat", {}
     out = {}
     for name, var in zip(problem.names, variables, strict=True):
-        iv = box[var]
-        out[name] = (float(iv.lb()), float(iv.ub()))
+        if box.has_key(var):               # Box[var] of a missing var reads another one
+            iv = box[var]
+            out[name] = (float(iv.lb()), float(iv.ub()))
     return "delta-sat", out
 
 
