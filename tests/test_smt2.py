@@ -416,6 +416,15 @@ def test_cli_solve_smt2(tmp_path, capsys):
     assert capsys.readouterr().out.startswith("delta-sat with delta = 0.0001\nx1 : [")
 
 
+def test_cli_solve_smt2_warns_of_numerals_dreal_refuses(tmp_path, capsys):
+    f = tmp_path / "old.smt2"
+    f.write_text("(declare-fun x () Real)(assert (<= 0 x))(assert (<= x 1))\n"
+                 "(assert (>= x (/ 4166924400529135 72057594037927936)))(check-sat)\n")
+    assert _cli(["solve-smt2", str(f)]) == 1                  # still answered: delta-sat
+    err = capsys.readouterr().err
+    assert "1 numeral(s) above 2^53" in err and "72057594037927936" in err
+
+
 def test_cli_bad_input(tmp_path, capsys):
     junk = tmp_path / "junk.smt2"
     junk.write_text("(declare-fun x () Real)\n(assert (>= (* x x) 2))\n(check-sat)\n")

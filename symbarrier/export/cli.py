@@ -100,6 +100,12 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
             answer = _dreal_answer(verifier, args.file, text, args.delta, args.seconds)
             print(answer)
             return 0 if answer == "unsat" else 1
+        from .smt2 import NUMERAL_LIMIT, numerals_beyond
+        big = numerals_beyond(text)
+        if big:
+            print(f"{PROG} solve-smt2: warning: {args.file} has {len(big)} numeral(s) above "
+                  f"2^53 = {NUMERAL_LIMIT} (e.g. {big[0]}), which dReal refuses to read",
+                  file=sys.stderr)
         answer, result = solve_smt2_text(text, args.delta, verifier=verifier,
                                          budget=VerifierBudget(seconds=args.seconds))
     except BackendUnavailableError as err:
