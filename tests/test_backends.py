@@ -173,6 +173,8 @@ def fake_module(monkeypatch, tmp_path):
 
 
 def test_fake_module_has_dreal_names_only():
+    """The fake has dReal's names (dreal/dreal_py.cc, dreal/__init__.py; listed in
+    tests/fake_dreal.py) and lacks the ones dReal lacks: abs, min, max, __rpow__."""
     m = fake_dreal.make_module()
     for name in ("Variable", "Expression", "Formula", "Interval", "Box", "Config", "exp",
                  "log", "sqrt", "pow", "sin", "cos", "tan", "asin", "acos", "atan", "atan2",
