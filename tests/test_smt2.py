@@ -256,7 +256,7 @@ def test_number_forms():
 
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.floats(allow_nan=False, allow_infinity=False))
-def test_every_numeral_of_a_number_is_within_drealss_limit(v):
+def test_every_numeral_of_a_number_is_within_dreal_limit(v):
     """dReal reads an integer numeral only if |n| <= 2^53 (dreal/util/math.cc,
     convert_int64_to_double); every double is still printed exactly (read back above)."""
     text = smt_number(v)
@@ -280,7 +280,7 @@ def _exported_texts() -> list[tuple[str, str]]:
     return out
 
 
-def test_no_numeral_beyond_drealss_limit_in_exported_and_golden_files():
+def test_no_numeral_beyond_dreal_limit_in_exported_and_golden_files():
     texts = _exported_texts()
     assert len([t for t in texts if t[0].startswith("golden")]) == 7
     counts = 0
