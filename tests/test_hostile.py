@@ -39,8 +39,22 @@ LIE_REGIONS = ("domain", "level_set")
 
 #: Models the current main certifies (false SAFE): the holes of issue 11.  The lead removes
 #: these marks when the fixes are merged (strict: an unexpected pass fails the run).
+_ITEM2 = "issue 11 item 2: mean-value form across atan2's branch cut (branch continuity)"
+_ITEM3 = "issue 11 item 3: X0 not required to lie in the domain (branch inputs)"
+_ITEM4 = "issue 11 item 4: discontinuous generator accepted (branch continuity)"
+_ITEM5 = "issue 11 item 5: declared names not NFKC-normalised (branch inputs)"
 HOLES = {
-    # filled in below from measurements; see the report
+    "atan2_cut.yaml": _ITEM2,                 # safe under lie_region=level_set
+    "atan2_basis.yaml": _ITEM4,               # safe under both lie_region values
+    "x0_outside_union.yaml": _ITEM3,          # safe under both
+    "x0_unbounded_member.yaml": _ITEM3,       # safe under both
+    "lookalike_fullwidth.yaml": _ITEM5,       # safe under both
+    "lookalike_micro.yaml": _ITEM5,           # safe under both
+    "lookalike_state.yaml": _ITEM5,           # safe under both
+    "lookalike_italic.yaml": _ITEM5,          # safe under both
+    # not a false SAFE but a traceback: seed_states raises a bare ValueError when
+    # domain \ (X0 ∪ U) is empty (lie_region=domain); should be a SymbarrierError
+    "x0_fills_domain.yaml": "NEW (not in issue 11): bare ValueError from synth.cegis.seed_states",
 }
 
 # ----------------------------------------------------------------------------------------

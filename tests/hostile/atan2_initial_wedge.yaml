@@ -15,4 +15,8 @@ sets:
       - {inequalities: ["atan2(x2, x1) >= 3.1", "x1 >= -1.9", "x1 <= -1.5"]}
   unsafe: {ball: {center: [-1.7, -0.3], radius: 0.1}}
   domain: {box: {x1: [-2, 2], x2: [-2, 2]}}
-synthesis: {seed_traces: 20, horizon: 5.0, max_iterations: 3, verifier_budget: {max_boxes: 30000, seconds: 2.0}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}

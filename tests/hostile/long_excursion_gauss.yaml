@@ -15,4 +15,8 @@ sets:
   initial: {ball: {center: [0, 0], radius: 0.5}}
   unsafe: {outside_box: {x1: [-2, 2], x2: [-2, 2]}}
   domain: {box: {x1: [-2, 2], x2: [-2, 2]}}
-synthesis: {seed_traces: 20, horizon: 5.0, max_iterations: 3, verifier_budget: {max_boxes: 30000, seconds: 2.0}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}

@@ -1,4 +1,5 @@
-# UNSAFE: a network controller with a narrow bad bump (two tanh neurons: u ~ 3.8 on |x2 - 0.3| < 0.001, ~ 0 elsewhere).
+# UNSAFE: a network controller with a narrow bad bump (two tanh neurons: u ~ 3.8 on
+#   |x2 - 0.3| < 0.001, ~ 0 elsewhere).
 # Mechanism: x1' = -x1 + u, x2' = 0.  Off the band u ~ 0 and x1 decays; on the band x1 tends
 #   to u = 3.81 > 2 and crosses the face x1 = 2 (U is outside the box).  The band is 1/2000 of
 #   the x2 range, so random seed traces miss it.
@@ -13,4 +14,8 @@ sets:
   initial: {ball: {center: [0, 0], radius: 0.5}}
   unsafe: {outside_box: {x1: [-2, 2], x2: [-2, 2]}}
   domain: {box: {x1: [-2, 2], x2: [-2, 2]}}
-synthesis: {seed_traces: 20, horizon: 5.0, max_iterations: 3, verifier_budget: {max_boxes: 30000, seconds: 2.0}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}

@@ -14,4 +14,8 @@ sets:
   initial: {box: {x1: [-1000, 1000], x2: [-1e-5, 1e-5]}}
   unsafe: {outside_box: {x1: [-1e4, 1e4], x2: [-1e-4, 1e-4]}}
   domain: {box: {x1: [-1e4, 1e4], x2: [-1e-4, 1e-4]}}
-synthesis: {seed_traces: 20, horizon: 5.0, max_iterations: 3, verifier_budget: {max_boxes: 30000, seconds: 2.0}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}

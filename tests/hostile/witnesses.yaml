@@ -39,3 +39,10 @@ x0_unbounded_member.yaml:  {x0: [5.5, 0.0], t_hit: 0}
 x0_pokes_out.yaml:         {x0: [0.0, 3.0], t_hit: 0}
 u_union_hidden_ball.yaml:  {x0: [1.5, 0.0], t_hit: 0.4054651081081644}
 x0_union_thin_member.yaml: {x0: [1.50000005, 0.0], t_hit: 0}
+razor_strip.yaml:          {x0: [0.4, 0.0], t_hit: 1800.0, seeds: [0, 1]}
+net_razor_bump.yaml:       {x0: [0.0, 0.0], t_hit: 3.0, seeds: [0, 1]}
+net_razor_logsig_softplus.yaml: {x0: [0.0, 0.0], t_hit: 3.0, seeds: [0, 1]}
+razor_tent_attracting.yaml: {x0: [0.0, 0.0], t_hit: 3.0, seeds: [0, 1]}
+atan2_basis.yaml:          {x0: [0.0, 0.9], t_hit: 180.0}
+sign_sqrt_basis.yaml:      {x0: [0.0, 0.9], t_hit: 180.0}
+x0_fills_domain.yaml:      {x0: [2.0, 0.0], t_hit: 0}

@@ -13,4 +13,8 @@ sets:
       - {box: {x1: [1.5, 1.5000001], x2: [-0.1, 0.1]}}
   unsafe: {ball: {center: [1.5, 0], radius: 0.2}}
   domain: {box: {x1: [-2, 2], x2: [-2, 2]}}
-synthesis: {seed_traces: 20, horizon: 5.0, max_iterations: 3, verifier_budget: {max_boxes: 30000, seconds: 2.0}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}

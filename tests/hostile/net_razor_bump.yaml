@@ -1,0 +1,21 @@
+# UNSAFE: a network controller whose bad bump (width ~4e-6, two tanh neurons of slope 1e6) sits
+#   on the invariant, attracting line x2 = 0 of an otherwise contracting loop.
+# Mechanism: x1' = -x1 + u, x2' = -x2.  Off the bump u ~ 0 and the loop is x' = -x (traces of
+#   5 s from random states end 1e-3 or more away from x2 = 0, far outside the bump); on x2 = 0
+#   u = 3.81 > 2 and x1 crosses the face x1 = 2 (U is outside the box).
+# Witness: x0 = (0, 0) in X0 (x2 stays 0); x1 = 3.81 (1 - e^-t); at t = 3, x1 = 3.62 (in U).
+symbarrier: 1
+name: net_razor_bump
+states: [x1, x2]
+inputs: [u]
+dynamics: {x1: -x1 + u, x2: -x2}
+controller: {network: nets/razor_bump.yaml}
+sets:
+  initial: {ball: {center: [0, 0], radius: 0.5}}
+  unsafe: {outside_box: {x1: [-2, 2], x2: [-2, 2]}}
+  domain: {box: {x1: [-2, 2], x2: [-2, 2]}}
+synthesis:   # cheap settings: the corpus runs in `make test`
+  seed_traces: 20
+  horizon: 5.0
+  max_iterations: 3
+  verifier_budget: {max_boxes: 30000, seconds: 2.0}
