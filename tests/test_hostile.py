@@ -9,7 +9,8 @@ a machine-readable witness (an initial state in X0 and a time at which the traje
   ``solve_ivp`` (two methods, tight tolerances) and asserts ``x0 ∈ X0`` and ``x(t) ∈ U``.
   Declared names are taken literally, as written (a name that NFKC-normalises to another
   one is a different name), so look-alike models are simulated as their author wrote them.
-  When symbarrier loads the model, its own ``initial``/``unsafe`` sets must agree.
+  When symbarrier loads the model, its own ``initial``/``unsafe`` sets must agree, and (for
+  models without look-alike names) so must its closed-loop ``f`` at the witness points.
 * ``test_not_certified`` runs ``symbarrier.verify`` under both ``lie_region`` values (and
   the witness's seeds) and fails if any run returns ``status == "safe"``.  A model rejected
   with a :class:`SymbarrierError` (a clear error at load time) also passes.
@@ -31,6 +32,7 @@ from scipy.integrate import solve_ivp
 import symbarrier
 from symbarrier.errors import SymbarrierError
 from symbarrier.model.loader import load_model
+from symbarrier.system.closed_loop import build_closed_loop
 
 HOSTILE = Path(__file__).resolve().parent / "hostile"
 WITNESSES: dict = yaml.safe_load((HOSTILE / "witnesses.yaml").read_text(encoding="utf-8"))
@@ -52,6 +54,7 @@ HOLES = {
     "lookalike_micro.yaml": _ITEM5,           # safe under both
     "lookalike_state.yaml": _ITEM5,           # safe under both
     "lookalike_italic.yaml": _ITEM5,          # safe under both
+    "lookalike_constant.yaml": _ITEM5,        # safe under both
     # not a false SAFE but a traceback: seed_states raises a bare ValueError when
     # domain \ (X0 ∪ U) is empty (lie_region=domain); should be a SymbarrierError
     "x0_fills_domain.yaml": "NEW (not in issue 11): bare ValueError from synth.cegis.seed_states",
@@ -261,6 +264,11 @@ def test_witness_reaches_unsafe(name):
     assert spec.initial.contains(x0[None, :])[0], f"{name}: symbarrier says x0 is not in X0"
     for x in ends:
         assert spec.unsafe.contains(x[None, :])[0], f"{name}: symbarrier says {x} is not in U"
+    if not model.ev.alias:   # no look-alike names: both readings must give the same f
+        loop = build_closed_loop(spec)
+        for x in (x0, *ends):
+            np.testing.assert_allclose(loop(x[None, :])[0], model.rhs(0.0, x), rtol=1e-9,
+                                       atol=1e-12, err_msg=f"{name}: f differs at {x}")
 
 
 def _not_certified_params():
