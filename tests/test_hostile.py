@@ -275,8 +275,9 @@ def _not_certified_params():
     params = []
     for name in MODELS:
         marks = []
-        if name in HOLES:
-            marks.append(pytest.mark.xfail(strict=True, reason=HOLES[name]))
+        if name in HOLES:   # a false SAFE fails the assertion; the NEW bug is a ValueError
+            raises = ValueError if HOLES[name].startswith("NEW") else AssertionError
+            marks.append(pytest.mark.xfail(strict=True, raises=raises, reason=HOLES[name]))
         params.append(pytest.param(name, marks=marks, id=name))
     return params
 
