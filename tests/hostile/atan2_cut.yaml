@@ -14,4 +14,5 @@ sets:
   initial: {ball: {center: [0, 0], radius: 0.5}}
   unsafe:  {outside_box: {x1: [-2, 2], x2: [-2, 2.1]}}
   domain:  {box: {x1: [-2, 2], x2: [-2, 2.1]}}
-synthesis: {template: quadratic, seed_traces: 40, horizon: 5.0, max_iterations: 10}
+synthesis: {template: quadratic, seed_traces: 40, horizon: 5.0, max_iterations: 10,
+            verifier_budget: {max_boxes: 30000, seconds: 60.0}}

@@ -15,4 +15,4 @@ synthesis:   # cheap settings: the corpus runs in `make test`
   seed_traces: 20
   horizon: 5.0
   max_iterations: 3
-  verifier_budget: {max_boxes: 30000, seconds: 2.0}
+  verifier_budget: {max_boxes: 30000, seconds: 60.0}   # boxes, not seconds, bind: deterministic
