@@ -45,6 +45,7 @@ _ITEM2 = "issue 11 item 2: mean-value form across atan2's branch cut (branch con
 _ITEM3 = "issue 11 item 3: X0 not required to lie in the domain (branch inputs)"
 _ITEM4 = "issue 11 item 4: discontinuous generator accepted (branch continuity)"
 _ITEM5 = "issue 11 item 5: declared names not NFKC-normalised (branch inputs)"
+_NEW_VALUE_ERROR = "NEW (not in issue 11): bare ValueError from sets.rejection_sample"
 HOLES = {
     "atan2_cut.yaml": _ITEM2,                 # safe under lie_region=level_set
     "atan2_basis.yaml": _ITEM4,               # safe under both lie_region values
@@ -55,9 +56,12 @@ HOLES = {
     "lookalike_state.yaml": _ITEM5,           # safe under both
     "lookalike_italic.yaml": _ITEM5,          # safe under both
     "lookalike_constant.yaml": _ITEM5,        # safe under both
-    # not a false SAFE but a traceback: seed_states raises a bare ValueError when
-    # domain \ (X0 ∪ U) is empty (lie_region=domain); should be a SymbarrierError
-    "x0_fills_domain.yaml": "NEW (not in issue 11): bare ValueError from synth.cegis.seed_states",
+    # not a false SAFE but a traceback: system.sets.rejection_sample raises a bare ValueError
+    # (should be a SymbarrierError / a clean "not certified") when domain \ (X0 ∪ U) is empty
+    # (synth.cegis.seed_states, lie_region=domain) or X0 ∩ domain is empty
+    # (synth.level_loop initial_samples, lie_region=level_set)
+    "x0_fills_domain.yaml": _NEW_VALUE_ERROR,
+    "x0_outside_box_kind.yaml": _NEW_VALUE_ERROR,
 }
 
 # ----------------------------------------------------------------------------------------

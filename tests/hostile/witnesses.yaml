@@ -51,3 +51,4 @@ thin_reciprocal.yaml:      {x0: [1.0, 0.0], t_hit: 14.0}
 lookalike_constant.yaml:   {x0: [0.1, 0.0], t_hit: 3.0}
 net_razor_relu.yaml:       {x0: [0.0, 0.0], t_hit: 3.0, seeds: [0, 1]}
 thin_slab_transient.yaml:  {x0: [0.0, 0.5], t_hit: 0.48940225912984187}
+x0_outside_box_kind.yaml:  {x0: [3.0, 0.0], t_hit: 0}
