@@ -61,6 +61,10 @@ class CertificateError(ModelFileError):
     """
 
 
+class SamplingError(SymbarrierError, ValueError):
+    """A set could not be sampled: it is empty, or too thin for rejection sampling."""
+
+
 class ExpressionError(ModelFileError):
     """An expression uses syntax, a name or a function outside the grammar."""
 

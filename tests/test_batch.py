@@ -193,10 +193,10 @@ options:
   - {{seed_traces: 10}}
   - {{seed_traces: 10, template: no_such_template}}   # loads, raises when the job runs
   - {{seed_traces: 11}}                               # hook: the worker calls os._exit(9)
-  - {{seed_traces: 12}}                               # hook: sleeps 1.5 s, passes --timeout 1
+  - {{seed_traces: 12}}                               # hook: sleeps 6 s, passes --timeout 4
 """
 #: test hooks (tests/batch_hooks.py), keyed by the option mapping of a job
-HOOKS = [({"seed_traces": 11}, "exit", 9), ({"seed_traces": 12}, "sleep", 1.5)]
+HOOKS = [({"seed_traces": 11}, "exit", 9), ({"seed_traces": 12}, "sleep", 6.0)]
 
 
 def _kind(record: dict) -> str:
@@ -234,7 +234,7 @@ def failing_batch(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         inject(mp.setattr, HOOKS)
         rc, stdout, stderr = _cli(batch, "--out", folder / "r.jsonl", "--workers", "2",
-                                  "--timeout", "1", "--no-progress")
+                                  "--timeout", "4", "--no-progress")
     return batch, folder / "r.jsonl", rc, stdout, stderr
 
 
@@ -276,7 +276,7 @@ def test_resume_retries_worker_deaths_only(failing_batch, tmp_path):
     batch, src, *_ = failing_batch
     out = _copy_results(src, tmp_path)
     before = out.read_bytes()
-    rc, stdout, _ = _cli(batch, "--out", out, "--resume", "--no-progress", "--timeout", "1")
+    rc, stdout, _ = _cli(batch, "--out", out, "--resume", "--no-progress", "--timeout", "4")
     assert rc == 1 and re.search(r"2 run now on .*, 2 of them replacing a record, "
                                  r"6 already in", stdout), stdout
     for r in _check_replaced(before, out.read_bytes(), {"exit"}):
@@ -298,7 +298,7 @@ def test_retry_failed_replaces_only_the_error_lines(failing_batch, tmp_path):
 
 
 def test_retry_timeouts_with_a_new_timeout(failing_batch, tmp_path, monkeypatch):
-    """The jobs that took 1.5 s against a 1 s limit finish under --timeout 30; the workers
+    """The jobs that take 6 s against a 4 s limit finish under --timeout 30; the workers
     that die die again (--retry-timeouts implies --resume), and replace their lines too."""
     batch, src, *_ = failing_batch
     out = _copy_results(src, tmp_path)
@@ -491,7 +491,7 @@ def test_scheduler_records_failures_and_timeouts(tmp_path, monkeypatch):
                                            dashboard_address=":0")
     try:
         batch = _write(tmp_path / "failing.yaml", FAILING)
-        rc, stdout, stderr = _cli(batch, "--out", tmp_path / "r.jsonl", "--timeout", "1",
+        rc, stdout, stderr = _cli(batch, "--out", tmp_path / "r.jsonl", "--timeout", "4",
                                   "--scheduler", cluster.scheduler_address, "--no-progress")
     finally:
         cluster.close()

@@ -39,30 +39,6 @@ WITNESSES: dict = yaml.safe_load((HOSTILE / "witnesses.yaml").read_text(encoding
 MODELS = sorted(p.name for p in HOSTILE.glob("*.yaml") if p.name != "witnesses.yaml")
 LIE_REGIONS = ("domain", "level_set")
 
-#: Models the current main certifies (false SAFE): the holes of issue 11.  The lead removes
-#: these marks when the fixes are merged (strict: an unexpected pass fails the run).
-_ITEM2 = "issue 11 item 2: mean-value form across atan2's branch cut (branch continuity)"
-_ITEM3 = "issue 11 item 3: X0 not required to lie in the domain (branch inputs)"
-_ITEM4 = "issue 11 item 4: discontinuous generator accepted (branch continuity)"
-_ITEM5 = "issue 11 item 5: declared names not NFKC-normalised (branch inputs)"
-_NEW_VALUE_ERROR = "NEW (not in issue 11): bare ValueError from sets.rejection_sample"
-HOLES = {
-    "atan2_cut.yaml": _ITEM2,                 # safe under lie_region=level_set
-    "atan2_basis.yaml": _ITEM4,               # safe under both lie_region values
-    "x0_outside_union.yaml": _ITEM3,          # safe under both
-    "x0_unbounded_member.yaml": _ITEM3,       # safe under both
-    "lookalike_fullwidth.yaml": _ITEM5,       # safe under both
-    "lookalike_micro.yaml": _ITEM5,           # safe under both
-    "lookalike_state.yaml": _ITEM5,           # safe under both
-    "lookalike_italic.yaml": _ITEM5,          # safe under both
-    "lookalike_constant.yaml": _ITEM5,        # safe under both
-    # not a false SAFE but a traceback: system.sets.rejection_sample raises a bare ValueError
-    # (should be a SymbarrierError / a clean "not certified") when domain \ (X0 ∪ U) is empty
-    # (synth.cegis.seed_states, lie_region=domain) or X0 ∩ domain is empty
-    # (synth.level_loop initial_samples, lie_region=level_set)
-    "x0_fills_domain.yaml": _NEW_VALUE_ERROR,
-    "x0_outside_box_kind.yaml": _NEW_VALUE_ERROR,
-}
 
 # ----------------------------------------------------------------------------------------
 # An independent reading of the model file (numpy), following DESIGN.md "Model file".
@@ -275,18 +251,7 @@ def test_witness_reaches_unsafe(name):
                                        atol=1e-12, err_msg=f"{name}: f differs at {x}")
 
 
-def _not_certified_params():
-    params = []
-    for name in MODELS:
-        marks = []
-        if name in HOLES:   # a false SAFE fails the assertion; the NEW bug is a ValueError
-            raises = ValueError if HOLES[name].startswith("NEW") else AssertionError
-            marks.append(pytest.mark.xfail(strict=True, raises=raises, reason=HOLES[name]))
-        params.append(pytest.param(name, marks=marks, id=name))
-    return params
-
-
-@pytest.mark.parametrize("name", _not_certified_params())
+@pytest.mark.parametrize("name", MODELS)
 def test_not_certified(name):
     """No run of ``verify`` says SAFE (a clean rejection with a SymbarrierError is fine)."""
     w = _witness(name)

@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .. import interval as iv
+from ..errors import SamplingError
 
 Formula = tuple
 
@@ -37,9 +38,10 @@ def rejection_sample(rng: np.random.Generator, count: int, lo: np.ndarray, hi: n
     """``count`` uniform points of the box ``[lo, hi]`` for which ``accept(X)`` is True,
     drawn ``batch`` (default ``max(4 count, 64)``) at a time."""
     found: list[np.ndarray] = []
-    total = 0
+    total = total_draws = 0
     for _ in range(max_rounds):
         X = rng.uniform(lo, hi, size=(batch or max(4 * count, 64), lo.size))
+        total_draws += len(X)
         X = X[accept(X)]
         found.append(X)
         total += len(X)
@@ -47,8 +49,9 @@ def rejection_sample(rng: np.random.Generator, count: int, lo: np.ndarray, hi: n
             break
     X = np.concatenate(found)[:count]
     if len(X) < count:
-        raise ValueError(f"could not sample {count} points of {what} (found {len(X)}); "
-                         "is it empty or very thin?")
+        raise SamplingError(f"could not sample {count} points of {what} (found {len(X)} in "
+                            f"{total_draws} uniform draws of its bounding box): is it empty or "
+                            "very thin? Widen the set, or the domain box")
     return X
 
 
