@@ -29,7 +29,7 @@ from ..template.basis import Template, build_template
 from ..verify.base import Query, QueryResult, Verdict, Verifier
 from .conditions import lie_condition
 from .levelset import LevelResult, choose_level
-from .lp import LPResult, solve_lp
+from .lp import LPResult, LPStatus, solve_lp
 
 log = logging.getLogger(__name__)
 
@@ -197,7 +197,7 @@ class Synthesizer:
             rec.lp.append(lp)
             rec.lp_s += lp.seconds
             if not lp.ok:
-                reason = "lp_infeasible" if lp.status == "infeasible" else "lp_failed"
+                reason = "lp_infeasible" if lp.status is LPStatus.INFEASIBLE else "lp_failed"
                 return self.finish(rec, traces, t0, reason, None, None, lp.message)
             c = lp.coefficients
             q = lie_condition(self.loop, self.template, c, o.gamma)

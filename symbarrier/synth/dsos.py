@@ -25,6 +25,7 @@ import itertools
 import numpy as np
 
 from ..template.basis import Template, monomials
+from .lp import dense_rows, highs_solve
 
 
 def gram_basis(template: Template) -> list[tuple[int, ...]]:
@@ -102,29 +103,14 @@ def gram_matrix(template: Template, c: np.ndarray, domain_lo: np.ndarray,
                 domain_hi: np.ndarray) -> tuple[np.ndarray, list[tuple[int, ...]]] | None:
     """A diagonally dominant scaled Gram matrix of ``W = c . phi`` if the LP finds one
     (``None`` otherwise): for tests and reports, ``W = z^T Q z`` is checked by evaluation."""
-    import highspy
-
-    from .lp import _new_highs, set_rowwise
     A, lo, hi, n_aux, aux_lo, aux_hi = dsos_block(template, domain_lo, domain_hi, 0.0)
     m = template.size
     # fix c: the rows become constraints on the auxiliary columns only
     b = A[:, :m] @ np.asarray(c, float)
-    Ax = A[:, m:]
-    h = _new_highs()
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = n_aux, Ax.shape[0]
-    lp.col_cost_ = np.zeros(n_aux)
-    inf = highspy.kHighsInf
-    lp.col_lower_ = np.where(np.isfinite(aux_lo), aux_lo, -inf)
-    lp.col_upper_ = np.where(np.isfinite(aux_hi), aux_hi, inf)
-    lp.row_lower_ = np.where(np.isfinite(lo), lo - b, -inf)
-    lp.row_upper_ = np.where(np.isfinite(hi), hi - b, inf)
-    set_rowwise(lp, Ax)
-    h.passModel(lp)
-    h.run()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+    sol = highs_solve(np.zeros(n_aux), aux_lo, aux_hi, dense_rows(A[:, m:]), lo - b, hi - b)
+    if not sol.ok:
         return None
-    q = np.asarray(h.getSolution().col_value)
+    q = sol.x
     z = gram_basis(template)
     N = len(z)
     Q = np.zeros((N, N))

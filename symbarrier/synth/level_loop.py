@@ -40,7 +40,8 @@ The weights concentrate the decrease rows on the candidate level set:
 a run, which has no ``W_prev``, weighs every pool point by 1.  Each iteration re-solves up
 to :data:`REWEIGHT_ROUNDS` times, re-weighting with the new ``W``, until no row near the new
 level set is violated.  When the separation rows are infeasible ``delta`` is halved (down to
-:data:`DELTA_MIN`) before the run gives up with ``lp_infeasible``.
+:data:`DELTA_MIN`) before the run gives up with ``lp_infeasible``; an LP that ends otherwise
+(e.g. at a HiGHS limit) stops the run with ``lp_failed``, HiGHS's model status in the message.
 
 Simulations use the closed loop with ``f(x)`` replaced by ``f(clip(x))`` outside the domain
 box (widened by 5 %): identical up to a trajectory's escape, which is all the loop looks at,
@@ -86,7 +87,7 @@ from ..verify.band import band_and_gradient, sample_band
 from ..verify.base import QueryResult, Verdict
 from .conditions import level_conditions, lie_condition, w_function
 from .levelset import LevelResult
-from .lp import LevelLPResult, solve_level_lp
+from .lp import LPResult, LPStatus, solve_level_lp
 
 log = logging.getLogger(__name__)
 
@@ -223,7 +224,7 @@ class _LevelLoop:
             return np.zeros(0)
         return np.asarray(w_function(self.s.template, c)(X.T)).ravel()
 
-    def lp(self, pts: _Points, c_prev: np.ndarray | None) -> LevelLPResult:
+    def lp(self, pts: _Points, c_prev: np.ndarray | None) -> LPResult:
         """Solve, re-weighting towards the new level set (see module docstring)."""
         margins = np.linalg.norm(self.s.loop(pts.pool) / self.r, axis=1) \
             if len(pts.pool) else np.zeros(0)
@@ -322,12 +323,13 @@ class _LevelLoop:
                 return s.time_up(rec, self.traces, self.t0, c, lie)
             rec.iterations = it
             lp = self.lp(pts, c)
-            while not lp.ok and pts.delta > DELTA_MIN:
+            while lp.status is LPStatus.INFEASIBLE and pts.delta > DELTA_MIN:
                 pts.delta /= 2
                 log.info("iteration %d: separation infeasible, delta -> %.3g", it, pts.delta)
                 lp = self.lp(pts, c)
             if not lp.ok:
-                return s.finish(rec, self.traces, self.t0, "lp_infeasible", c, lie, lp.message)
+                reason = "lp_infeasible" if lp.status is LPStatus.INFEASIBLE else "lp_failed"
+                return s.finish(rec, self.traces, self.t0, reason, c, lie, lp.message)
             c = lp.coefficients
             lie_cex, good, x0_cex, out_cex = self.sample_falsify(c)
             log.info("iteration %d: LP margin %.3g penalty %.3g (%d inner, %d outer, %d pool),"
