@@ -17,6 +17,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from scipy import special
 import yaml
 
 from ..errors import ModelFileError, did_you_mean
@@ -48,11 +49,11 @@ def activation_np(name: str, z: np.ndarray) -> np.ndarray:
     if kind == "tanh":
         return np.tanh(z)
     if kind == "sigmoid":
-        return 1.0 / (1.0 + np.exp(-z))
+        return special.expit(z)                 # 1 / (1 + exp(-z)) without overflow
     if kind == "relu":
         return np.maximum(z, 0.0)
     if kind == "softplus":
-        return np.log(1.0 + np.exp(z))
+        return np.logaddexp(0.0, z)             # log(1 + exp(z)) without overflow
     return z
 
 
