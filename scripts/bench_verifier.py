@@ -88,7 +88,7 @@ def lie_query_for(spec, coefficients=None, level=None, region="domain"):
 
 def time_query(query, repeat: int):
     from symbarrier.model.spec import VerifierBudget
-    from symbarrier.verify.branch_and_prune import BranchAndPrune
+    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
     times, result = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()

@@ -2,28 +2,45 @@
 
 Synthesizes a generator ``W`` from simulation traces with an LP (HiGHS), proves the barrier
 conditions with a sound interval verifier over the same CasADi graph, and exports the
-queries to dReal's SMT-LIB2 dialect.  See README.md and DESIGN.md.
+queries to dReal's SMT-LIB2 dialect.  See README.md.
+
+>>> import symbarrier
+>>> cert = symbarrier.verify("models/dubins/dubins_tanh_expr.yaml", seed=0)  # doctest: +SKIP
+
+``verify``, ``recheck`` and ``load_model`` are the plain functions of :mod:`symbarrier.api`
+(full signatures for ``help()`` and IDEs); they are imported on first use (PEP 562), so that
+``import symbarrier`` and the command line's start do not pay for CasADi.
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .errors import (
+    BackendUnavailableError,
+    CertificateError,
+    ModelFileError,
+    SymbarrierError,
+    UsageError,
+)
 
 __version__ = "0.1.0"
 
-from .errors import ModelFileError, SymbarrierError  # noqa: E402
+if TYPE_CHECKING:
+    from .api import load_model, recheck, verify
+
+_API = ("load_model", "verify", "recheck")
+
+__all__ = [*_API, "ModelFileError", "CertificateError", "UsageError",
+           "BackendUnavailableError", "SymbarrierError", "__version__"]
 
 
-def load_model(path):
-    """Read and validate a model file (see :func:`symbarrier.model.loader.load_model`)."""
-    from .model.loader import load_model as _load
-    return _load(path)
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'symbarrier' has no attribute '{name}'")
 
 
-from . import verify  # noqa: E402  (a callable package: symbarrier.verify(model, ...))
-
-
-def recheck(model, certificate, **options):
-    """Re-prove a certificate rigorously (see :func:`symbarrier.api.recheck`)."""
-    from .api import recheck as _recheck
-    return _recheck(model, certificate, **options)
-
-
-__all__ = ["load_model", "verify", "recheck", "ModelFileError", "SymbarrierError",
-           "__version__"]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

@@ -24,7 +24,7 @@ from .model.loader import load_model
 from .model.spec import ModelSpec
 from .options import OptionSource, SynthesisOptions, validate_options
 from .synth.cegis import LoopOutcome, Synthesizer
-from .verify.base import Verifier
+from .verifiers.base import Verifier
 
 log = logging.getLogger(__name__)
 __all__ = ["load_model", "verify", "recheck", "synthesis_options"]
@@ -104,7 +104,7 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     verifier : str, Verifier subclass or instance, optional
         Verifier name (default: the model's ``synthesis.verifier``); a name is the same as
         the ``verifier=`` synthesis option and is checked like it.  A plug-in class or
-        instance (a :class:`~symbarrier.verify.base.Verifier`) is used as given.
+        instance (a :class:`~symbarrier.verifiers.base.Verifier`) is used as given.
     certificate : path, optional
         Where to write the certificate JSON.
     smt2_dir : path, optional
@@ -127,7 +127,7 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
         raise UsageError(f"keyword argument 'seed': expected an integer >= 0, got {seed!r}",
                          key="seed")
     spec = model if isinstance(model, ModelSpec) else load_model(model)
-    from .verify.registry import get_verifier, verifier_class
+    from .verifiers.registry import get_verifier, verifier_class
     plugin = verifier if isinstance(verifier, Verifier) or (
         isinstance(verifier, type) and issubclass(verifier, Verifier)) else None
     if verifier is not None and plugin is None:
@@ -163,7 +163,7 @@ def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
     (default: 100 times the seconds of the certificate's own proofs, at least 60 s); when it
     runs out the report is not ok and says "undecided".
     """
-    from .verify.recheck import recheck_certificate
+    from .verifiers.recheck import recheck_certificate
     spec = model if isinstance(model, ModelSpec) else load_model(model)
     cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
     if seconds is not None and (isinstance(seconds, bool) or not isinstance(

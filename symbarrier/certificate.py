@@ -274,7 +274,7 @@ class _Reader:
 
     def reports(self, d: dict) -> None:
         """The fields that do not change what is proved: types only."""
-        from .verify.registry import verifier_names
+        from .verifiers.registry import verifier_names
         d["verifier"] = self.choice("verifier", d.get("verifier", "interval"),
                                     verifier_names())
         d["seed"] = self.integer("seed", d.get("seed", 0))

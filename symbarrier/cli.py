@@ -169,7 +169,7 @@ def _verify_options(spec, args) -> dict:
     verifier."""
     from .api import synthesis_options
     from .options import validate_options
-    from .verify.registry import verifier_class
+    from .verifiers.registry import verifier_class
     raw = _overrides(args.set)
     opts = synthesis_options(spec, raw, "cli")
     out = {k: getattr(opts, k) for k in raw}

@@ -309,7 +309,7 @@ def _parse(value: Any, rule: Rule, src: OptionSource, path: KeyPath,
 
 
 def _check_verifier(name: str, src: OptionSource, path: KeyPath) -> None:
-    from .verify.registry import UnknownVerifierError, verifier_class
+    from .verifiers.registry import UnknownVerifierError, verifier_class
     try:
         verifier_class(name)
     except UnknownVerifierError as err:

@@ -26,13 +26,13 @@ from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError,
 from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2, region_mask
 from symbarrier.export.smt2_reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
-from symbarrier.verify.base import Verdict
-from symbarrier.verify.branch_and_prune import BranchAndPrune
-from symbarrier.verify import dreal as dreal_backend
-from symbarrier.verify.cvc5 import CVC5, Cvc5Verifier
-from symbarrier.verify.dreal import DRealVerifier, _to_dreal, parse_dreal_output
-from symbarrier.verify.query import Query
-from symbarrier.verify.registry import (
+from symbarrier.verifiers.base import Verdict
+from symbarrier.verifiers.branch_and_prune import BranchAndPrune
+from symbarrier.verifiers import dreal as dreal_backend
+from symbarrier.verifiers.cvc5 import CVC5, Cvc5Verifier
+from symbarrier.verifiers.dreal import DRealVerifier, _to_dreal, parse_dreal_output
+from symbarrier.verifiers.query import Query
+from symbarrier.verifiers.registry import (
     VERIFIERS,
     UnknownVerifierError,
     backend_table,
@@ -112,7 +112,7 @@ def test_cli_unavailable_backend_exit_3(tmp_path, capsys):
 def test_availability_check_imports_only_installed_dreal():
     """cvc5 is checked without importing it; dReal's module is imported only when it is
     installed (that import is the check: a wheel without libibex.so fails there)."""
-    code = ("import sys, importlib.util; from symbarrier.verify.registry import backend_table;"
+    code = ("import sys, importlib.util; from symbarrier.verifiers.registry import backend_table;"
             "backend_table(); print(sorted(m for m in ('dreal', 'cvc5') if m in sys.modules),"
             " importlib.util.find_spec('dreal') is not None)")
     root = Path(__file__).resolve().parents[1]

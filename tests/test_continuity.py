@@ -14,10 +14,10 @@ from symbarrier.graph.continuity import JUMP_RULES, JUMP_TESTS, KINK_RULES, KINK
 from symbarrier.graph.ops import _ROWS
 from symbarrier.graph.program import compile_function
 from symbarrier.model.spec import VerifierBudget
-from symbarrier.verify.base import Verdict
-from symbarrier.verify.branch_and_prune import BranchAndPrune
-from symbarrier.verify.query import Query
-from symbarrier.verify.recheck import recheck_query
+from symbarrier.verifiers.base import Verdict
+from symbarrier.verifiers.branch_and_prune import BranchAndPrune
+from symbarrier.verifiers.query import Query
+from symbarrier.verifiers.recheck import recheck_query
 
 # -- the op table ----------------------------------------------------------------------------
 
@@ -370,8 +370,8 @@ def test_atan2_cut_model_is_not_certified(tmp_path, seed, lie_region):
 def test_network_inputs_with_a_jump_switch_the_mean_value_form_off():
     """The network's activations are continuous; its inputs y(x) may not be."""
     from symbarrier.system.network import Layer, Network
-    from symbarrier.verify.network_arb import NetworkArb
-    from symbarrier.verify.network_bound import NetworkFactor
+    from symbarrier.verifiers.network_arb import NetworkArb
+    from symbarrier.verifiers.network_bound import NetworkFactor
     rng = np.random.default_rng(0)
     net = Network(("y1", "y2"), ("u",), (Layer(rng.normal(0, 1, (4, 2)), np.zeros(4), "relu"),
                                          Layer(rng.normal(0, 1, (1, 4)), np.zeros(1), "purelin")),
@@ -393,7 +393,7 @@ def test_recheck_rejects_the_old_atan2_cut_certificate(tmp_path):
     its Lie condition fails on the cut x2 = 0, x1 < 0) is not re-proved any more."""
     from symbarrier.certificate import Certificate, Generator
     from symbarrier.model.loader import load_model
-    from symbarrier.verify.recheck import recheck_certificate
+    from symbarrier.verifiers.recheck import recheck_certificate
     spec = load_model(_atan2_cut_model(tmp_path, "level_set"))
     c = (0.2749972267263912, -0.0, 0.2749989317456326)
     cert = Certificate(str(spec.path), spec.sha256, "safe", None, spec.states,

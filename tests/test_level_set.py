@@ -19,9 +19,9 @@ from symbarrier.certificate import Certificate
 from symbarrier.model.spec import SynthesisOptions, VerifierBudget
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.sets import Box, OutsideBox
-from symbarrier.verify.branch_and_prune import BranchAndPrune
-from symbarrier.verify.query import lie_query
-from symbarrier.verify.recheck import recheck_query
+from symbarrier.verifiers.branch_and_prune import BranchAndPrune
+from symbarrier.verifiers.query import lie_query
+from symbarrier.verifiers.recheck import recheck_query
 
 from .certificate_check import evaluate, sampled_violations, w_and_gradient
 from .conftest import DATA, MODELS
@@ -263,7 +263,7 @@ def test_band_query_smt2_round_trip():
 
 
 def test_band_sampling_and_projection():
-    from symbarrier.verify.band import band_and_gradient, newton_project, sample_band
+    from symbarrier.verifiers.band import band_and_gradient, newton_project, sample_band
     x = ca.SX.sym("x", 2)
     f = band_and_gradient(x, x[0] ** 2 + 4 * x[1] ** 2 + x[0] * x[1] ** 3 - 1.0)
     rng = np.random.default_rng(0)

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from symbarrier.system.network import ACTIVATIONS, Layer, Network
-from symbarrier.verify.network_bound import NetworkFactor, affine
+from symbarrier.verifiers.network_bound import NetworkFactor, affine
 
 
 def _net(rng, acts, sizes, scale):
@@ -67,7 +67,7 @@ def test_factored_and_scalar_queries_agree():
     from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
-    from symbarrier.verify.branch_and_prune import BranchAndPrune
+    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
 
     from .conftest import MODELS
     spec = load_model(MODELS / "dubins/dubins_small_net.yaml")
@@ -91,7 +91,7 @@ def test_factored_corpus_counterexamples_are_real(presample):
     from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
-    from symbarrier.verify.branch_and_prune import BranchAndPrune
+    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
 
     from .conftest import MODELS
     spec = load_model(MODELS / "dubins/dubins_small_net.yaml")
@@ -108,7 +108,7 @@ def test_factored_corpus_counterexamples_are_real(presample):
        st.sampled_from([0.0, 1e-6, 0.3]))
 def test_rigorous_network_enclosures_contain_values_and_jacobians(seed, act, width):
     from symbarrier.interval import rigorous as rg
-    from symbarrier.verify.network_arb import NetworkArb
+    from symbarrier.verifiers.network_arb import NetworkArb
     rng = np.random.default_rng(seed)
     net = _net(rng, [act, "tansig", "purelin"], (2, 5, 3, 1), 1.0)
     x = ca.SX.sym("x", 2)
@@ -138,7 +138,7 @@ def test_recheck_factored_and_scalar_agree():
     from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
-    from symbarrier.verify.recheck import recheck_query
+    from symbarrier.verifiers.recheck import recheck_query
 
     from .conftest import MODELS
     spec = load_model(MODELS / "dubins/dubins_small_net.yaml")

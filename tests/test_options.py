@@ -39,7 +39,7 @@ from symbarrier.options import (
     validate_options,
 )
 from symbarrier.synth.cegis import RunClock
-from symbarrier.verify.base import Verdict
+from symbarrier.verifiers.base import Verdict
 
 from .conftest import ROOT
 
@@ -381,7 +381,7 @@ class _Recorder:
 
     def check(self, query, budget, *, want=1):
         self.budgets.append(budget)
-        from symbarrier.verify.base import QueryResult
+        from symbarrier.verifiers.base import QueryResult
         return QueryResult(query.name, Verdict.PROVED)
 
 

@@ -38,7 +38,7 @@ from symbarrier.graph.ops import DREAL_FUNCTIONS, OPS
 from symbarrier.model.loader import load_model
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.sets import Box
-from symbarrier.verify.query import Query, initial_query, lie_query, unsafe_query
+from symbarrier.verifiers.query import Query, initial_query, lie_query, unsafe_query
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

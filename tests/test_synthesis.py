@@ -135,7 +135,7 @@ def test_saved_cover_bounds_hold(tmp_path):
 
 def test_verifier_plugin_class_or_instance_is_accepted():
     """The registry's contract: a name, a Verifier subclass or an instance (DESIGN)."""
-    from symbarrier.verify.registry import verifier_class
+    from symbarrier.verifiers.registry import verifier_class
     cls = verifier_class("interval")
     model = MODELS / "dubins" / "dubins_tanh_expr.yaml"
     for given in (cls, cls(seed=0)):
@@ -143,3 +143,18 @@ def test_verifier_plugin_class_or_instance_is_accepted():
         assert cert.safe and cert.verifier == "interval"
     with pytest.raises(UsageError, match="verifier"):
         symbarrier.verify(model, seed=0, verifier=object())
+
+
+def test_api_functions_are_plain_with_their_signatures():
+    """symbarrier.verify / recheck are the functions of symbarrier.api, not a callable
+    package: help() and IDEs see the documented keywords (issue 13)."""
+    import inspect
+
+    from symbarrier import api
+    assert symbarrier.verify is api.verify and symbarrier.recheck is api.recheck
+    params = inspect.signature(symbarrier.verify).parameters
+    for key in ("seed", "verifier", "certificate", "smt2_dir", "cover", "method"):
+        assert params[key].kind is inspect.Parameter.KEYWORD_ONLY
+    assert {"max_boxes", "seconds"} <= set(inspect.signature(symbarrier.recheck).parameters)
+    with pytest.raises(AttributeError):
+        symbarrier.no_such_function   # noqa: B018

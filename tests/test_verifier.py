@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from symbarrier.model.spec import VerifierBudget
-from symbarrier.verify.branch_and_prune import BranchAndPrune
-from symbarrier.verify.recheck import recheck_query
+from symbarrier.verifiers.branch_and_prune import BranchAndPrune
+from symbarrier.verifiers.recheck import recheck_query
 
 from .verifier_corpus import CORPUS, violations
 
@@ -35,7 +35,7 @@ def test_rigorous_recheck_agrees(name, build, expected):
 def test_delta_sat_is_not_a_counterexample():
     import casadi as ca
 
-    from symbarrier.verify.query import Query
+    from symbarrier.verifiers.query import Query
     x = ca.SX.sym("x", 1)
     # goal = -(x - a)^2 with a irrational-ish: violated only at the single point x = a,
     # which no box centre hits: the search must end in delta-sat, never "proved"

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from symbarrier.system.sets import Ball, Box
-from symbarrier.verify.query import Query, initial_query, lie_query, unsafe_query
+from symbarrier.verifiers.query import Query, initial_query, lie_query, unsafe_query
 
 X = ca.SX.sym("x", 2)
 DOM = Box(np.array([-2.0, -2.0]), np.array([2.0, 2.0]))

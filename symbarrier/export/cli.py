@@ -67,7 +67,7 @@ def run_export_smt2(args: argparse.Namespace) -> int:
                   f"version of {args.model} (sha256 differs)", file=sys.stderr)
         dialect = DREAL
         if args.dialect == "cvc5":
-            from ..verify.cvc5 import CVC5
+            from ..verifiers.cvc5 import CVC5
             dialect = CVC5
         paths = export_certificate(spec, cert, args.out, certificate_path=args.certificate,
                                    dialect=dialect)
@@ -82,7 +82,7 @@ def run_export_smt2(args: argparse.Namespace) -> int:
 
 def run_solve_smt2(args: argparse.Namespace) -> int:
     from ..model.spec import VerifierBudget
-    from ..verify.registry import get_verifier
+    from ..verifiers.registry import get_verifier
     from .smt2_reader import solve_smt2_text
     try:
         text = Path(args.file).read_text()
@@ -134,7 +134,7 @@ def _dreal_answer(verifier, path: str, text: str, delta: float, seconds: float) 
 
 
 def run_backends(args: argparse.Namespace) -> int:
-    from ..verify.registry import backend_table
+    from ..verifiers.registry import backend_table
     rows = backend_table()
     width = max(len(name) for name, _, _ in rows)
     for name, ok, reason in rows:

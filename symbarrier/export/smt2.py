@@ -1,6 +1,6 @@
 """SMT-LIB2 printer (dReal dialect) for verifier queries, from the same expanded SX graph.
 
-A :class:`~symbarrier.verify.query.Query` says "goal(x) < 0 for every x in the region".
+A :class:`~symbarrier.verifiers.query.Query` says "goal(x) < 0 for every x in the region".
 Its file asserts the negation, so the expected answer is ``unsat``::
 
     ∃x: x ∈ hull(search) ∧ x ∈ ⋃ search ∧ x ∈ ⋂ include ∧ x ∉ ⋃ exclude
@@ -42,7 +42,7 @@ import numpy as np
 from ..errors import UnsupportedOperatorError
 from ..graph.instructions import Node, SSAGraph, read
 from ..graph.ops import DREAL_FUNCTIONS, OP_NAMES, op_info
-from ..verify.query import Query
+from ..verifiers.query import Query
 
 #: core SMT-LIB words the printer may use besides the dialect's functions
 CORE_WORDS = ("+", "-", "*", "/", "ite", "and", "or", "not", "=", "<", "<=", ">", ">=")

@@ -44,8 +44,8 @@ import numpy as np
 from ..errors import ModelFileError
 from ..model.spec import VerifierBudget
 from ..system.sets import StateSet
-from ..verify.base import QueryResult, Verdict, Verifier
-from ..verify.query import Query
+from ..verifiers.base import QueryResult, Verdict, Verifier
+from ..verifiers.query import Query
 
 
 class Smt2Error(ModelFileError):
@@ -840,7 +840,7 @@ def solve_smt2_text(text: str, delta: float = 1e-3, *, verifier: Verifier | None
     degenerate delta-sat box), ``delta-sat`` (an undecided box of width <= delta), or
     ``unknown``/``timeout``.
     """
-    from ..verify.branch_and_prune import BranchAndPrune
+    from ..verifiers.branch_and_prune import BranchAndPrune
     t0 = time.perf_counter()
     problem = read_smt2(text)
     queries = _queries(problem)

@@ -26,7 +26,7 @@ from ..simulate import Traces, simulate
 from ..system.closed_loop import ClosedLoop, build_closed_loop
 from ..system.sets import rejection_sample
 from ..template.basis import Template, build_template
-from ..verify.base import Query, QueryResult, Verdict, Verifier
+from ..verifiers.base import Query, QueryResult, Verdict, Verifier
 from .conditions import lie_condition
 from .levelset import LevelResult, choose_level
 from .lp import LPResult, LPStatus, solve_lp

@@ -13,7 +13,7 @@ from ..model.expr import to_sx
 from ..model.spec import ModelSpec
 from ..system.closed_loop import ClosedLoop, build_closed_loop
 from ..template.basis import Template, custom_template, polynomial_template
-from ..verify.query import Query, initial_query, lie_query, unsafe_query
+from ..verifiers.query import Query, initial_query, lie_query, unsafe_query
 
 
 def lie_condition(loop: ClosedLoop, template: Template, c: np.ndarray, gamma: float,

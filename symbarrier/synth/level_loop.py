@@ -49,7 +49,7 @@ and it keeps finite-time blow-ups (e.g. the time-reversed Van der Pol) cheap to 
 
 Each iteration then looks for counterexamples, cheapest first:
 
-1. **sampling**: random points projected onto ``{W = 1}`` (:func:`~symbarrier.verify.band.
+1. **sampling**: random points projected onto ``{W = 1}`` (:func:`~symbarrier.verifiers.band.
    sample_band`) where ``grad W · f >= -gamma``; random points of ``X0`` with ``W >= 1``;
    random points of ``U ∩ domain`` and of the faces with ``W <= 1``;
 2. **the verifier**: the band Lie query (``lie_condition(..., level=1, region="level_set")``)
@@ -83,8 +83,8 @@ import numpy as np
 
 from ..simulate import simulate
 from ..system.sets import Box
-from ..verify.band import band_and_gradient, sample_band
-from ..verify.base import QueryResult, Verdict
+from ..verifiers.band import band_and_gradient, sample_band
+from ..verifiers.base import QueryResult, Verdict
 from .conditions import level_conditions, lie_condition, w_function
 from .levelset import LevelResult
 from .lp import LPResult, LPStatus, solve_level_lp

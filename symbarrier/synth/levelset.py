@@ -20,7 +20,7 @@ from ..model.spec import VerifierBudget
 from ..system.closed_loop import ClosedLoop
 from ..system.sets import Box, OutsideBox
 from ..template.basis import Template
-from ..verify.base import QueryResult, Verifier
+from ..verifiers.base import QueryResult, Verifier
 from .conditions import level_conditions, w_function
 
 

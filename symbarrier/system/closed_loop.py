@@ -75,12 +75,12 @@ class ClosedLoop:
         return self._batched["ode"]
 
     def network_factor(self):
-        """The network controller as a :class:`~symbarrier.verify.network_bound.NetworkFactor`
+        """The network controller as a :class:`~symbarrier.verifiers.network_bound.NetworkFactor`
         (cached), or ``None`` for expression controllers and autonomous systems."""
         if self.spec.controller.network is None:
             return None
         if "factor" not in self._batched:
-            from ..verify.network_bound import NetworkFactor
+            from ..verifiers.network_bound import NetworkFactor
             self._batched["factor"] = NetworkFactor(self.spec.controller.network, self.x,
                                                     self.spec.outputs_sx)
         return self._batched["factor"]

@@ -1,4 +1,4 @@
-"""Rigorous (arb) twin of :mod:`symbarrier.verify.network_bound`, for ``symbarrier recheck``.
+"""Rigorous (arb) twin of :mod:`symbarrier.verifiers.network_bound`, for ``symbarrier recheck``.
 
 The same layer-by-layer enclosure of ``u = h(y(x))`` and of ``du/dx``, but every quantity is
 an ``arb`` ball and every layer product is python-flint's rigorous ``arb_mat``

@@ -3,7 +3,7 @@
 Independent of the float verifier's rounding: a fresh branch-and-prune in which every bound
 is an ``arb`` ball (python-flint, 128-bit working precision) computed by
 :meth:`Program.rigorous` (network controllers: by ``arb_mat`` layer products, see
-:mod:`symbarrier.verify.network_arb`), every region test is exact (box comparisons of
+:mod:`symbarrier.verifiers.network_arb`), every region test is exact (box comparisons of
 doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
 proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see

@@ -1,6 +1,6 @@
 """The built-in sound verifier: vectorized interval branch-and-prune (registered as ``interval``).
 
-For a :class:`~symbarrier.verify.query.Query` "goal(x) < 0 on the region" it keeps a stack of
+For a :class:`~symbarrier.verifiers.query.Query` "goal(x) < 0 on the region" it keeps a stack of
 boxes and, a batch at a time:
 
 1. prunes boxes that lie entirely outside the region (``include`` sets certainly missed,
