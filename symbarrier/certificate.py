@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import CertificateError
+from .verifiers.names import verifier_names
 
 FORMAT_KEY = "symbarrier-certificate"
 FORMAT_VERSION = 1
@@ -274,7 +275,6 @@ class _Reader:
 
     def reports(self, d: dict) -> None:
         """The fields that do not change what is proved: types only."""
-        from .verifiers.registry import verifier_names
         d["verifier"] = self.choice("verifier", d.get("verifier", "interval"),
                                     verifier_names())
         d["seed"] = self.integer("seed", d.get("seed", 0))

@@ -309,9 +309,9 @@ def _parse(value: Any, rule: Rule, src: OptionSource, path: KeyPath,
 
 
 def _check_verifier(name: str, src: OptionSource, path: KeyPath) -> None:
-    from .verifiers.registry import UnknownVerifierError, verifier_class
+    from .verifiers.names import UnknownVerifierError, canonical_name
     try:
-        verifier_class(name)
+        canonical_name(name)
     except UnknownVerifierError as err:
         raise src.error(str(err), path) from None
 

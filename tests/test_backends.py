@@ -67,6 +67,8 @@ def model_cases():
 # -- registry ---------------------------------------------------------------------------------
 def test_registry_order_and_lookup():
     assert [v.name for v in VERIFIERS] == ["interval", "dreal", "cvc5"]
+    from symbarrier.verifiers.names import NAMES
+    assert tuple(v.name for v in VERIFIERS) == NAMES    # the data table and the classes agree
     assert VERIFIERS[0] is BranchAndPrune
     assert verifier_class("INTERVAL") is BranchAndPrune
     assert verifier_class("branch_and_prune") is BranchAndPrune

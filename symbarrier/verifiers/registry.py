@@ -9,25 +9,18 @@ common failure.
 
 from __future__ import annotations
 
-from ..errors import BackendUnavailableError, SymbarrierError, did_you_mean
+from ..errors import BackendUnavailableError
 from .base import Verifier
 from .branch_and_prune import BranchAndPrune
 from .cvc5 import Cvc5Verifier
 from .dreal import DRealVerifier
+from .names import ALIASES, NAMES, UnknownVerifierError, canonical_name, verifier_names
 
-#: every verifier, in order of preference
+#: every verifier, in the order of :data:`symbarrier.verifiers.names.NAMES`
 VERIFIERS: list[type[Verifier]] = [BranchAndPrune, DRealVerifier, Cvc5Verifier]
-#: other accepted spellings
-ALIASES = {"branch_and_prune": "interval", "builtin": "interval", "dreal4": "dreal",
-           "smt": "cvc5"}
 
-
-class UnknownVerifierError(SymbarrierError, ValueError):
-    """A verifier name that is not in the registry."""
-
-
-def verifier_names() -> list[str]:
-    return [v.name for v in VERIFIERS]
+__all__ = ["VERIFIERS", "ALIASES", "NAMES", "UnknownVerifierError", "verifier_names",
+           "verifier_class", "get_verifier", "backend_table"]
 
 
 def verifier_class(name_or_class: str | type[Verifier]) -> type[Verifier]:
@@ -36,14 +29,8 @@ def verifier_class(name_or_class: str | type[Verifier]) -> type[Verifier]:
         return name_or_class
     if not isinstance(name_or_class, str):
         raise TypeError(f"expected a verifier name or Verifier subclass, got {name_or_class!r}")
-    key = name_or_class.strip().lower()
-    key = ALIASES.get(key, key)
-    for cls in VERIFIERS:
-        if cls.name == key:
-            return cls
-    raise UnknownVerifierError(
-        f"unknown verifier '{name_or_class}'{did_you_mean(key, verifier_names())}; "
-        f"available names: {', '.join(verifier_names())}")
+    key = canonical_name(name_or_class)
+    return next(cls for cls in VERIFIERS if cls.name == key)
 
 
 def get_verifier(name_or_class: str | type[Verifier] | Verifier, **kw) -> Verifier:
