@@ -23,7 +23,8 @@ from .errors import UsageError
 from .model.loader import load_model
 from .model.spec import ModelSpec
 from .options import OptionSource, SynthesisOptions, validate_options
-from .synth.cegis import LoopOutcome, Synthesizer
+from .synth.cegis import Synthesizer
+from .synth.context import LoopOutcome
 from .verifiers.base import Verifier
 
 log = logging.getLogger(__name__)
@@ -68,7 +69,8 @@ def _certificate(spec: ModelSpec, out: LoopOutcome, opts: SynthesisOptions, seed
                "other_s": max(total - rec.generator_s, 0.0), "total_s": total}
     level = out.level.level if out.level is not None and out.level.ok else None
     return Certificate(
-        model=spec.path, model_sha256=spec.sha256, status=out.status, reason=out.reason,
+        model=spec.path, model_sha256=spec.sha256, status=out.status,
+        reason=None if out.reason is None else out.reason.value,
         states=spec.states, generator=generator, level=level, gamma=opts.gamma,
         lie_region=opts.lie_region, verifier=verifier, seed=seed, iterations=rec.iterations,
         conditions=conditions, timings={k: round(v, 6) for k, v in timings.items()},

@@ -95,7 +95,7 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from .simulate import simulate
-    from .synth.cegis import seed_states
+    from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     spec = _load_model(args.model)
     if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
@@ -230,8 +230,8 @@ def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
 
     from .plot import plot_phase
     from .simulate import simulate
-    from .synth.cegis import seed_states
     from .synth.conditions import template_for_certificate, w_function
+    from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, traces, np.random.default_rng(seed))

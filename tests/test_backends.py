@@ -26,7 +26,7 @@ from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError,
 from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2, region_mask
 from symbarrier.export.smt2_reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
-from symbarrier.verifiers.base import Verdict
+from symbarrier.verdicts import Verdict
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
 from symbarrier.verifiers import dreal as dreal_backend
 from symbarrier.verifiers.cvc5 import CVC5, Cvc5Verifier

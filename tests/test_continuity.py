@@ -14,7 +14,7 @@ from symbarrier.graph.continuity import JUMP_RULES, JUMP_TESTS, KINK_RULES, KINK
 from symbarrier.graph.ops import _ROWS
 from symbarrier.graph.program import compile_function
 from symbarrier.model.spec import VerifierBudget
-from symbarrier.verifiers.base import Verdict
+from symbarrier.verdicts import Verdict
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
 from symbarrier.verifiers.query import Query
 from symbarrier.verifiers.recheck import recheck_query

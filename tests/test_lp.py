@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import symbarrier
-from symbarrier.synth import cegis, level_loop
+from symbarrier.synth import domain_loop, level_loop
 from symbarrier.synth.dsos import dsos_block, gram_matrix
 from symbarrier.synth.lp import (
     LPStatus,
@@ -216,7 +216,7 @@ def test_no_decrease_rows_is_unbounded():
 
 
 def test_domain_loop_reports_a_solver_stop_as_lp_failed(monkeypatch):
-    monkeypatch.setattr(cegis, "solve_lp", functools.partial(solve_lp, time_limit=0.0))
+    monkeypatch.setattr(domain_loop, "solve_lp", functools.partial(solve_lp, time_limit=0.0))
     cert = symbarrier.verify(MODELS / BALLS, seed=0, lie_region="domain")
     assert (cert.status, cert.reason) == ("unknown", "lp_failed")
     assert "Time limit reached" in cert.message

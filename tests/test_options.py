@@ -38,8 +38,8 @@ from symbarrier.options import (
     rules,
     validate_options,
 )
-from symbarrier.synth.cegis import RunClock
-from symbarrier.verifiers.base import Verdict
+from symbarrier.synth.context import RunClock
+from symbarrier.verdicts import Verdict
 
 from .conftest import ROOT
 

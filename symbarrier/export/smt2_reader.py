@@ -44,7 +44,8 @@ import numpy as np
 from ..errors import ModelFileError
 from ..model.spec import VerifierBudget
 from ..system.sets import StateSet
-from ..verifiers.base import QueryResult, Verdict, Verifier
+from ..verdicts import Verdict
+from ..verifiers.base import QueryResult, Verifier
 from ..verifiers.query import Query
 
 

@@ -49,9 +49,10 @@ and it keeps finite-time blow-ups (e.g. the time-reversed Van der Pol) cheap to 
 
 Each iteration then looks for counterexamples, cheapest first:
 
-1. **sampling**: random points projected onto ``{W = 1}`` (:func:`~symbarrier.verifiers.band.
-   sample_band`) where ``grad W · f >= -gamma``; random points of ``X0`` with ``W >= 1``;
-   random points of ``U ∩ domain`` and of the faces with ``W <= 1``;
+1. **sampling** (:mod:`symbarrier.synth.samplers`): random points projected onto ``{W = 1}``
+   (:func:`~symbarrier.synth.samplers.level_set_samples`) where ``grad W · f >= -gamma``;
+   random points of ``X0`` with ``W >= 1``; random points of ``U ∩ domain`` and of the faces
+   with ``W <= 1``;
 2. **the verifier**: the band Lie query (``lie_condition(..., level=1, region="level_set")``)
    and, once it is proved, the level queries (``level_conditions``: (a), (b), (c)).
 
@@ -66,7 +67,7 @@ stops with ``safe`` when the band Lie query and all level queries are ``proved``
 same ``W`` and ``l = 1``; with ``max_iterations`` after that many iterations; with
 ``verifier_budget`` when a query ends ``unknown``/``timeout``; with ``time_budget`` when the
 run's ``synthesis.seconds`` are spent (checked before each iteration; the time left caps
-every query, see :class:`~symbarrier.synth.cegis.RunClock`).
+every query, see :class:`~symbarrier.synth.context.RunClock`).
 
 Timings (``rec``): ``lp_s`` all LP solves, ``query_s`` all Lie (band) queries,
 ``generator_s`` everything up to the proof of the final Lie query (sampling, simulation, the
@@ -81,13 +82,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..simulate import simulate
-from ..system.sets import Box
-from ..verifiers.band import band_and_gradient, sample_band
-from ..verifiers.base import QueryResult, Verdict
+from ..errors import ModelFileError
+from ..verdicts import Reason, Verdict
+from ..verifiers.base import QueryResult
 from .conditions import level_conditions, lie_condition, w_function
+from .context import LoopContext, LoopOutcome
+from .dsos import dsos_block
 from .levelset import LevelResult
 from .lp import LPResult, LPStatus, solve_level_lp
+from .samplers import initial_samples, level_set_samples, outer_samples, seed_states
 
 log = logging.getLogger(__name__)
 
@@ -139,20 +142,16 @@ def _trace_points(traces, per_trace: int) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 class _LevelLoop:
-    def __init__(self, synth, rec, t0: float) -> None:
-        self.s, self.rec, self.t0 = synth, rec, t0
-        self.spec, self.o = synth.spec, synth.opts
-        self.rng = synth.rng
+    """The loop's state for one run: the context, the recorded traces, the DSOS rows."""
+
+    def __init__(self, ctx: LoopContext) -> None:
+        self.ctx, self.rec, self.t0 = ctx, ctx.record, ctx.t0
+        self.spec, self.o, self.rng = ctx.spec, ctx.opts, ctx.rng
         self.traces = None
-        w = 0.05 * (synth.spec.domain.hi - synth.spec.domain.lo)
-        self.clip = (synth.spec.domain.lo - w, synth.spec.domain.hi + w)
         self.extra = None
         if self.o.positivity == "dsos":
-            from ..errors import ModelFileError
-            from .dsos import dsos_block
             try:
-                self.extra = dsos_block(synth.template, self.spec.domain.lo,
-                                        self.spec.domain.hi)
+                self.extra = dsos_block(ctx.template, self.spec.domain.lo, self.spec.domain.hi)
             except ValueError as err:
                 raise ModelFileError(str(err), file=self.spec.path,
                                      key="synthesis.positivity") from err
@@ -165,8 +164,7 @@ class _LevelLoop:
         """Traces of ``x0`` with the vector field clipped to the domain widened by 5 %
         (``simulate(..., clip=...)``: same flow until escape); the recorded copy is NaN
         after each trace's escape."""
-        o = self.o
-        tr = simulate(self.s.loop, x0, o.horizon, o.time_step, self.s.method, clip=self.clip)
+        tr = self.ctx.simulate(x0)
         esc = _escape_index(self.spec, tr.states)
         shown = tr.states.copy()
         T = shown.shape[2]
@@ -190,24 +188,6 @@ class _LevelLoop:
         gone = P[escaped[tid] & before & finite]
         return safe, gone, escaped
 
-    def initial_samples(self, count: int) -> np.ndarray:
-        X = self.spec.initial.sample(self.rng, count, self.spec.domain)
-        if isinstance(self.spec.initial, Box) and self.spec.initial.is_bounded \
-                and self.spec.initial.lo.size <= 10:
-            X = np.concatenate([self.spec.initial.vertices(), X])
-        return X
-
-    def outer_samples(self, count: int) -> np.ndarray:
-        D = self.spec.domain
-        faces = D.faces()
-        per = max(count // (2 * len(faces)), 8)
-        pts = [self.rng.uniform(lo, hi, size=(per, D.lo.size)) for lo, hi in faces]
-        try:
-            pts.append(self.spec.unsafe.sample(self.rng, count // 2, D, max_rounds=20))
-        except ValueError:
-            pass  # U ∩ domain is empty or too thin to sample: the faces bound it
-        return np.concatenate(pts)
-
     def outside_sets(self, X: np.ndarray) -> np.ndarray:
         return ~self.spec.initial.contains(X) & ~self.spec.unsafe.contains(X)
 
@@ -222,17 +202,18 @@ class _LevelLoop:
     def w_values(self, c: np.ndarray, X: np.ndarray) -> np.ndarray:
         if not len(X):
             return np.zeros(0)
-        return np.asarray(w_function(self.s.template, c)(X.T)).ravel()
+        return np.asarray(w_function(self.ctx.template, c)(X.T)).ravel()
 
     def lp(self, pts: _Points, c_prev: np.ndarray | None) -> LPResult:
         """Solve, re-weighting towards the new level set (see module docstring)."""
-        margins = np.linalg.norm(self.s.loop(pts.pool) / self.r, axis=1) \
+        t = self.ctx.template
+        margins = np.linalg.norm(self.ctx.loop(pts.pool) / self.r, axis=1) \
             if len(pts.pool) else np.zeros(0)
         W = None if c_prev is None else self.w_values(c_prev, pts.pool)
         best = None
         for _ in range(REWEIGHT_ROUNDS):
             w = self.weights(W, pts.pool, pts.delta)
-            res = solve_level_lp(self.s.template, pts.inner, pts.outer, pts.pool, w, margins,
+            res = solve_level_lp(t, pts.inner, pts.outer, pts.pool, w, margins,
                                  level=LEVEL, delta=pts.delta, extra=self.extra)
             self.rec.lp.append(res)
             self.rec.lp_s += res.seconds
@@ -242,7 +223,7 @@ class _LevelLoop:
             W = self.w_values(res.coefficients, pts.pool)
             w_new = self.weights(W, pts.pool, pts.delta)
             bad = np.nan_to_num(res.slack, nan=0.0) > 0
-            lie = self.s.template.rows(pts.pool[w_new > 0])[1] @ res.coefficients \
+            lie = t.rows(pts.pool[w_new > 0])[1] @ res.coefficients \
                 if np.any(w_new > 0) else np.zeros(0)
             if not np.any(lie >= -self.o.gamma) and not np.any(bad & (w_new > 0)):
                 break
@@ -252,14 +233,13 @@ class _LevelLoop:
     def lie_values(self, c: np.ndarray, X: np.ndarray) -> np.ndarray:
         if not len(X):
             return np.zeros(0)
-        return self.s.template.rows(X)[1] @ c
+        return self.ctx.template.rows(X)[1] @ c
 
     def sample_falsify(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                      np.ndarray]:
         """``(lie_cex, good_band_points, x0_cex, outer_cex)`` found by sampling."""
-        D, t = self.spec.domain, self.s.template
-        f = band_and_gradient(t.x, t.w_sx(c) - LEVEL)
-        P = sample_band(f, D.lo, D.hi, self.rng, BAND_SAMPLES)
+        P = level_set_samples(self.ctx.template, c, LEVEL, self.spec.domain, self.rng,
+                              BAND_SAMPLES)
         P = P[self.outside_sets(P)]
         g = self.lie_values(c, P)
         bad = ~(g < -self.o.gamma)
@@ -268,9 +248,9 @@ class _LevelLoop:
         good = P[~bad]
         if len(good) > KEEP_GOOD:
             good = good[self.rng.choice(len(good), KEEP_GOOD, replace=False)]
-        X0 = self.initial_samples(SET_SAMPLES)
+        X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)
         x0_cex = X0[~(self.w_values(c, X0) < LEVEL)]
-        outer = self.outer_samples(SET_SAMPLES)
+        outer = outer_samples(self.spec, SET_SAMPLES, self.rng)
         out_cex = outer[~(self.w_values(c, outer) > LEVEL)]
         return lie_cex, good, x0_cex[:50], out_cex[:200]
 
@@ -280,47 +260,57 @@ class _LevelLoop:
         pts.add("outer", np.concatenate([X[escaped], gone]))
         pts.add("pool", np.concatenate([X[~escaped], safe]))
 
-    def feed_initial(self, pts: _Points, X: np.ndarray) -> str | None:
+    def feed_initial(self, pts: _Points, X: np.ndarray) -> tuple[Reason, str] | None:
+        """Add the reach tube of ``X`` (points of ``X0``) to ``inner``; ``(reason, message)``
+        when one of its trajectories escapes (see :meth:`reach_failure`)."""
         safe, gone, escaped = self.split(X)
         if escaped.any():
             return self.reach_failure(X[escaped][0])
         pts.add("inner", safe)
         return None
 
-    def reach_failure(self, x0: np.ndarray) -> str:
-        tr = simulate(self.s.loop, x0[None, :], self.o.horizon, self.o.time_step,
-                      self.s.method, clip=self.clip)
+    def reach_failure(self, x0: np.ndarray) -> tuple[Reason, str]:
+        """Why the trajectory from ``x0`` (in ``X0``) rules out a certificate on this domain:
+        ``trajectory_reaches_unsafe`` or ``trajectory_leaves_domain``, and the message."""
+        tr = self.ctx.simulate(x0[None, :])
         k = int(_escape_index(self.spec, tr.states)[0])
         xk = tr.states[0, :, min(k, tr.states.shape[2] - 1)]
-        what = ("enters the unsafe set" if np.all(np.isfinite(xk)) and
-                self.spec.unsafe.contains(xk[None, :])[0] else "leaves the domain")
-        return (f"the trajectory from the initial state {np.round(x0, 6).tolist()} {what} "
-                f"at t = {tr.timepts[min(k, len(tr.timepts) - 1)]:.3g}: no barrier "
-                "certificate exists on this domain")
+        unsafe = bool(np.all(np.isfinite(xk)) and self.spec.unsafe.contains(xk[None, :])[0])
+        what = "enters the unsafe set" if unsafe else "leaves the domain"
+        reason = Reason.TRAJECTORY_REACHES_UNSAFE if unsafe else Reason.TRAJECTORY_LEAVES_DOMAIN
+        return reason, (f"the trajectory from the initial state {np.round(x0, 6).tolist()} "
+                        f"{what} at t = {tr.timepts[min(k, len(tr.timepts) - 1)]:.3g}: no "
+                        "barrier certificate exists on this domain")
 
     # -- the run ----------------------------------------------------------------------------
-    def run(self):
-        s, o, rec, spec = self.s, self.o, self.rec, self.spec
-        x0 = self.initial_samples(max(o.seed_traces // 2, 20))
+    def start(self) -> tuple[_Points, tuple[Reason, str] | None]:
+        """The first point sets: the reach tube of ``X0`` (``inner``), samples of ``U`` and
+        the faces (``outer``), the seed traces (``pool``/``outer``); or why the run ends."""
+        o, spec = self.o, self.spec
+        x0 = initial_samples(spec, max(o.seed_traces // 2, 20), self.rng)
         safe, gone, escaped = self.split(x0)
         if escaped.any():
-            msg = self.reach_failure(x0[escaped][0])
-            reason = ("trajectory_reaches_unsafe" if "unsafe" in msg
-                      else "trajectory_leaves_domain")
-            return s.finish(rec, self.traces, self.t0, reason, None, None, msg)
-        from .cegis import seed_states
+            return None, self.reach_failure(x0[escaped][0])
         try:
             seeds = seed_states(spec, o.seed_traces, self.rng)
         except ValueError:
             seeds = np.zeros((0, spec.n_states))
         pts = _Points(inner=np.concatenate([x0, safe]),
-                      outer=self.outer_samples(SET_SAMPLES), pool=np.zeros((0, spec.n_states)))
+                      outer=outer_samples(spec, SET_SAMPLES, self.rng),
+                      pool=np.zeros((0, spec.n_states)))
         if len(seeds):
             self.feed_lie(pts, seeds)
+        return pts, None
+
+    def run(self) -> LoopOutcome:
+        ctx, o, rec = self.ctx, self.o, self.rec
+        pts, failure = self.start()
+        if failure:
+            return ctx.finish(self.traces, failure[0], None, None, failure[1])
         c, lie, level_results = None, None, ()
         for it in range(1, o.max_iterations + 1):
-            if s.out_of_time():
-                return s.time_up(rec, self.traces, self.t0, c, lie)
+            if ctx.out_of_time():
+                return ctx.time_up(self.traces, c, lie)
             rec.iterations = it
             lp = self.lp(pts, c)
             while lp.status is LPStatus.INFEASIBLE and pts.delta > DELTA_MIN:
@@ -328,8 +318,9 @@ class _LevelLoop:
                 log.info("iteration %d: separation infeasible, delta -> %.3g", it, pts.delta)
                 lp = self.lp(pts, c)
             if not lp.ok:
-                reason = "lp_infeasible" if lp.status is LPStatus.INFEASIBLE else "lp_failed"
-                return s.finish(rec, self.traces, self.t0, reason, c, lie, lp.message)
+                reason = (Reason.LP_INFEASIBLE if lp.status is LPStatus.INFEASIBLE
+                          else Reason.LP_FAILED)
+                return ctx.finish(self.traces, reason, c, lie, lp.message)
             c = lp.coefficients
             lie_cex, good, x0_cex, out_cex = self.sample_falsify(c)
             log.info("iteration %d: LP margin %.3g penalty %.3g (%d inner, %d outer, %d pool),"
@@ -340,76 +331,80 @@ class _LevelLoop:
             if len(x0_cex):
                 failure = self.feed_initial(pts, x0_cex)
                 if failure:
-                    return s.finish(rec, self.traces, self.t0, "trajectory_reaches_unsafe"
-                                    if "unsafe" in failure else "trajectory_leaves_domain",
-                                    c, lie, failure)
+                    return ctx.finish(self.traces, failure[0], c, lie, failure[1])
             pts.add("outer", out_cex)
             if len(lie_cex):
                 self.feed_lie(pts, lie_cex)
             if len(lie_cex) or len(x0_cex) or len(out_cex):
                 continue
-            q = lie_condition(s.loop, s.template, c, o.gamma, LEVEL, "level_set")
-            t_q = time.perf_counter()
-            lie = s.verifier.check(q, o.verifier_budget, want=o.counterexamples_per_iteration)
-            rec.query_s += time.perf_counter() - t_q
-            rec.lie.append(lie)
+            lie = ctx.lie_check(lie_condition(ctx.loop, ctx.template, c, o.gamma, LEVEL,
+                                              "level_set"))
             log.info("iteration %d: lie (level set) %s (%d boxes, %.3f s)", it,
                      lie.verdict.value, lie.boxes, lie.seconds)
             if not lie.proved:
-                new = self.counterexample_points(lie)
-                if new is None and s.out_of_time(lie):
-                    return s.time_up(rec, self.traces, self.t0, c, lie)
+                new = counterexample_points(lie)
+                if new is None and ctx.out_of_time(lie):
+                    return ctx.time_up(self.traces, c, lie)
                 if new is None:
-                    return s.finish(rec, self.traces, self.t0, "verifier_budget", c, lie,
-                                    lie.message)
+                    return ctx.finish(self.traces, Reason.VERIFIER_BUDGET, c, lie, lie.message)
                 self.feed_lie(pts, new)
                 continue
             rec.generator_s = time.perf_counter() - self.t0
             t_l = time.perf_counter()
-            level_results = tuple(s.verifier.check(qq, o.verifier_budget)
-                                  for qq in level_conditions(s.loop, s.template, c, LEVEL))
+            level_results = tuple(ctx.verifier.check(qq, o.verifier_budget)
+                                  for qq in level_conditions(ctx.loop, ctx.template, c, LEVEL))
             if all(r.proved for r in level_results):
-                window = self.window(c)
-                level = LevelResult(LEVEL, window, level_results, it,
+                level = LevelResult(LEVEL, self.window(c), level_results, it,
                                     time.perf_counter() - t_l, "level_set loop (l = 1)")
-                return s.finish(rec, self.traces, self.t0, None, c, lie, level=level)
+                return ctx.finish(self.traces, None, c, lie, level=level)
             rec.generator_s = 0.0
-            for r in level_results:
-                if r.proved:
-                    continue
-                new = self.counterexample_points(r)
-                if new is None and s.out_of_time(r):
-                    return s.time_up(rec, self.traces, self.t0, c, lie)
-                if new is None:
-                    return s.finish(rec, self.traces, self.t0, "verifier_budget", c, lie,
-                                    f"{r.query}: {r.message}")
-                if r.query == "initial":
-                    failure = self.feed_initial(pts, new)
-                    if failure:
-                        return s.finish(rec, self.traces, self.t0, "trajectory_reaches_unsafe"
-                                        if "unsafe" in failure else "trajectory_leaves_domain",
-                                        c, lie, failure)
-                else:
-                    pts.add("outer", new)
+            end = self.feed_levels(pts, level_results, c, lie)
+            if end is not None:
+                return end
         level = None
         if level_results:
             level = LevelResult(None, self.window(c), level_results, o.max_iterations, 0.0,
                                 "level_set loop (l = 1)")
-        return s.finish(rec, self.traces, self.t0, "max_iterations", c, lie,
-                        f"no level set certified after {o.max_iterations} iterations", level)
+        return ctx.finish(self.traces, Reason.MAX_ITERATIONS, c, lie,
+                          f"no level set certified after {o.max_iterations} iterations", level)
 
-    def counterexample_points(self, r: QueryResult) -> np.ndarray | None:
-        if r.verdict is Verdict.COUNTEREXAMPLE:
-            return r.counterexamples
-        if r.verdict is Verdict.DELTA_SAT:
-            return (0.5 * (r.box[0] + r.box[1]))[None, :]
+    def feed_levels(self, pts: _Points, results: tuple[QueryResult, ...], c: np.ndarray,
+                    lie: QueryResult) -> LoopOutcome | None:
+        """Feed the counterexamples of the failed level queries back; the run's outcome
+        when one of them ends it (no counterexample, or a trajectory of ``X0`` escapes)."""
+        ctx = self.ctx
+        for r in results:
+            if r.proved:
+                continue
+            new = counterexample_points(r)
+            if new is None and ctx.out_of_time(r):
+                return ctx.time_up(self.traces, c, lie)
+            if new is None:
+                return ctx.finish(self.traces, Reason.VERIFIER_BUDGET, c, lie,
+                                  f"{r.query}: {r.message}")
+            if r.query == "initial":
+                failure = self.feed_initial(pts, new)
+                if failure:
+                    return ctx.finish(self.traces, failure[0], c, lie, failure[1])
+            else:
+                pts.add("outer", new)
         return None
 
     def window(self, c: np.ndarray) -> tuple[float, float]:
         """Sampled ``(max W on X0, min W on U ∩ domain and the faces)``: ``l = 1`` is inside."""
-        X0 = self.initial_samples(SET_SAMPLES)
-        outer = self.outer_samples(SET_SAMPLES)
+        X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)
+        outer = outer_samples(self.spec, SET_SAMPLES, self.rng)
         return float(np.max(self.w_values(c, X0))), float(np.min(self.w_values(c, outer)))
+
+
+def counterexample_points(r: QueryResult) -> np.ndarray | None:
+    """The points a failed query feeds back: its counterexamples, or the centre of its
+    ``delta-sat`` box; ``None`` when it has none (``unknown``, ``timeout``)."""
+    if r.verdict is Verdict.COUNTEREXAMPLE:
+        return r.counterexamples
+    if r.verdict is Verdict.DELTA_SAT:
+        return (0.5 * (r.box[0] + r.box[1]))[None, :]
+    return None
 
 
 def _spread(X: np.ndarray, count: int, scale: np.ndarray) -> np.ndarray:
@@ -427,7 +422,6 @@ def _spread(X: np.ndarray, count: int, scale: np.ndarray) -> np.ndarray:
     return X[keep]
 
 
-def run_level_set(synth, rec, t0: float):
-    """Run the level-set loop for ``synth`` (a :class:`~symbarrier.synth.cegis.Synthesizer`);
-    returns its ``LoopOutcome`` (see the module docstring for the algorithm)."""
-    return _LevelLoop(synth, rec, t0).run()
+def run(ctx: LoopContext) -> LoopOutcome:
+    """Run the level-set loop (see the module docstring for the algorithm)."""
+    return _LevelLoop(ctx).run()

@@ -22,6 +22,7 @@ from ..system.sets import Box, OutsideBox
 from ..template.basis import Template
 from ..verifiers.base import QueryResult, Verifier
 from .conditions import level_conditions, w_function
+from .samplers import face_samples
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,9 +57,7 @@ def level_window(loop: ClosedLoop, template: Template, c: np.ndarray,
     W = w_function(template, c)
     x0 = X0.sample(rng, samples, D)
     lo = float(np.max(np.asarray(W(x0.T))))
-    faces = np.concatenate([rng.uniform(flo, fhi, size=(samples // len(D.faces()), D.lo.size))
-                            for flo, fhi in D.faces()])
-    pts = [faces]
+    pts = [np.concatenate(face_samples(D, samples // len(D.faces()), rng))]
     try:
         pts.append(U.sample(rng, samples, D))
     except ValueError:

@@ -250,7 +250,7 @@ def _failure(sol: Solution, what: str) -> str:
     return f"the LP gave no answer: HiGHS model status '{sol.text}' ({sol.status.value})"
 
 
-# -- the LP of the domain loop (symbarrier.synth.cegis) -------------------------------------
+# -- the LP of the domain loop (symbarrier.synth.domain_loop) -------------------------------
 def _decrease_lp(A_ub: np.ndarray, b_ub: np.ndarray, m: int, deadline: float,
                  threads: int | None) -> Callable[[np.ndarray], Solution]:
     """``solve(mask)``: max t  s.t.  ``A_ub[mask] [c; t] <= b_ub[mask]``, ``-1 <= c <= 1``,

@@ -1,8 +1,8 @@
-"""Verifier plug-in base class, typed query results, and the closed set of verdicts."""
+"""Verifier plug-in base class, and typed query results (the
+verdicts are :class:`symbarrier.verdicts.Verdict`)."""
 
 from __future__ import annotations
 
-import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -10,17 +10,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..model.spec import VerifierBudget
+from ..verdicts import Verdict
 from .query import Query
-
-
-class Verdict(str, enum.Enum):
-    """What a verifier can say about one condition."""
-
-    PROVED = "proved"                   # no point of the region violates the condition
-    COUNTEREXAMPLE = "counterexample"   # a real point, re-evaluated in floats, violates it
-    DELTA_SAT = "delta-sat"             # an undecided box of width <= delta (not a violation)
-    UNKNOWN = "unknown"                 # box budget spent
-    TIMEOUT = "timeout"                 # time budget spent
 
 
 @dataclass(frozen=True, eq=False)

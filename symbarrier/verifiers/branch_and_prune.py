@@ -29,7 +29,8 @@ import numpy as np
 from .. import interval as iv
 from ..graph.program import Program, compile_function
 from ..model.spec import VerifierBudget
-from .base import QueryResult, Verdict, Verifier
+from ..verdicts import Verdict
+from .base import QueryResult, Verifier
 from .query import Query
 
 

@@ -35,7 +35,8 @@ from ..export.smt2 import Dialect, query_to_smt2, violations
 from ..graph.instructions import Node, SSAGraph
 from ..graph.ops import OP_NAMES
 from ..model.spec import VerifierBudget
-from .base import QueryResult, Verdict, Verifier
+from ..verdicts import Verdict
+from .base import QueryResult, Verifier
 from .query import Query
 
 INSTALL_HINT = "cvc5 is not installed: pip install 'symbarrier[smt]' (or pip install cvc5)"

@@ -38,7 +38,8 @@ import numpy as np
 
 from ..errors import BackendUnavailableError, VerificationError
 from ..model.spec import VerifierBudget
-from .base import QueryResult, Verdict, Verifier
+from ..verdicts import Verdict
+from .base import QueryResult, Verifier
 from .query import Query
 
 HOW_TO_GET = (
