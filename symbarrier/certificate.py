@@ -26,10 +26,10 @@ and where each is checked:
                          states or file name) is exit 2, the same model edited is exit 1
 =======================  =====================================================================
 
-The other fields are reports and are type-checked only: ``reason`` (``null`` or a
-snake_case word), ``message``, ``verifier`` (a registered verifier name), ``seed`` (an
-integer), ``iterations`` (an integer >= 0), ``conditions``, ``timings`` (finite numbers),
-``versions`` (strings).
+The other fields are reports and are type-checked only: ``reason`` (``null`` or one of
+:data:`symbarrier.verdicts.REASONS`; a safe certificate has none), ``message``,
+``verifier`` (a registered verifier name), ``seed`` (an integer), ``iterations`` (an
+integer >= 0), ``conditions``, ``timings`` (finite numbers), ``versions`` (strings).
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import CertificateError
+from .verdicts import REASONS
 from .verifiers.names import verifier_names
 
 FORMAT_KEY = "symbarrier-certificate"
@@ -127,7 +128,6 @@ class Certificate:
         return _Reader(source).certificate(cls, data)
 
 
-SNAKE = re.compile(r"^[a-z][a-z0-9_]*$")
 HEX64 = re.compile(r"^[0-9a-fA-F]{64}$")
 STATUSES = ("safe", "unknown", "unsafe")
 LIE_REGIONS = ("domain", "level_set")
@@ -257,7 +257,8 @@ class _Reader:
         d["model"] = self.string("model", d["model"])
         d["model_sha256"] = self.string("model_sha256", d["model_sha256"], pattern=HEX64)
         d["status"] = self.choice("status", d["status"], STATUSES)
-        d["reason"] = self.string("reason", d.get("reason"), True, SNAKE)
+        d["reason"] = None if d.get("reason") is None else \
+            self.choice("reason", d["reason"], REASONS)
         d["states"] = self.states(d["states"])
         d["generator"] = self.generator(d["generator"], len(d["states"]))
         d["level"] = None if d["level"] is None else self.number("level", d["level"])
