@@ -7,7 +7,9 @@ loop, template, seeded ``rng``, the verifier under the run's clock), does the pr
 (``lie_region: level_set``).
 
 Timings follow the paper's Table 1: ``lp_s`` (all LP solves), ``query_s`` (all Lie queries),
-``generator_s`` (steps 1-3), ``other_s`` (everything else: level set, bookkeeping), ``total_s``.
+``generator_s`` (the loop up to its last Lie proof: steps 1-3 of
+:mod:`~symbarrier.synth.domain_loop`), ``other_s`` (everything else: level set,
+bookkeeping), ``total_s``.
 """
 
 from __future__ import annotations
