@@ -62,7 +62,7 @@ def model_with_network(net: Network, folder: Path, name: str) -> Path:
 
 
 def lie_query_for(spec, coefficients=None, level=None, region="domain"):
-    from symbarrier.synth.conditions import lie_condition
+    from symbarrier.conditions.barrier import lie_condition
     from symbarrier.synth.lp import solve_lp
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template

@@ -23,10 +23,11 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 def figure4(size: int, seed: int, out: Path) -> Path:
     import symbarrier
+    from symbarrier.conditions.barrier import w_function
+    from symbarrier.conditions.from_certificate import template_for_certificate
     from symbarrier.plot import plot_phase
     from symbarrier.simulate import simulate
     from symbarrier.synth.cegis import seed_states
-    from symbarrier.synth.conditions import template_for_certificate, w_function
     from symbarrier.system.closed_loop import build_closed_loop
     model = ROOT / f"models/dubins/dubins_tansig_{size}.yaml"
     spec = symbarrier.load_model(model)

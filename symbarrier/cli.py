@@ -228,10 +228,11 @@ def cmd_verify(args) -> int:
 def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
     import numpy as np
 
+    from .conditions.barrier import w_function
+    from .conditions.from_certificate import template_for_certificate
     from .plot import plot_phase
     from .simulate import simulate
     from .synth.cegis import seed_states
-    from .synth.conditions import template_for_certificate, w_function
     from .system.closed_loop import build_closed_loop
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, traces, np.random.default_rng(seed))

@@ -22,16 +22,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from symbarrier.conditions.query import Query
 from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
-from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2, region_mask
+from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2
 from symbarrier.export.smt2_reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
+from symbarrier.verifiers import dreal as dreal_backend
 from symbarrier.verifiers.base import Verdict
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-from symbarrier.verifiers import dreal as dreal_backend
 from symbarrier.verifiers.cvc5 import CVC5, Cvc5Verifier
 from symbarrier.verifiers.dreal import DRealVerifier, _to_dreal, parse_dreal_output
-from symbarrier.verifiers.query import Query
 from symbarrier.verifiers.registry import (
     VERIFIERS,
     UnknownVerifierError,
@@ -222,7 +222,7 @@ def test_dreal_lowering_matches_casadi():
         P = rng.uniform(-2, 2, size=(2000, q.n))
         got = _lowered_values(fake, q, P)
         g = np.asarray(q.goal()(P.T)).ravel()
-        want = region_mask(q, P) & (g >= 0)
+        want = q.in_region(P) & (g >= 0)
         np.testing.assert_array_equal(got, want, err_msg=name)
     assert 0 < want.sum() < len(P)                      # abs_min_max: both answers occur
 
@@ -252,7 +252,7 @@ def test_dreal_module_converts_10000_neurons_iteratively(fake_module):
     got = np.broadcast_to(fake_dreal._evaluate(formula, {v: P[:, i] for i, v in
                                                         enumerate(variables)}), (64,))
     g = np.asarray(q.goal()(P.T)).ravel()
-    np.testing.assert_array_equal(got, region_mask(q, P) & (g >= 0))
+    np.testing.assert_array_equal(got, q.in_region(P) & (g >= 0))
     print(f"10k neurons: export+read {t1 - t0:.2f} s, lowering {t2 - t1:.2f} s")
 
 
@@ -334,7 +334,7 @@ def test_dreal_program_is_used_through_smt2(dreal_on_path, tmp_path, capsys):
     assert out[0] == "delta-sat with delta = 0.0001"
     assert [ln.split(" : ")[0] for ln in out[1:]] == ["x1", "x2"]
     r = DRealVerifier().check(broken[2])                 # the centre is a real violation
-    assert r.verdict is Verdict.COUNTEREXAMPLE and region_mask(broken[2], r.counterexamples)[0]
+    assert r.verdict is Verdict.COUNTEREXAMPLE and broken[2].in_region(r.counterexamples)[0]
 
 
 def test_dubins_tansig_10_with_the_dreal_program(dreal_on_path, tmp_path, monkeypatch):
@@ -420,7 +420,7 @@ def test_cvc5_corpus_never_disagrees(name, build, expected):
     assert r.verdict.value in (expected, "unknown", "timeout"), (name, r.verdict, r.message)
     if r.verdict is Verdict.COUNTEREXAMPLE:
         assert float(q.goal()(r.counterexamples[0])) >= 0
-        assert region_mask(q, r.counterexamples)[0]
+        assert q.in_region(r.counterexamples)[0]
 
 
 MODEL_CASES = model_cases()

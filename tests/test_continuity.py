@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from symbarrier.conditions.query import Query
 from symbarrier.errors import ModelFileError
 from symbarrier.graph.continuity import JUMP_RULES, JUMP_TESTS, KINK_RULES, KINK_TESTS
 from symbarrier.graph.ops import _ROWS
@@ -16,7 +17,6 @@ from symbarrier.graph.program import compile_function
 from symbarrier.model.spec import VerifierBudget
 from symbarrier.verifiers.base import Verdict
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-from symbarrier.verifiers.query import Query
 from symbarrier.verifiers.recheck import recheck_query
 
 # -- the op table ----------------------------------------------------------------------------
@@ -322,8 +322,8 @@ def test_certificate_with_non_c1_basis_is_rejected(tmp_path):
     import dataclasses
 
     from symbarrier.certificate import Certificate, Generator
+    from symbarrier.conditions.from_certificate import certificate_queries
     from symbarrier.model.loader import load_model
-    from symbarrier.synth.conditions import certificate_queries
     path = tmp_path / "m.yaml"
     path.write_text(BEARING.format(phi="x1*x2"))
     spec = load_model(path)

@@ -316,10 +316,10 @@ def test_constant_nan_or_inf_outputs_are_cleaned(value):
 
 def test_constant_nan_band_prunes_nothing():
     """A band that is constantly NaN must not prune every box (which proved anything)."""
+    from symbarrier.conditions.query import Query
     from symbarrier.model.spec import VerifierBudget
     from symbarrier.verifiers.base import Verdict
     from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-    from symbarrier.verifiers.query import Query
     x = ca.SX.sym("x", 1)
     dom = ((np.array([-1.0]), np.array([1.0])),)
     q = Query("nanband", x, x[0] + 0.5, dom, band_sx=ca.SX(np.nan))

@@ -16,11 +16,11 @@ import pytest
 
 import symbarrier
 from symbarrier.certificate import Certificate
+from symbarrier.conditions.barrier import lie_query
 from symbarrier.model.spec import SynthesisOptions, VerifierBudget
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.sets import Box, OutsideBox
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-from symbarrier.verifiers.query import lie_query
 from symbarrier.verifiers.recheck import recheck_query
 
 from .certificate_check import evaluate, sampled_violations, w_and_gradient
@@ -112,11 +112,8 @@ def test_example_is_not_certified_under_domain(model):
 def test_paper_query_fails_for_the_level_set_certificate(certified):
     """The certified W of linear4_offset satisfies (d) but not query (4): the verifier finds
     the equilibrium (the origin, outside X0) as a counterexample of the domain query."""
-    from symbarrier.synth.conditions import (
-        certificate_queries,
-        lie_condition,
-        template_for_certificate,
-    )
+    from symbarrier.conditions.barrier import lie_condition
+    from symbarrier.conditions.from_certificate import certificate_queries, template_for_certificate
     cert, _ = certified["examples/linear4_offset.yaml"]
     spec = symbarrier.load_model(MODELS / "examples/linear4_offset.yaml")
     loop = build_closed_loop(spec)
@@ -263,7 +260,7 @@ def test_band_query_smt2_round_trip():
 
 
 def test_band_sampling_and_projection():
-    from symbarrier.verifiers.band import band_and_gradient, newton_project, sample_band
+    from symbarrier.conditions.band import band_and_gradient, newton_project, sample_band
     x = ca.SX.sym("x", 2)
     f = band_and_gradient(x, x[0] ** 2 + 4 * x[1] ** 2 + x[0] * x[1] ** 3 - 1.0)
     rng = np.random.default_rng(0)

@@ -63,8 +63,8 @@ def test_affine_rounding_is_outward():
 
 
 def test_factored_and_scalar_queries_agree():
+    from symbarrier.conditions.barrier import lie_condition
     from symbarrier.model.loader import load_model
-    from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
     from symbarrier.verifiers.branch_and_prune import BranchAndPrune
@@ -87,8 +87,8 @@ def test_factored_and_scalar_queries_agree():
 @pytest.mark.parametrize("presample", [0, 2048])
 def test_factored_corpus_counterexamples_are_real(presample):
     """A destabilising network: every counterexample violates the full-graph goal."""
+    from symbarrier.conditions.barrier import lie_condition
     from symbarrier.model.loader import load_model
-    from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
     from symbarrier.verifiers.branch_and_prune import BranchAndPrune
@@ -134,8 +134,8 @@ def test_rigorous_network_enclosures_contain_values_and_jacobians(seed, act, wid
 def test_recheck_factored_and_scalar_agree():
     import dataclasses as dc
 
+    from symbarrier.conditions.barrier import lie_condition
     from symbarrier.model.loader import load_model
-    from symbarrier.synth.conditions import lie_condition
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.template.basis import build_template
     from symbarrier.verifiers.recheck import recheck_query

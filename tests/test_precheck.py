@@ -165,7 +165,7 @@ def test_initial_condition_is_posed_on_all_of_x0():
     """(a) is searched over a sure enclosure of X0, never clipped to the domain."""
     import casadi as ca
 
-    from symbarrier.verifiers.query import initial_query
+    from symbarrier.conditions.barrier import initial_query
     x = ca.SX.sym("x", 2)
     D = Box(np.array([-2.0, -2.0]), np.array([2.0, 2.0]))
     X0 = Box(np.array([1.0, -1.0]), np.array([3.0, 1.0]))

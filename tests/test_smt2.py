@@ -20,6 +20,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from symbarrier.conditions.barrier import initial_query, lie_query, unsafe_query
+from symbarrier.conditions.query import Query
 from symbarrier.errors import UnsupportedOperatorError
 from symbarrier.export.cli import register
 from symbarrier.export.smt2 import (
@@ -30,7 +32,6 @@ from symbarrier.export.smt2 import (
     numeral_tokens,
     numerals_beyond,
     query_to_smt2,
-    region_mask,
     smt_number,
 )
 from symbarrier.export.smt2_reader import Smt2Error, Sym, parse_sexprs, read_smt2, solve_smt2_text
@@ -38,7 +39,6 @@ from symbarrier.graph.ops import DREAL_FUNCTIONS, OPS
 from symbarrier.model.loader import load_model
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.sets import Box
-from symbarrier.verifiers.query import Query, initial_query, lie_query, unsafe_query
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -197,8 +197,8 @@ def test_round_trip(label, spec, query):
             b1 = np.asarray(r.band()(X.T)).ravel()
             np.testing.assert_allclose(b1, b0, rtol=1e-12, atol=1e-300)
     for P in (X, H):
-        orig = region_mask(query, P, band_tol=math.inf)
-        back = np.any([region_mask(r, P, band_tol=math.inf) for r in rq], axis=0)
+        orig = query.in_region(P, band_tol=math.inf)
+        back = np.any([r.in_region(P, band_tol=math.inf) for r in rq], axis=0)
         np.testing.assert_array_equal(back, orig)
 
 
@@ -393,7 +393,7 @@ def test_solve_valid_and_broken(key):
     assert np.all(hi - lo <= 1e-3)
     centre = 0.5 * (lo + hi)
     goal = float(unsafe.goal()(centre))             # CasADi point evaluation
-    assert goal >= 0 and region_mask(unsafe, centre[None, :])[0]
+    assert goal >= 0 and unsafe.in_region(centre[None, :])[0]
 
 
 # -- command line ----------------------------------------------------------------------------------
@@ -447,12 +447,6 @@ def test_cli_export_smt2_rejects_bad_certificate(tmp_path, capsys):
 
 
 # -- the shipped models, end to end --------------------------------------------------------------
-def _have_pipeline() -> bool:
-    return (ROOT / "symbarrier" / "api.py").exists() and \
-        (ROOT / "symbarrier" / "synth" / "conditions.py").exists()
-
-
-@pytest.mark.skipif(not _have_pipeline(), reason="needs symbarrier.api and synth.conditions")
 @pytest.mark.parametrize("model", ["models/dubins/dubins_tanh_expr.yaml",
                                    "models/examples/polynomial_balls.yaml"])
 def test_shipped_model_verify_export_solve(model, tmp_path, capsys):

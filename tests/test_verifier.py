@@ -35,7 +35,7 @@ def test_rigorous_recheck_agrees(name, build, expected):
 def test_delta_sat_is_not_a_counterexample():
     import casadi as ca
 
-    from symbarrier.verifiers.query import Query
+    from symbarrier.conditions.query import Query
     x = ca.SX.sym("x", 1)
     # goal = -(x - a)^2 with a irrational-ish: violated only at the single point x = a,
     # which no box centre hits: the search must end in delta-sat, never "proved"

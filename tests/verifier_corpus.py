@@ -10,8 +10,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from symbarrier.conditions.barrier import initial_query, lie_query, unsafe_query
+from symbarrier.conditions.query import Query
 from symbarrier.system.sets import Ball, Box
-from symbarrier.verifiers.query import Query, initial_query, lie_query, unsafe_query
 
 X = ca.SX.sym("x", 2)
 DOM = Box(np.array([-2.0, -2.0]), np.array([2.0, 2.0]))

@@ -61,7 +61,7 @@ def run_export_smt2(args: argparse.Namespace) -> int:
         if cert.generator is None or cert.level is None:
             raise SymbarrierError(f"certificate {args.certificate} has status {cert.status!r} "
                                   "and no generator/level: nothing to export")
-        from ..synth.conditions import check_pairing
+        from ..conditions.from_certificate import check_pairing
         if not check_pairing(spec, cert):     # another model: CertificateError (exit 2)
             print(f"{PROG} export-smt2: warning: the certificate was made for a different "
                   f"version of {args.model} (sha256 differs)", file=sys.stderr)

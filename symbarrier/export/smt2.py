@@ -1,6 +1,6 @@
 """SMT-LIB2 printer (dReal dialect) for verifier queries, from the same expanded SX graph.
 
-A :class:`~symbarrier.verifiers.query.Query` says "goal(x) < 0 for every x in the region".
+A :class:`~symbarrier.conditions.query.Query` says "goal(x) < 0 for every x in the region".
 Its file asserts the negation, so the expected answer is ``unsat``::
 
     ∃x: x ∈ hull(search) ∧ x ∈ ⋃ search ∧ x ∈ ⋂ include ∧ x ∉ ⋃ exclude
@@ -39,10 +39,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..conditions.from_certificate import certificate_queries
+from ..conditions.query import Query
 from ..errors import UnsupportedOperatorError
 from ..graph.instructions import Node, SSAGraph, read
 from ..graph.ops import DREAL_FUNCTIONS, OP_NAMES, op_info
-from ..verifiers.query import Query
 
 #: core SMT-LIB words the printer may use besides the dialect's functions
 CORE_WORDS = ("+", "-", "*", "/", "ite", "and", "or", "not", "=", "<", "<=", ">", ">=")
@@ -425,7 +426,6 @@ def export_certificate(spec, cert, out_dir: str | Path, *,
                        dialect: Dialect = DREAL) -> list[Path]:
     """Write ``lie.smt2``, ``initial.smt2``, ``unsafe.smt2`` (and ``faces.smt2``) of a
     certificate, rebuilt from the model by ``certificate_queries``; returns the paths."""
-    from ..synth.conditions import certificate_queries
     queries = certificate_queries(spec, cert)
     return export_queries(queries, out_dir, spec.states,
                           header_for(spec, cert, certificate_path), dialect)
@@ -445,29 +445,3 @@ def header_for(spec=None, cert=None, cert_path: str | Path | None = None) -> Hea
         if not kw.get("model_sha256"):
             kw["model_sha256"] = cert.model_sha256
     return Header(**kw)
-
-
-# -- point checks shared by the backends that return witnesses ------------------------------
-def region_mask(query: Query, X: np.ndarray, band_tol: float = 1e-9) -> np.ndarray:
-    """Points of ``X`` (``(N, n)``) in the query region, by floating-point evaluation; on a
-    band, ``|band(x)| <= band_tol * (1 + max|x|)`` counts as on it."""
-    X = np.atleast_2d(np.asarray(X, float))
-    ok = np.zeros(len(X), bool)
-    for lo, hi in query.search:
-        ok |= np.all((X >= lo) & (X <= hi), axis=1)
-    for s in query.include:
-        ok &= s.contains(X)
-    for s in query.exclude:
-        ok &= ~s.contains(X)
-    band = query.band()
-    if band is not None and len(X):
-        b = np.asarray(band(X.T)).reshape(-1)
-        ok &= np.abs(b) <= band_tol * (1.0 + np.max(np.abs(X), axis=1))
-    return ok
-
-
-def violations(query: Query, X: np.ndarray, band_tol: float = 1e-9):
-    """``(mask, goal)``: which points of ``X`` are in the region with ``goal >= 0`` (or NaN)."""
-    X = np.atleast_2d(np.asarray(X, float))
-    g = np.asarray(query.goal()(X.T)).reshape(-1) if len(X) else np.zeros(0)
-    return region_mask(query, X, band_tol) & ~(g < 0), g

@@ -41,11 +41,11 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
+from ..conditions.query import Query
 from ..errors import ModelFileError
 from ..model.spec import VerifierBudget
 from ..system.sets import StateSet
 from ..verifiers.base import QueryResult, Verdict, Verifier
-from ..verifiers.query import Query
 
 
 class Smt2Error(ModelFileError):

@@ -21,13 +21,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..conditions.barrier import lie_condition
+from ..conditions.query import Query
 from ..model.spec import ModelSpec, SynthesisOptions, VerifierBudget
 from ..simulate import Traces, simulate
 from ..system.closed_loop import ClosedLoop, build_closed_loop
 from ..system.sets import rejection_sample
 from ..template.basis import Template, build_template
-from ..verifiers.base import Query, QueryResult, Verdict, Verifier
-from .conditions import lie_condition
+from ..verifiers.base import QueryResult, Verdict, Verifier
 from .levelset import LevelResult, choose_level
 from .lp import LPResult, LPStatus, solve_lp
 

@@ -81,11 +81,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..conditions.band import band_and_gradient, sample_band
+from ..conditions.barrier import level_conditions, lie_condition, w_function
 from ..simulate import simulate
 from ..system.sets import Box
-from ..verifiers.band import band_and_gradient, sample_band
 from ..verifiers.base import QueryResult, Verdict
-from .conditions import level_conditions, lie_condition, w_function
 from .levelset import LevelResult
 from .lp import LPResult, LPStatus, solve_level_lp
 

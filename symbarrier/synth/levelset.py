@@ -16,12 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..conditions.barrier import level_conditions, w_function
 from ..model.spec import VerifierBudget
 from ..system.closed_loop import ClosedLoop
 from ..system.sets import Box, OutsideBox
 from ..template.basis import Template
 from ..verifiers.base import QueryResult, Verifier
-from .conditions import level_conditions, w_function
 
 
 @dataclass(frozen=True, eq=False)

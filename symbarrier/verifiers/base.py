@@ -9,8 +9,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..conditions.query import Query
 from ..model.spec import VerifierBudget
-from .query import Query
 
 
 class Verdict(str, enum.Enum):

@@ -1,7 +1,7 @@
 """The built-in sound verifier: vectorized interval branch-and-prune (registered as ``interval``).
 
-For a :class:`~symbarrier.verifiers.query.Query` "goal(x) < 0 on the region" it keeps a stack of
-boxes and, a batch at a time:
+For a :class:`~symbarrier.conditions.query.Query` "goal(x) < 0 on the region" it keeps a stack
+of boxes and, a batch at a time:
 
 1. prunes boxes that lie entirely outside the region (``include`` sets certainly missed,
    an ``exclude`` set certainly containing the box, or ``0`` outside the interval of the band);
@@ -24,13 +24,15 @@ from __future__ import annotations
 
 import time
 
+import casadi as ca
 import numpy as np
 
 from .. import interval as iv
+from ..conditions.band import band_and_gradient, project_to_band
+from ..conditions.query import Query
 from ..graph.program import Program, compile_function
 from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
-from .query import Query
 
 
 class _Compiled:
@@ -48,6 +50,13 @@ class _Compiled:
         band = query.band()
         self.band_f = band
         self.band: Program | None = compile_function(band) if band is not None else None
+        self._band_grad: ca.Function | None = None
+
+    def band_grad(self) -> ca.Function:
+        """``x -> (band, grad band)`` for the Newton projection, built on first use."""
+        if self._band_grad is None:
+            self._band_grad = band_and_gradient(self.query.x, self.query.band_sx)
+        return self._band_grad
 
     def point_goal(self, X: np.ndarray) -> np.ndarray:
         if self.factor is not None:
@@ -75,14 +84,6 @@ class _Compiled:
             jump[:b] |= y_jump
         return ((g_lo[0, :b], g_hi[0, :b]), (j_lo[:, :b], j_hi[:, :b]),
                 (g_lo[0, b:], g_hi[0, b:]), jump[:b])
-
-    def in_region(self, X: np.ndarray) -> np.ndarray:
-        ok = np.ones(len(X), bool)
-        for s in self.query.include:
-            ok &= s.contains(X)
-        for s in self.query.exclude:
-            ok &= ~s.contains(X)
-        return ok
 
 
 class BranchAndPrune(Verifier):
@@ -119,7 +120,7 @@ class BranchAndPrune(Verifier):
             pts.append(rng.uniform(lo, hi, size=(count // len(comp.query.search) + 1,
                                                  lo.size)))
         X = np.concatenate(pts)
-        X = X[comp.in_region(X)]
+        X = X[comp.query.in_sets(X)]   # the points are in the search boxes
         if not len(X):
             return None
         g = comp.point_goal(X)
@@ -180,12 +181,7 @@ class _Search:
 
     def prune(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Mask of boxes that may meet the region (False = certainly outside)."""
-        q = self.comp.query
-        keep = np.ones(len(lo), bool)
-        for s in q.include:
-            keep &= ~s.classify(lo, hi)[1]
-        for s in q.exclude:
-            keep &= ~s.classify(lo, hi)[0]
+        keep = self.comp.query.may_meet_sets(lo, hi)
         if self.comp.band is not None and keep.any():
             blo, bhi = self.comp.band.interval([lo.T], [hi.T])[0]
             keep &= (blo[0] <= 0) & (bhi[0] >= 0)
@@ -232,11 +228,10 @@ class _Search:
     def check_points(self, c: np.ndarray) -> None:
         """Record box centres in the region that violate the goal in floating point."""
         if self.comp.band is not None:
-            from .band import project_to_band
-            c, on = project_to_band(self.comp, c)
+            c, on = project_to_band(self.comp.query, self.comp.band_grad(), c)
         else:
             on = np.ones(len(c), bool)
-        inside = on & self.comp.in_region(c)
+        inside = on & self.comp.query.in_sets(c)   # centres are in a search box
         if not inside.any():
             return
         g = self.comp.point_goal(c[inside])

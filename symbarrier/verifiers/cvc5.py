@@ -30,13 +30,13 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
+from ..conditions.query import Query
 from ..errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
-from ..export.smt2 import Dialect, query_to_smt2, violations
+from ..export.smt2 import Dialect, query_to_smt2
 from ..graph.instructions import Node, SSAGraph
 from ..graph.ops import OP_NAMES
 from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
-from .query import Query
 
 INSTALL_HINT = "cvc5 is not installed: pip install 'symbarrier[smt]' (or pip install cvc5)"
 #: cvc5 words that need the transcendental logic
@@ -231,7 +231,7 @@ class Cvc5Verifier(Verifier):
             return QueryResult(query.name, Verdict.UNKNOWN, seconds=dt, verifier=self.name,
                                message="cvc5: sat, but its model is not a point of floats")
         point = np.array(values, float)[None, :]
-        bad, g = violations(query, point)
+        bad, g = query.violations(point)
         if bad[0]:
             return QueryResult(query.name, Verdict.COUNTEREXAMPLE, seconds=dt,
                                counterexamples=point, values=g[:1], verifier=self.name,

@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..conditions.query import Query
 from ..errors import BackendUnavailableError, VerificationError
 from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
-from .query import Query
 
 HOW_TO_GET = (
     "dReal needs IBEX 2.7.4 (dReal's fork), which PyPI and Debian do not provide. Get it "
@@ -179,7 +179,7 @@ class DRealVerifier(Verifier):
     def check(self, query: Query, budget: VerifierBudget | None = None, *,
               want: int = 1) -> QueryResult:
         budget = budget or VerifierBudget()
-        from ..export.smt2 import query_to_smt2, violations
+        from ..export.smt2 import query_to_smt2
         t0 = time.perf_counter()
         precision = self.precision or max(float(budget.delta), 1e-6)
         names = [f"x{i + 1}" for i in range(query.n)]
@@ -196,7 +196,7 @@ class DRealVerifier(Verifier):
         lo = np.array([box[n][0] for n in names])
         hi = np.array([box[n][1] for n in names])
         centre = 0.5 * (lo + hi)
-        bad, g = violations(query, centre[None, :])
+        bad, g = query.violations(centre[None, :])
         if bad[0]:
             return QueryResult(query.name, Verdict.COUNTEREXAMPLE, seconds=dt,
                                counterexamples=centre[None, :], values=g[:1], box=(lo, hi),

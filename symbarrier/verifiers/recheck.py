@@ -20,11 +20,13 @@ import numpy as np
 from flint import arb
 
 from ..certificate import Certificate
+from ..conditions.from_certificate import certificate_queries, check_pairing
+from ..conditions.query import Query
 from ..graph.program import compile_function
 from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
+from ..system.relations import inside_domain
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
-from .query import Query
 
 
 @dataclass(frozen=True)
@@ -215,12 +217,10 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int = 200
 
     Before any proof: the certificate must belong to this model (a different model is a
     :class:`CertificateError`, exit 2; the same model edited is a failed report), be safe,
-    pass the document checks of :func:`~symbarrier.synth.conditions.certificate_queries`,
+    pass the document checks of :func:`~symbarrier.conditions.from_certificate.certificate_queries`,
     and ``X0 ⊂ domain`` must be proved.  ``seconds`` (default :func:`default_seconds`)
     bounds the whole re-check.
     """
-    from ..synth.conditions import certificate_queries, check_pairing
-    from ..system.relations import inside_domain
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
     if not check_pairing(spec, cert):

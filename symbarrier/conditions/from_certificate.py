@@ -1,4 +1,11 @@
-"""The barrier conditions of a candidate ``(W, l)`` as verifier queries (DESIGN.md (a)-(d))."""
+"""A certificate file's barrier conditions, after the checks that it belongs to the model.
+
+:func:`certificate_queries` rebuilds the queries (a)-(d) of :mod:`symbarrier.conditions.barrier`
+from a :class:`~symbarrier.certificate.Certificate` and its model: the states must match
+(:func:`check_pairing`), the template is rebuilt from the certificate's own monomials or basis
+(:func:`template_for_certificate`) and the printed expression must equal coefficients · basis
+(:func:`check_expression`).  ``recheck``, ``export`` and ``plot`` start here.
+"""
 
 from __future__ import annotations
 
@@ -13,30 +20,8 @@ from ..model.expr import to_sx
 from ..model.spec import ModelSpec
 from ..system.closed_loop import ClosedLoop, build_closed_loop
 from ..template.basis import Template, custom_template, polynomial_template
-from ..verifiers.query import Query, initial_query, lie_query, unsafe_query
-
-
-def lie_condition(loop: ClosedLoop, template: Template, c: np.ndarray, gamma: float,
-                  level: float | None = None, region: str = "domain") -> Query:
-    """(d) / paper (4): ``grad W . f < -gamma`` on ``domain \\ (X0 ∪ U)`` (``region="domain"``)
-    or only on ``{W = l}`` there (``region="level_set"``)."""
-    spec = loop.spec
-    band = None
-    if region == "level_set":
-        band = template.w_sx(c) - level
-    factor = None
-    if spec.controller.network is not None:   # bound the network in matrix form
-        factor = loop.network_factor()
-    return lie_query(loop.x, template.lie_sx(c), gamma, spec.domain, spec.initial,
-                     spec.unsafe, band, factor, template.u, template.lie_xu_sx(c))
-
-
-def level_conditions(loop: ClosedLoop, template: Template, c: np.ndarray,
-                     level: float) -> tuple[Query, ...]:
-    """(a) ``W < l`` on ``X0``; (b)+(c) ``W > l`` on ``U ∩ domain`` and the domain faces."""
-    spec, w = loop.spec, template.w_sx(c)
-    return (initial_query(loop.x, w, level, spec.domain, spec.initial),
-            *unsafe_query(loop.x, w, level, spec.domain, spec.unsafe))
+from .barrier import level_conditions, lie_condition
+from .query import Query
 
 
 def check_pairing(spec: ModelSpec, cert: Certificate) -> bool:
@@ -149,7 +134,3 @@ def certificate_queries(spec: ModelSpec, cert: Certificate,
     c = np.array(cert.generator.coefficients)
     return [lie_condition(loop, template, c, cert.gamma, cert.level, cert.lie_region),
             *level_conditions(loop, template, c, cert.level)]
-
-
-def w_function(template: Template, c: np.ndarray) -> ca.Function:
-    return ca.Function("W", [template.x], [template.w_sx(c)], ["x"], ["W"])

@@ -3,9 +3,9 @@
 A box that meets the band has its centre projected onto ``band = 0`` by Newton steps along
 the gradient, ``x <- x - band(x) grad / |grad|^2`` (the minimum-norm Newton step).  The
 projected point counts as lying on the band when ``|band(x)| <= tol (1 + |x|_inf)`` after
-the steps and it is inside one of the query's search boxes; it is then a candidate
-counterexample like any other point (its goal is re-evaluated in floating point, and the
-region test ``in_region`` is applied by the caller).
+the steps and it is inside one of the query's search boxes (:meth:`Query.in_search`); it is
+then a candidate counterexample like any other point (its goal is re-evaluated in floating
+point, and the set test :meth:`Query.in_sets` is applied by the caller).
 
 :func:`sample_band` uses the same projection to draw many points of a level set at once
 (random points of a box, projected), which the level-set synthesis loop uses as a cheap
@@ -17,20 +17,13 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .query import Query
+
 
 def band_and_gradient(x: ca.SX, band_sx: ca.SX) -> ca.Function:
     """``x -> (band(x), grad band(x))`` as a named CasADi Function."""
     return ca.Function("band_grad", [x], [band_sx, ca.gradient(band_sx, x)], ["x"],
                        ["band", "grad"])
-
-
-def _band_and_gradient(comp) -> ca.Function:
-    cached = getattr(comp, "_band_grad", None)
-    if cached is None:
-        q = comp.query
-        cached = band_and_gradient(q.x, q.band_sx)
-        comp._band_grad = cached
-    return cached
 
 
 def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
@@ -61,14 +54,13 @@ def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
     return P, finite & (np.abs(b) <= tol * scale)
 
 
-def project_to_band(comp, X: np.ndarray, steps: int = 8, tol: float = 1e-10):
-    """``(points, on_band)``: ``X`` moved onto the band where Newton converges, and inside
-    one of the query's search boxes."""
-    P, on = newton_project(_band_and_gradient(comp), X, steps, tol)
-    inside = np.zeros(len(P), bool)
-    for lo, hi in comp.query.search:
-        inside |= np.all((P >= lo) & (P <= hi), axis=1)
-    return P, on & inside
+def project_to_band(query: Query, f: ca.Function, X: np.ndarray, steps: int = 8,
+                    tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, on_band)``: ``X`` moved onto the band of ``query`` where Newton converges,
+    and inside one of the query's search boxes.  ``f`` is :func:`band_and_gradient` of the
+    query's ``x`` and ``band_sx`` (built once by the caller)."""
+    P, on = newton_project(f, X, steps, tol)
+    return P, on & query.in_search(P)
 
 
 def sample_band(f: ca.Function, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator,

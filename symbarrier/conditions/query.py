@@ -1,0 +1,126 @@
+"""Queries: "for every x in the region, goal(x) < 0", and their region tests.
+
+A region is the union of ``search`` boxes, intersected with every ``include`` set, minus
+every ``exclude`` set, and (when ``band`` is given) restricted to ``band(x) = 0``.
+
+The point tests of the region are written here once (:meth:`Query.in_search`,
+:meth:`Query.in_sets`, :meth:`Query.on_band`, :meth:`Query.in_region`) with the float check
+of a witness (:meth:`Query.violations`), and so is the float box test of the sets
+(:meth:`Query.may_meet_sets`).  The builders of the barrier conditions are in
+:mod:`symbarrier.conditions.barrier`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..system.sets import StateSet
+
+
+@dataclass(frozen=True, eq=False)
+class Query:
+    """Prove ``goal(x) < 0`` for every ``x`` in the region (see module docstring)."""
+
+    name: str
+    x: ca.SX
+    goal_sx: ca.SX
+    search: tuple[tuple[np.ndarray, np.ndarray], ...]
+    include: tuple[StateSet, ...] = ()
+    exclude: tuple[StateSet, ...] = ()
+    band_sx: ca.SX | None = None
+    math: str = ""
+    #: optional structure: ``goal(x) = goal_xu(x, u(x))`` with the network ``u`` kept as
+    #: matrices (see :mod:`symbarrier.verifiers.network_bound`); ``goal_sx`` stays the truth
+    factor: object | None = None
+    u: ca.SX | None = None
+    goal_xu_sx: ca.SX | None = None
+
+    @property
+    def n(self) -> int:
+        return int(self.x.numel())
+
+    def goal(self) -> ca.Function:
+        return ca.Function(f"{self.name}_goal", [self.x], [self.goal_sx], ["x"], ["goal"])
+
+    def goal_and_gradient(self) -> ca.Function:
+        """``x -> (goal, d goal/dx)``; forward-mode derivatives keep network sums balanced."""
+        n = self.n
+        grads = [ca.jtimes(self.goal_sx, self.x, ca.DM.eye(n)[:, i]) for i in range(n)]
+        return ca.Function(f"{self.name}_goal_grad", [self.x],
+                           [self.goal_sx, ca.vertcat(*grads)], ["x"], ["goal", "grad"])
+
+    def goal_xu(self) -> ca.Function:
+        return ca.Function(f"{self.name}_goal_xu", [self.x, self.u], [self.goal_xu_sx],
+                           ["x", "u"], ["goal"])
+
+    def goal_and_gradient_factored(self) -> ca.Function:
+        """``(x, u, Ju) -> (goal, d goal/dx)`` with the total derivative
+        ``d goal/dx_i = ∂goal/∂x_i + sum_k ∂goal/∂u_k Ju[k, i]`` (``Ju`` stands for du/dx)."""
+        n, m = self.n, int(self.u.numel())
+        Ju = ca.SX.sym("Ju", m, n)
+        gx = ca.gradient(self.goal_xu_sx, self.x)
+        gu = ca.gradient(self.goal_xu_sx, self.u)
+        total = gx + ca.mtimes(Ju.T, gu)
+        return ca.Function(f"{self.name}_goal_grad_xu", [self.x, self.u, Ju],
+                           [self.goal_xu_sx, total], ["x", "u", "Ju"], ["goal", "grad"])
+
+    def band(self) -> ca.Function | None:
+        if self.band_sx is None:
+            return None
+        return ca.Function(f"{self.name}_band", [self.x], [self.band_sx], ["x"], ["band"])
+
+    # -- the region, point by point (rows of an (N, n) array) and box by box --------------
+    def in_search(self, X: np.ndarray) -> np.ndarray:
+        """``x ∈ ⋃ search``: ``lo <= x <= hi`` in every coordinate for some search box."""
+        X = np.atleast_2d(np.asarray(X, float))
+        ok = np.zeros(len(X), bool)
+        for lo, hi in self.search:
+            ok |= np.all((X >= lo) & (X <= hi), axis=1)
+        return ok
+
+    def in_sets(self, X: np.ndarray) -> np.ndarray:
+        """``x ∈ ⋂ include`` and ``x ∉ ⋃ exclude`` (the search boxes are not tested)."""
+        X = np.atleast_2d(np.asarray(X, float))
+        ok = np.ones(len(X), bool)
+        for s in self.include:
+            ok &= s.contains(X)
+        for s in self.exclude:
+            ok &= ~s.contains(X)
+        return ok
+
+    def on_band(self, X: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """``|band(x)| <= tol (1 + max_i |x_i|)`` (all true when the query has no band)."""
+        X = np.atleast_2d(np.asarray(X, float))
+        band = self.band()
+        if band is None or not len(X):
+            return np.ones(len(X), bool)
+        b = np.asarray(band(X.T)).reshape(-1)
+        return np.abs(b) <= tol * (1.0 + np.max(np.abs(X), axis=1))
+
+    def in_region(self, X: np.ndarray, band_tol: float = 1e-9) -> np.ndarray:
+        """Points of ``X`` in the region, by floating-point evaluation: in a search box, in
+        the sets (:meth:`in_sets`) and, on a band, within ``band_tol`` of it (:meth:`on_band`)."""
+        X = np.atleast_2d(np.asarray(X, float))
+        return self.in_search(X) & self.in_sets(X) & self.on_band(X, band_tol)
+
+    def violations(self, X: np.ndarray,
+                   band_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+        """``(mask, goal)``: which points of ``X`` are in the region with ``goal >= 0`` (or
+        NaN), and the goal at every point, in floating point."""
+        X = np.atleast_2d(np.asarray(X, float))
+        g = np.asarray(self.goal()(X.T)).reshape(-1) if len(X) else np.zeros(0)
+        return self.in_region(X, band_tol) & ~(g < 0), g
+
+    def may_meet_sets(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Per box ``[lo_k, hi_k]`` (rows): ``False`` when the box certainly misses an
+        ``include`` set or lies certainly inside an ``exclude`` set (float classification
+        by :meth:`StateSet.classify`); ``True`` when it may meet ``⋂ include \\ ⋃ exclude``."""
+        keep = np.ones(len(lo), bool)
+        for s in self.include:
+            keep &= ~s.classify(lo, hi)[1]
+        for s in self.exclude:
+            keep &= ~s.classify(lo, hi)[0]
+        return keep
