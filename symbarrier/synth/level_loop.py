@@ -49,7 +49,7 @@ and it keeps finite-time blow-ups (e.g. the time-reversed Van der Pol) cheap to 
 
 Each iteration then looks for counterexamples, cheapest first:
 
-1. **sampling**: random points projected onto ``{W = 1}`` (:func:`~symbarrier.verifiers.band.
+1. **sampling**: random points projected onto ``{W = 1}`` (:func:`~symbarrier.conditions.band.
    sample_band`) where ``grad W · f >= -gamma``; random points of ``X0`` with ``W >= 1``;
    random points of ``U ∩ domain`` and of the faces with ``W <= 1``;
 2. **the verifier**: the band Lie query (``lie_condition(..., level=1, region="level_set")``)
