@@ -27,7 +27,7 @@ from .errors import (
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from .api import load_model, recheck, verify
+    from .api import load_model, recheck, verify  # noqa: F401
 
 _API = ("load_model", "verify", "recheck")
 

@@ -228,9 +228,10 @@ def cmd_verify(args) -> int:
 def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
     import numpy as np
 
+    from .conditions.barrier import w_function
+    from .conditions.from_certificate import template_for_certificate
     from .plot import plot_phase
     from .simulate import simulate
-    from .synth.conditions import template_for_certificate, w_function
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     loop = build_closed_loop(spec)

@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
+from ..conditions.barrier import lie_condition
 from ..simulate import Traces
 from ..verdicts import Reason, Verdict
-from .conditions import lie_condition
 from .context import LoopContext, LoopOutcome
 from .levelset import choose_level
 from .lp import LPStatus, solve_lp

@@ -82,10 +82,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..conditions.barrier import level_conditions, lie_condition, w_function
 from ..errors import ModelFileError
 from ..verdicts import Reason, Verdict
 from ..verifiers.base import QueryResult
-from .conditions import level_conditions, lie_condition, w_function
 from .context import LoopContext, LoopOutcome
 from .dsos import dsos_block
 from .levelset import LevelResult

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..conditions.band import band_and_gradient, sample_band
 from ..model.spec import ModelSpec
 from ..system.sets import Box, rejection_sample
 from ..template.basis import Template
-from ..verifiers.band import band_and_gradient, sample_band
 
 
 def seed_states(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -64,6 +64,6 @@ def outer_samples(spec: ModelSpec, count: int, rng: np.random.Generator) -> np.n
 def level_set_samples(template: Template, c: np.ndarray, level: float, domain: Box,
                       rng: np.random.Generator, count: int) -> np.ndarray:
     """Up to ``count`` random points of the domain projected onto ``{W = level}``
-    (:func:`~symbarrier.verifiers.band.sample_band`)."""
+    (:func:`~symbarrier.conditions.band.sample_band`)."""
     f = band_and_gradient(template.x, template.w_sx(c) - level)
     return sample_band(f, domain.lo, domain.hi, rng, count)

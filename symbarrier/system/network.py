@@ -17,8 +17,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from scipy import special
 import yaml
+from scipy import special
 
 from ..errors import ModelFileError, did_you_mean
 from ..fileio import MAX_BINARY_BYTES, MAX_NETWORK_TEXT_BYTES, read_file_bytes

@@ -9,9 +9,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..conditions.query import Query
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
-from .query import Query
 
 
 @dataclass(frozen=True, eq=False)
