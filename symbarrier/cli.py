@@ -1,7 +1,9 @@
 """The ``symbarrier`` command.  The only module that configures logging.
 
-Exit codes: 0 success / certified safe, 1 ran but not certified (or a re-check failed),
-2 bad input or usage, 3 requested backend unavailable.
+Exit codes (the one map is :mod:`symbarrier.exitcodes`): 0 success / certified safe, 1 ran
+but not certified (or a re-check failed), 2 bad input or usage, 3 requested backend
+unavailable, 70 internal error (a bug: the traceback is printed), 130 interrupted.  Commands
+raise on bad input; only :func:`main` turns an exception into a code.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import logging
 import sys
 from pathlib import Path
 
-from .errors import BackendUnavailableError, ModelFileError, SymbarrierError
+from .errors import ModelFileError, UsageError
+from .exitcodes import run_command
 
 #: modules that add their own subcommands with ``register(subparsers)``
 PLUGIN_COMMANDS = ("symbarrier.export.cli", "symbarrier.train.cli", "symbarrier.batch.cli")
@@ -99,7 +102,7 @@ def cmd_simulate(args) -> int:
     from .system.closed_loop import build_closed_loop
     spec = _load_model(args.model)
     if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
-        raise SymbarrierError("--traces must be >= 1, --horizon and --time-step > 0")
+        raise UsageError("--traces must be >= 1, --horizon and --time-step > 0")
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
     tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
@@ -123,8 +126,6 @@ def _overrides(pairs: list[str] | None) -> dict:
     such as ``1e-6``, are parsed by the options validator).  ``KEY.SUB=VALUE`` sets one key of
     a nested option: ``--set verifier_budget.seconds=30``."""
     import yaml
-
-    from .errors import UsageError
     out: dict = {}
     for p in pairs or []:
         if "=" not in p:
@@ -159,7 +160,6 @@ class _Flag:
         self.flag = flag
 
     def error(self, message: str, path: tuple = ()):
-        from .errors import UsageError
         return UsageError(f"{self.flag}: {message}", key=self.flag.lstrip("-"))
 
 
@@ -330,17 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                             format="%(levelname)s %(name)s: %(message)s")
-        try:
-            return int(args.func(args) or 0)
-        except BackendUnavailableError as err:
-            print(f"symbarrier: {err}", file=sys.stderr)
-            return 3
-        except (SymbarrierError, ValueError, OSError) as err:
-            print(f"symbarrier: error: {err}", file=sys.stderr)
-            return 2
-        except KeyboardInterrupt:
-            print("symbarrier: interrupted", file=sys.stderr)
-            return 130
+        return run_command(lambda: args.func(args), f"symbarrier {args.command}")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 Every user-facing error derives from :class:`SymbarrierError` and also from the builtin
 exception it specialises, so ``except ValueError`` keeps working for callers who do not
-know symbarrier.  Messages say what was given, what is allowed, and what to do.
+know symbarrier.  Messages say what was given, what is allowed, and what to do.  The exit
+code of each class is in :mod:`symbarrier.exitcodes` (the one map, used by every command).
 """
 
 from __future__ import annotations
@@ -75,6 +76,11 @@ class UnsupportedOperatorError(SymbarrierError, NotImplementedError):
 
 class BackendUnavailableError(SymbarrierError, RuntimeError):
     """An optional verifier/engine backend is not installed; the message says how to get it."""
+
+
+class ExecutionError(SymbarrierError, RuntimeError):
+    """A command could not run to the end for a reason outside its input (batch worker
+    processes that die at start-up); exit code 1, as for a run that certified nothing."""
 
 
 class VerificationError(SymbarrierError, RuntimeError):

@@ -7,7 +7,6 @@ without the flag a difference fails the test.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import re
@@ -20,8 +19,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from symbarrier.cli import main as cli_main
 from symbarrier.errors import UnsupportedOperatorError
-from symbarrier.export.cli import register
 from symbarrier.export.smt2 import (
     CORE_WORDS,
     NUMERAL_LIMIT,
@@ -398,10 +397,8 @@ def test_solve_valid_and_broken(key):
 
 # -- command line ----------------------------------------------------------------------------------
 def _cli(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="symbarrier")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
+    """The exit code of ``symbarrier ARGV`` (the commands raise; cli.main maps errors)."""
+    return cli_main(argv)
 
 
 def test_cli_solve_smt2(tmp_path, capsys):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from symbarrier.errors import BackendUnavailableError, UsageError
 from symbarrier.train import cli, cmaes, dubins
 from symbarrier.train.cmaes import TrainConfig, TrainingHistory, TrainResult
 
@@ -251,7 +252,9 @@ def _parse(argv):
 def test_cli_rejects_zero_neurons(capsys):
     args = _parse(["train", "--neurons", "0"])
     assert args.func is cli.run
-    assert args.func(args) == 2
+    with pytest.raises(UsageError, match="--neurons"):   # run raises; main maps it to 2
+        args.func(args)
+    assert cli.main(["train", "--neurons", "0"]) == 2
     err = capsys.readouterr().err
     assert "--neurons" in err and "positive" in err and "Traceback" not in err
     assert err.count("\n") == 1
@@ -267,8 +270,7 @@ def test_cli_rejects_zero_neurons(capsys):
     ],
 )
 def test_cli_bad_input_names_the_option(capsys, argv, option):
-    args = _parse(["train", "--neurons", "3", "--no-progress", *argv])
-    assert cli.run(args) == 2
+    assert cli.main(["train", "--neurons", "3", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err
     assert option in err and err.count("\n") == 1
 
@@ -276,7 +278,9 @@ def test_cli_bad_input_names_the_option(capsys, argv, option):
 def test_cli_missing_cma_returns_3(capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "cma", None)  # makes `import cma` raise ImportError
     args = _parse(["train", "--neurons", "3", "--no-progress"])
-    assert cli.run(args) == 3
+    with pytest.raises(BackendUnavailableError):
+        cli.run(args)
+    assert cli.main(["train", "--neurons", "3", "--no-progress"]) == 3
     assert "pip install 'symbarrier[train]'" in capsys.readouterr().err
 
 

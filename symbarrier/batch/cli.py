@@ -6,8 +6,9 @@
 
 Which jobs run is :func:`symbarrier.batch.runner.needs_run` (the rule is in ``RESUME_RULE``).
 
-Exit codes: 0 every job ran (whatever its verdict), 1 some job errored or timed out,
-2 bad input (one line on stderr naming file and key), 3 Dask requested but not installed.
+Exit codes: 0 every job ran (whatever its verdict), 1 some job errored or timed out (or the
+worker processes could not start), 2 bad input (one line on stderr naming file and key),
+3 Dask requested but not installed.  :func:`run` raises; :mod:`symbarrier.exitcodes` maps.
 A progress line on stderr shows jobs done / total, the safe count and the ETA; at the end a
 summary table grouped by model goes to stdout.
 """
@@ -22,6 +23,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
+
+from ..exitcodes import run_command
 
 __all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor"]
 
@@ -65,11 +68,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "file's `timeout`, else none)")
     p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=run)
-
-
-def _error(message: str, code: int = 2) -> int:
-    sys.stderr.write(f"symbarrier batch: error: {message}\n")
-    return code
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None,
@@ -169,39 +167,34 @@ def summary_table(records: Sequence[dict]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``symbarrier batch``; returns the exit code."""
-    from ..errors import BackendUnavailableError, SymbarrierError
+    """Run ``symbarrier batch``; returns 0 (every job ran) or 1 (some job failed); raises on
+    bad input, a missing backend, or worker processes that cannot start."""
+    from ..errors import UsageError
     from .runner import run_batch
     from .spec import load_batch
 
     if args.workers is not None and args.workers < 1:
-        return _error(f"--workers must be >= 1, got {args.workers}")
+        raise UsageError(f"--workers must be >= 1, got {args.workers}", key="workers")
     if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
-        return _error(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
+        raise UsageError(f"--timeout must be a positive number of seconds, got "
+                         f"{args.timeout:g}", key="timeout")
+    batch = load_batch(args.batch)
+    if Path(args.out).resolve() == Path(args.batch).resolve():
+        raise UsageError("--out would overwrite the batch file", key="out")
+    timeout = args.timeout if args.timeout is not None else batch.timeout
+    if args.retry_timeouts and args.timeout is None:
+        limit = f"the batch file's {timeout:g} s" if timeout else "no limit"
+        sys.stderr.write(f"symbarrier batch: note: --retry-timeouts re-runs the timed-out "
+                         f"jobs with {limit}; pass --timeout S to give them longer\n")
+    executor = make_executor(args.workers, args.scheduler, args.dask)
+    progress = Progress(sys.stderr, enabled=not args.no_progress)
     try:
-        batch = load_batch(args.batch)
-        if Path(args.out).resolve() == Path(args.batch).resolve():
-            return _error("--out would overwrite the batch file")
-        timeout = args.timeout if args.timeout is not None else batch.timeout
-        if args.retry_timeouts and args.timeout is None:
-            limit = f"the batch file's {timeout:g} s" if timeout else "no limit"
-            sys.stderr.write(f"symbarrier batch: note: --retry-timeouts re-runs the timed-out "
-                             f"jobs with {limit}; pass --timeout S to give them longer\n")
-        executor = make_executor(args.workers, args.scheduler, args.dask)
-        progress = Progress(sys.stderr, enabled=not args.no_progress)
-        try:
-            result = run_batch(batch, args.out, executor, timeout=timeout, resume=args.resume,
-                               retry_failed=args.retry_failed,
-                               retry_timeouts=args.retry_timeouts,
-                               on_record=progress.update, on_start=progress.start)
-        finally:
-            progress.finish()
-    except BackendUnavailableError as err:
-        return _error(str(err), 3)
-    except (SymbarrierError, ValueError, OSError) as err:
-        return _error(str(err))
-    except RuntimeError as err:           # the executor could not run at all
-        return _error(str(err), 1)
+        result = run_batch(batch, args.out, executor, timeout=timeout, resume=args.resume,
+                           retry_failed=args.retry_failed,
+                           retry_timeouts=args.retry_timeouts,
+                           on_record=progress.update, on_start=progress.start)
+    finally:
+        progress.finish()
     _report(batch, result, args.out)
     return 1 if result.failed else 0
 
@@ -229,7 +222,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Stand-alone entry point: ``python -m symbarrier.batch.cli BATCH.yaml --out ...``."""
     parser = argparse.ArgumentParser(prog="symbarrier")
     register(parser.add_subparsers(dest="command", required=True))
-    return run(parser.parse_args(["batch", *(sys.argv[1:] if argv is None else argv)]))
+    args = parser.parse_args(["batch", *(sys.argv[1:] if argv is None else argv)])
+    return run_command(lambda: run(args), "symbarrier batch")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from collections.abc import Iterable
 from contextlib import contextmanager
 from multiprocessing.connection import wait as mp_wait
 
+from ..errors import ExecutionError
 from .worker import JobFn, OnResult, died, host, run_job, timed_out, worker_main
 
 log = logging.getLogger(__name__)
@@ -134,7 +135,7 @@ class LocalExecutor:
                     if not w.ready:
                         start_failures += 1
                         if start_failures >= 3:
-                            raise RuntimeError(
+                            raise ExecutionError(
                                 f"batch worker processes die at start-up (exit code "
                                 f"{w.proc.exitcode}); run `python -c 'import symbarrier.api'`"
                                 f" to see why")

@@ -25,6 +25,8 @@ import os
 import time
 from pathlib import Path
 
+from ..errors import UsageError
+
 log = logging.getLogger(__name__)
 __all__ = ["ResultsFile", "read_results", "certs_dir", "make_record", "write_certificate"]
 
@@ -139,7 +141,7 @@ class ResultsFile:
     def lock(self) -> None:
         """Take the batch lock (an ``flock`` on the certificate folder) for this process.
 
-        Raises ValueError when another batch holds it: two batches appending to one file
+        Raises UsageError when another batch holds it: two batches appending to one file
         would run the same jobs twice, and a settle would drop the other one's records.
         """
         try:
@@ -153,7 +155,7 @@ class ResultsFile:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as err:
             os.close(fd)
-            raise ValueError(f"another `symbarrier batch` is writing to {self.path} (its "
+            raise UsageError(f"another `symbarrier batch` is writing to {self.path} (its "
                              f"folder {folder} is locked); wait for it to finish, or choose "
                              f"another --out") from err
         self._lock_fd = fd

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import UsageError
 from .results import ResultsFile, certs_dir, make_record, write_certificate
 from .spec import Batch
 from .worker import WORKER_DIED
@@ -81,7 +82,7 @@ def run_batch(batch: Batch, out: str | Path, executor, *, timeout: float | None 
 
     ``on_start(to_run, kept_records)`` is called once, ``on_record(record)`` per finished job.
     Without ``resume`` (or a retry flag, which implies it) a results file that already holds
-    results is refused (ValueError).  When the run ends, even by an exception, the records of
+    results is refused (UsageError).  When the run ends, even by an exception, the records of
     re-run jobs replace their old lines (:meth:`ResultsFile.settle`).
     """
     resume = resume or retry_failed or retry_timeouts
@@ -99,7 +100,7 @@ def _refuse_to_mix(results: ResultsFile, resume: bool) -> None:
     if not resume:
         old, _ = results.read()
         if old:
-            raise ValueError(f"{results.path} already holds {len(old)} result(s); pass "
+            raise UsageError(f"{results.path} already holds {len(old)} result(s); pass "
                              f"--resume to continue that batch, or choose another --out")
 
 

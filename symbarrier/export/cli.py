@@ -1,7 +1,8 @@
 """Subcommands ``export-smt2``, ``solve-smt2`` and ``backends`` (added by :func:`register`).
 
 Exit codes: ``0`` ok (``unsat`` for solve-smt2), ``1`` not unsat / not proved, ``2`` bad input
-(one-line message, no traceback), ``3`` requested backend unavailable.
+(one-line message, no traceback), ``3`` requested backend unavailable.  The commands raise;
+:mod:`symbarrier.exitcodes` maps the errors to codes.
 """
 
 from __future__ import annotations
@@ -10,15 +11,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import BackendUnavailableError, SymbarrierError
+from ..errors import CertificateError, ModelFileError, UsageError
 
 PROG = "symbarrier"
-
-
-def _fail(command: str, err: BaseException, code: int = 2) -> int:
-    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-    print(f"{PROG} {command}: error: {text}", file=sys.stderr)
-    return code
 
 
 def register(subparsers) -> None:
@@ -55,26 +50,21 @@ def run_export_smt2(args: argparse.Namespace) -> int:
     from ..certificate import Certificate
     from ..model.loader import load_model
     from .smt2 import DREAL, export_certificate
-    try:
-        spec = load_model(args.model)
-        cert = Certificate.load(args.certificate)
-        if cert.generator is None or cert.level is None:
-            raise SymbarrierError(f"certificate {args.certificate} has status {cert.status!r} "
-                                  "and no generator/level: nothing to export")
-        from ..synth.conditions import check_pairing
-        if not check_pairing(spec, cert):     # another model: CertificateError (exit 2)
-            print(f"{PROG} export-smt2: warning: the certificate was made for a different "
-                  f"version of {args.model} (sha256 differs)", file=sys.stderr)
-        dialect = DREAL
-        if args.dialect == "cvc5":
-            from ..verifiers.cvc5 import CVC5
-            dialect = CVC5
-        paths = export_certificate(spec, cert, args.out, certificate_path=args.certificate,
-                                   dialect=dialect)
-    except BackendUnavailableError as err:
-        return _fail("export-smt2", err, 3)
-    except (SymbarrierError, ValueError, OSError, KeyError) as err:
-        return _fail("export-smt2", err)
+    spec = load_model(args.model)
+    cert = Certificate.load(args.certificate)
+    if cert.generator is None or cert.level is None:
+        raise CertificateError(f"the certificate has status {cert.status!r} and no "
+                               "generator/level: nothing to export", file=args.certificate)
+    from ..synth.conditions import check_pairing
+    if not check_pairing(spec, cert):     # another model: CertificateError (exit 2)
+        print(f"{PROG} export-smt2: warning: the certificate was made for a different "
+              f"version of {args.model} (sha256 differs)", file=sys.stderr)
+    dialect = DREAL
+    if args.dialect == "cvc5":
+        from ..verifiers.cvc5 import CVC5
+        dialect = CVC5
+    paths = export_certificate(spec, cert, args.out, certificate_path=args.certificate,
+                               dialect=dialect)
     for p in paths:
         print(p)
     return 0
@@ -87,32 +77,30 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
     try:
         text = Path(args.file).read_text()
     except OSError as err:
-        return _fail("solve-smt2", f"cannot read {args.file}: {err.strerror or err}")
+        raise ModelFileError(f"cannot read the SMT-LIB file: {err.strerror or err}",
+                             file=args.file) from err
     if not (args.delta > 0):
-        return _fail("solve-smt2", f"--delta must be positive, got {args.delta}")
+        raise UsageError(f"--delta must be positive, got {args.delta}", key="delta")
+    verifier = get_verifier(args.verifier)
+    if verifier.name == "dreal":                 # dReal reads the file itself
+        answer = _dreal_answer(verifier, args.file, text, args.delta, args.seconds)
+        print(answer)
+        return 0 if answer == "unsat" else 1
+    from .smt2 import NUMERAL_LIMIT, numerals_beyond
+    big = numerals_beyond(text)
+    if big:
+        print(f"{PROG} solve-smt2: warning: {args.file} has {len(big)} numeral(s) above "
+              f"2^53 = {NUMERAL_LIMIT} (e.g. {big[0]}), which dReal refuses to read",
+              file=sys.stderr)
     try:
-        verifier = get_verifier(args.verifier)
-    except BackendUnavailableError as err:
-        return _fail("solve-smt2", err, 3)
-    except (SymbarrierError, ValueError) as err:
-        return _fail("solve-smt2", err)
-    try:
-        if verifier.name == "dreal":                 # dReal reads the file itself
-            answer = _dreal_answer(verifier, args.file, text, args.delta, args.seconds)
-            print(answer)
-            return 0 if answer == "unsat" else 1
-        from .smt2 import NUMERAL_LIMIT, numerals_beyond
-        big = numerals_beyond(text)
-        if big:
-            print(f"{PROG} solve-smt2: warning: {args.file} has {len(big)} numeral(s) above "
-                  f"2^53 = {NUMERAL_LIMIT} (e.g. {big[0]}), which dReal refuses to read",
-                  file=sys.stderr)
         answer, result = solve_smt2_text(text, args.delta, verifier=verifier,
                                          budget=VerifierBudget(seconds=args.seconds))
-    except BackendUnavailableError as err:
-        return _fail("solve-smt2", err, 3)
-    except (SymbarrierError, ValueError, RecursionError) as err:
-        return _fail("solve-smt2", f"{args.file}: {err}")
+    except ModelFileError as err:              # the reader's errors do not name the file
+        if err.file is not None:
+            raise
+        raise ModelFileError(str(err), file=args.file) from err
+    except RecursionError as err:
+        raise ModelFileError("the formulas are nested too deeply", file=args.file) from err
     print(answer)
     return 0 if result.proved else 1
 

@@ -3,6 +3,8 @@
 ``register(subparsers)`` is called by the main ``symbarrier`` command; ``python -m
 symbarrier.train.cli train ...`` runs the same subcommand stand-alone. Exit codes: 0 ok,
 2 bad input (one line on stderr naming the option), 3 the optional dependency ``cma`` is missing.
+:func:`run` raises :class:`~symbarrier.errors.UsageError` /
+:class:`~symbarrier.errors.BackendUnavailableError`; :mod:`symbarrier.exitcodes` maps them.
 """
 
 from __future__ import annotations
@@ -12,11 +14,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["register", "run", "main", "parse_path"]
+from symbarrier.errors import UsageError
+from symbarrier.exitcodes import run_command
 
-CMA_MISSING = (
-    "the `train` command needs the optional dependency cma: pip install 'symbarrier[train]'"
-)
+__all__ = ["register", "run", "main", "parse_path"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -59,60 +60,47 @@ def parse_path(text: str) -> tuple[tuple[float, float], ...]:
     for item in text.replace(" ", "").strip(";").split(";"):
         xy = item.split(",")
         if len(xy) != 2:
-            raise ValueError(f"--path: waypoint {item!r} is not of the form X,Y")
+            raise UsageError(f"--path: waypoint {item!r} is not of the form X,Y", key="path")
         try:
             points.append((float(xy[0]), float(xy[1])))
         except ValueError as err:
-            raise ValueError(f"--path: waypoint {item!r} is not two numbers") from err
+            raise UsageError(f"--path: waypoint {item!r} is not two numbers",
+                             key="path") from err
     if len(points) < 2:
-        raise ValueError(f"--path needs at least two waypoints X,Y;X,Y, got {text!r}")
+        raise UsageError(f"--path needs at least two waypoints X,Y;X,Y, got {text!r}",
+                         key="path")
     return tuple(points)
 
 
-def _error(message: str) -> int:
-    sys.stderr.write(f"symbarrier train: error: {message}\n")
-    return 2
-
-
 def run(args: argparse.Namespace) -> int:
-    """Run ``symbarrier train``; returns the exit code."""
+    """Run ``symbarrier train``; returns 0, raises on bad input or a missing ``cma``."""
     from symbarrier.train import cmaes  # noqa: PLC0415
     from symbarrier.train.dubins import DEFAULT_PATH  # noqa: PLC0415
 
     if args.neurons is None or args.neurons < 1:
-        return _error(f"--neurons must be a positive integer, got {args.neurons}")
-    try:
-        path = DEFAULT_PATH if args.path is None else parse_path(args.path)
-    except ValueError as err:
-        return _error(str(err))
+        raise UsageError(f"--neurons must be a positive integer, got {args.neurons}",
+                         key="neurons")
+    path = DEFAULT_PATH if args.path is None else parse_path(args.path)
     options = {}
     if args.domain_weight is not None:
         options["domain_weight"] = args.domain_weight
     out = Path(args.out) if args.out else Path(f"dubins_tansig_{args.neurons}.yaml")
     if out.suffix.lower() not in (".yaml", ".yml"):
-        return _error(f"--out must name a .yaml file, got {str(out)!r}")
+        raise UsageError(f"--out must name a .yaml file, got {str(out)!r}", key="out")
     model_out = Path(args.model_out) if args.model_out else None
     if model_out is not None and model_out.suffix.lower() not in (".yaml", ".yml"):
-        return _error(f"--model-out must name a .yaml file, got {str(model_out)!r}")
-    try:
-        result = cmaes.train_controller(
-            args.neurons, seed=args.seed, iterations=args.iterations,
-            population=args.population, path=path, dt=args.dt, sigma0=args.sigma0,
-            progress=not args.no_progress, **options,
-        )
-    except cmaes.CmaMissingError:
-        sys.stderr.write(CMA_MISSING + "\n")
-        return 3
-    except ValueError as err:
-        return _error(str(err))
+        raise UsageError(f"--model-out must name a .yaml file, got {str(model_out)!r}",
+                         key="model-out")
+    result = cmaes.train_controller(
+        args.neurons, seed=args.seed, iterations=args.iterations,
+        population=args.population, path=path, dt=args.dt, sigma0=args.sigma0,
+        progress=not args.no_progress, **options,
+    )
     history = out.with_suffix(".history.json")
-    try:
-        cmaes.save_network_yaml(result, out)
-        cmaes.save_history_json(result, history)
-        if model_out is not None:
-            cmaes.save_model_yaml(result, model_out, out)
-    except OSError as err:
-        return _error(f"cannot write the output files ({err.strerror}: {err.filename})")
+    cmaes.save_network_yaml(result, out)      # an OSError names the file (exit 2)
+    cmaes.save_history_json(result, history)
+    if model_out is not None:
+        cmaes.save_model_yaml(result, model_out, out)
     written = ", ".join(str(p) for p in (out, history, model_out) if p is not None)
     print(
         f"trained {args.neurons}-neuron controller (seed {args.seed}): cost {result.cost:.6g}, "
@@ -127,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    return run_command(lambda: args.func(args), f"symbarrier {args.command}")
 
 
 if __name__ == "__main__":  # pragma: no cover

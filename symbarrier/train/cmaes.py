@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from symbarrier.errors import BackendUnavailableError, UsageError
 from symbarrier.train import dubins
 from symbarrier.train.dubins import DEFAULT_PATH, DEFAULT_STARTS, V_DEFAULT
 
@@ -44,7 +45,6 @@ __all__ = [
     "TrainConfig",
     "TrainingHistory",
     "TrainResult",
-    "CmaMissingError",
     "build_scenarios",
     "initial_parameters",
     "train_controller",
@@ -71,10 +71,6 @@ DOMAIN_STARTS: tuple[tuple[float, float], ...] = (
     (_S_D, _S_T), (_S_D, 0.0), (_S_D, -_S_T), (0.0, _S_T),
     (-_S_D, -_S_T), (-_S_D, 0.0), (-_S_D, _S_T), (0.0, -_S_T),
 )
-
-
-class CmaMissingError(ImportError):
-    """The optional dependency ``cma`` is not installed."""
 
 
 @dataclass(frozen=True)
@@ -104,24 +100,27 @@ class TrainConfig:
     diagonal: bool | None = None
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the offending option."""
+        """Raise :class:`UsageError` naming the offending option."""
         if not isinstance(self.hidden, (int, np.integer)) or self.hidden < 1:
-            raise ValueError(f"--neurons must be a positive integer, got {self.hidden!r}")
+            raise UsageError(f"--neurons must be a positive integer, got {self.hidden!r}")
         if self.seed < 0:
-            raise ValueError(f"--seed must be >= 0, got {self.seed}")
+            raise UsageError(f"--seed must be >= 0, got {self.seed}")
         if self.iterations < 1:
-            raise ValueError(f"--iterations must be >= 1, got {self.iterations}")
+            raise UsageError(f"--iterations must be >= 1, got {self.iterations}")
         if self.population < 2:
-            raise ValueError(f"--population must be >= 2, got {self.population}")
+            raise UsageError(f"--population must be >= 2, got {self.population}")
         if not (math.isfinite(self.sigma0) and self.sigma0 > 0):
-            raise ValueError(f"--sigma0 must be a positive number, got {self.sigma0}")
+            raise UsageError(f"--sigma0 must be a positive number, got {self.sigma0}")
         if not (math.isfinite(self.dt) and 0 < self.dt <= 1.0):
-            raise ValueError(f"--dt must be in (0, 1] seconds, got {self.dt}")
+            raise UsageError(f"--dt must be in (0, 1] seconds, got {self.dt}")
         if self.steps is not None and self.steps < 1:
-            raise ValueError(f"steps must be >= 1, got {self.steps}")
+            raise UsageError(f"steps must be >= 1, got {self.steps}")
         if self.domain_weight < 0:
-            raise ValueError(f"--domain-weight must be >= 0, got {self.domain_weight}")
-        dubins.Path(np.asarray(self.path, dtype=float))  # raises ValueError on a bad path
+            raise UsageError(f"--domain-weight must be >= 0, got {self.domain_weight}")
+        try:
+            dubins.Path(np.asarray(self.path, dtype=float))
+        except ValueError as err:                   # a bad --path
+            raise UsageError(f"--path: {err}", key="path") from err
 
     @property
     def n_params(self) -> int:
@@ -277,8 +276,8 @@ def train_controller(
 
     Raises
     ------
-    ValueError : a bad option (the message names it).
-    CmaMissingError : ``cma`` is not installed.
+    UsageError : a bad option (the message names it); a subclass of ``ValueError``.
+    BackendUnavailableError : ``cma`` is not installed.
     """
     config = TrainConfig(
         hidden=hidden, seed=seed, iterations=iterations, population=population,
@@ -288,7 +287,7 @@ def train_controller(
     try:
         import cma  # noqa: PLC0415  (optional dependency, imported lazily)
     except ImportError as err:
-        raise CmaMissingError(
+        raise BackendUnavailableError(
             "the `train` command needs the optional dependency cma: pip install 'symbarrier[train]'"
         ) from err
 
