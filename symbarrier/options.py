@@ -119,7 +119,8 @@ class SynthesisOptions:
     """
 
     template: str = _opt("quadratic", "name", "quadratic, polynomial (with degree), custom "
-                         "(with basis), a name in templates/ or a path to a template file")
+                         "(with basis), a built-in template file (quartic, sextic) or a path "
+                         "to a template file")
     degree: int = _opt(2, "int", "degree of template: polynomial", ge=1, le=MAX_DEGREE)
     basis: tuple[str, ...] = _opt((), "expressions", "the basis of template: custom")
     constant_and_linear: bool = _opt(False, "bool", "polynomial: include the constant and "

@@ -2,7 +2,8 @@
 
 Built-in: ``quadratic`` (all degree-2 monomials), ``polynomial`` (all monomials of degree
 ``min_degree..degree``; ``constant_and_linear`` includes degrees 0 and 1), ``custom`` (a
-list of expressions).  A template file in ``templates/`` (or any path) has the form::
+list of expressions).  A template file, shipped in the package (``symbarrier/template/data/``:
+``quartic``, ``sextic``; found by name) or at any path (``NAME.yaml``), has the form::
 
     symbarrier-template: 1
     kind: polynomial      # or custom
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import casadi as ca
@@ -30,8 +32,8 @@ from ..model.spec import ModelSpec
 from ..model.yamlio import YamlDoc
 from ..system.closed_loop import ClosedLoop
 
-TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
-BUILTIN = ("quadratic", "polynomial", "custom")
+#: the template names built in code; any other name without a suffix is a package data file
+CODE_TEMPLATES = ("quadratic", "polynomial", "custom")
 
 
 def monomials(n: int, degree: int, min_degree: int = 0) -> list[tuple[int, ...]]:
@@ -151,15 +153,39 @@ def _template_spec(spec: ModelSpec, opts) -> tuple[str, int, int, tuple[str, ...
         return "polynomial", opts.degree, 0 if opts.constant_and_linear else 2, ()
     if name == "custom":
         return "custom", 0, 0, opts.basis
+    if not Path(name).suffix:
+        if name not in template_files():
+            raise ModelFileError(f"unknown template '{name}': use {_template_choices()}",
+                                 file=spec.path, key="synthesis.template")
+        with resources.as_file(_data_dir() / f"{name}.yaml") as path:
+            return _read_template_file(path)
     path = Path(name)
-    if not path.suffix:
-        path = TEMPLATE_DIR / f"{name}.yaml"
-    elif not path.is_absolute():
+    if not path.is_absolute():
         path = Path(spec.path).parent / path
     if not path.exists():
-        raise ModelFileError(f"unknown template '{name}': use quadratic, polynomial, custom, "
-                             f"a name in {TEMPLATE_DIR} or a path to a template file",
-                             file=spec.path, key="synthesis.template")
+        raise ModelFileError(f"template file {str(path)!r} not found; use "
+                             f"{_template_choices()}", file=spec.path, key="synthesis.template")
+    return _read_template_file(path)
+
+
+def _data_dir():
+    """The package data folder of the template files (an ``importlib.resources`` Traversable)."""
+    return resources.files(__package__) / "data"
+
+
+def template_files() -> tuple[str, ...]:
+    """The names of the template files shipped with the package (``quartic``, ``sextic``, ...)."""
+    names = (p.name[: -len(".yaml")] for p in _data_dir().iterdir() if p.name.endswith(".yaml"))
+    return tuple(sorted(n for n in names if n not in CODE_TEMPLATES))
+
+
+def _template_choices() -> str:
+    return (f"{', '.join(CODE_TEMPLATES)}, a built-in template file "
+            f"({', '.join(template_files())}) or the path of a template file (NAME.yaml)")
+
+
+def _read_template_file(path: Path) -> tuple[str, int, int, tuple[str, ...]]:
+    """``(kind, degree, min_degree, basis)`` of a ``symbarrier-template: 1`` file."""
     doc = YamlDoc(path, "template file")
     doc.version("symbarrier-template", 1)
     data = doc.mapping(doc.data, (), ("symbarrier-template", "kind", "degree", "min_degree",
