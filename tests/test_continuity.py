@@ -369,9 +369,9 @@ def test_atan2_cut_model_is_not_certified(tmp_path, seed, lie_region):
 
 def test_network_inputs_with_a_jump_switch_the_mean_value_form_off():
     """The network's activations are continuous; its inputs y(x) may not be."""
+    from symbarrier.system.enclosures import NetworkFactor
+    from symbarrier.system.enclosures_arb import NetworkArb
     from symbarrier.system.network import Layer, Network
-    from symbarrier.verifiers.network_arb import NetworkArb
-    from symbarrier.verifiers.network_bound import NetworkFactor
     rng = np.random.default_rng(0)
     net = Network(("y1", "y2"), ("u",), (Layer(rng.normal(0, 1, (4, 2)), np.zeros(4), "relu"),
                                          Layer(rng.normal(0, 1, (1, 4)), np.zeros(1), "purelin")),

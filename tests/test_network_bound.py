@@ -11,8 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symbarrier.system.network import ACTIVATIONS, Layer, Network
-from symbarrier.verifiers.network_bound import NetworkFactor, affine
+from symbarrier.system.activations import ACTIVATIONS
+from symbarrier.system.enclosures import NetworkFactor, affine
+from symbarrier.system.network import Layer, Network
 
 
 def _net(rng, acts, sizes, scale):
@@ -108,7 +109,7 @@ def test_factored_corpus_counterexamples_are_real(presample):
        st.sampled_from([0.0, 1e-6, 0.3]))
 def test_rigorous_network_enclosures_contain_values_and_jacobians(seed, act, width):
     from symbarrier.interval import rigorous as rg
-    from symbarrier.verifiers.network_arb import NetworkArb
+    from symbarrier.system.enclosures_arb import NetworkArb
     rng = np.random.default_rng(seed)
     net = _net(rng, [act, "tansig", "purelin"], (2, 5, 3, 1), 1.0)
     x = ca.SX.sym("x", 2)

@@ -10,7 +10,8 @@ from scipy.linalg import expm
 from symbarrier.model.loader import load_model
 from symbarrier.simulate import simulate
 from symbarrier.system.closed_loop import build_closed_loop
-from symbarrier.system.network import ACTIVATIONS, Layer, Network, load_network
+from symbarrier.system.activations import ACTIVATIONS
+from symbarrier.system.network import Layer, Network, load_network
 from symbarrier.system.sets import Ball, Box, Inequalities, OutsideBox, Union
 
 from .conftest import MODELS
@@ -30,7 +31,7 @@ def _random_net(rng, acts, sizes=(2, 7, 5, 1)):
 def _numpy_forward(net, Y):
     v = (Y - net.input_offset) * net.input_gain
     for L in net.layers:
-        v = REF[ACTIVATIONS[L.activation]](v @ L.weights.T + L.bias)
+        v = REF[ACTIVATIONS[L.activation].name](v @ L.weights.T + L.bias)
     return v * net.output_gain + net.output_offset
 
 

@@ -581,6 +581,19 @@ class FormulaSet(StateSet):
                     ins.append((a == 0) & (b == 0)), outs.append((a > 0) | (b < 0))
         return self._combine(self.tree, np.array(ins), np.array(outs))
 
+    def classify_rigorous(self, lo, hi):
+        """The same atom tests on arb balls of every ``g_k`` (:meth:`Program.rigorous`)."""
+        from ..graph.program import compile_function
+        if not self._program:
+            self._program.append(compile_function(self.g))
+        g = self._program[0].rigorous([list(zip(lo, hi))])[0]
+        ins = [gk <= 0 if kd == "le" else gk < 0 if kd == "lt" else gk == 0
+               for gk, kd in zip(g, self.kinds)]
+        outs = [gk > 0 if kd == "le" else gk >= 0 if kd == "lt" else (gk > 0) or (gk < 0)
+                for gk, kd in zip(g, self.kinds)]
+        inside, outside = self._combine(self.tree, np.array(ins), np.array(outs))
+        return bool(inside), bool(outside)
+
     def formula(self, x):
         gx = self.g(x)
 

@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.spec import ModelSpec
+from .enclosures import NetworkFactor
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,13 +75,12 @@ class ClosedLoop:
             self._batched["ode"] = (x, fp(x, spec.controller.network.sx(g(x))))
         return self._batched["ode"]
 
-    def network_factor(self):
-        """The network controller as a :class:`~symbarrier.verifiers.network_bound.NetworkFactor`
+    def network_factor(self) -> NetworkFactor | None:
+        """The network controller as a :class:`~symbarrier.system.enclosures.NetworkFactor`
         (cached), or ``None`` for expression controllers and autonomous systems."""
         if self.spec.controller.network is None:
             return None
         if "factor" not in self._batched:
-            from ..verifiers.network_bound import NetworkFactor
             self._batched["factor"] = NetworkFactor(self.spec.controller.network, self.x,
                                                     self.spec.outputs_sx)
         return self._batched["factor"]

@@ -4,7 +4,8 @@
 ``y' = (y - input_offset) * input_gain`` (MATLAB ``mapminmax`` style).  Weights are
 ``d_l x d_(l-1)`` as in the paper.  Files are YAML, JSON, or ``.npz`` with arrays
 ``W1 b1 W2 b2 ...`` and a string array ``activations`` (plus optional ``inputs``, ``outputs``,
-``input_offset``, ``input_gain``, ``output_gain``, ``output_offset``).
+``input_offset``, ``input_gain``, ``output_gain``, ``output_offset``).  Activation names are
+the spellings of :data:`symbarrier.system.activations.ACTIVATIONS`.
 """
 
 from __future__ import annotations
@@ -17,51 +18,19 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from scipy import special
 import yaml
 
 from ..errors import ModelFileError, did_you_mean
 from ..fileio import MAX_BINARY_BYTES, MAX_NETWORK_TEXT_BYTES, read_file_bytes
 from ..model.yamlio import YamlDoc
-
-#: activation name -> canonical name
-ACTIVATIONS = {"tansig": "tanh", "tanh": "tanh", "logsig": "sigmoid", "sigmoid": "sigmoid",
-               "relu": "relu", "purelin": "linear", "linear": "linear", "softplus": "softplus"}
-
-
-def activation_sx(name: str, z: ca.SX) -> ca.SX:
-    """Apply an activation elementwise to SX ``z``."""
-    kind = ACTIVATIONS[name]
-    if kind == "tanh":
-        return ca.tanh(z)
-    if kind == "sigmoid":
-        return 1.0 / (1.0 + ca.exp(-z))
-    if kind == "relu":
-        return ca.fmax(z, 0.0)
-    if kind == "softplus":
-        return ca.log(1.0 + ca.exp(z))
-    return z
-
-
-def activation_np(name: str, z: np.ndarray) -> np.ndarray:
-    """Numpy reference of :func:`activation_sx`."""
-    kind = ACTIVATIONS[name]
-    if kind == "tanh":
-        return np.tanh(z)
-    if kind == "sigmoid":
-        return special.expit(z)                 # 1 / (1 + exp(-z)) without overflow
-    if kind == "relu":
-        return np.maximum(z, 0.0)
-    if kind == "softplus":
-        return np.logaddexp(0.0, z)             # log(1 + exp(z)) without overflow
-    return z
+from .activations import ACTIVATIONS
 
 
 @dataclass(frozen=True, eq=False)
 class Layer:
     weights: np.ndarray   # (d_l, d_(l-1))
     bias: np.ndarray      # (d_l,)
-    activation: str
+    activation: str       # a key of ACTIVATIONS (the file's spelling is kept)
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,15 +58,15 @@ class Network:
         """The network output as SX (or MX, for an MX ``y``) of the input vector ``y``."""
         v = (y - ca.DM(self.input_offset)) * ca.DM(self.input_gain)
         for layer in self.layers:
-            v = activation_sx(layer.activation, ca.mtimes(ca.DM(layer.weights), v)
-                              + ca.DM(layer.bias))
+            act = ACTIVATIONS[layer.activation]
+            v = act.sx(ca.mtimes(ca.DM(layer.weights), v) + ca.DM(layer.bias))
         return v * ca.DM(self.output_gain) + ca.DM(self.output_offset)
 
     def forward(self, Y: np.ndarray) -> np.ndarray:
         """Numpy forward pass: inputs ``Y`` ``(N, inputs)`` -> outputs ``(N, outputs)``."""
         v = (np.atleast_2d(Y) - self.input_offset) * self.input_gain
         for layer in self.layers:
-            v = activation_np(layer.activation, v @ layer.weights.T + layer.bias)
+            v = ACTIVATIONS[layer.activation].numpy(v @ layer.weights.T + layer.bias)
         return v * self.output_gain + self.output_offset
 
     def to_dict(self) -> dict:

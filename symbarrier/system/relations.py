@@ -25,12 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
 
-import casadi as ca
 import numpy as np
 
-from .sets import Ball, Box, Inequalities, StateSet, Union
+from .sets import Box, StateSet
 
 PROVED, VIOLATED, UNDECIDED = "proved", "violated", "undecided"
 
@@ -50,76 +48,10 @@ class SetRelation:
         return self.status == PROVED
 
 
-def _ball_box(center: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """``[c - r, c + r]`` rounded outward only where the double result is not exact."""
-    lo, hi = center - radius, center + radius
-    for i, c in enumerate(center):
-        exact_lo, exact_hi = Fraction(c) - Fraction(radius), Fraction(c) + Fraction(radius)
-        if Fraction(lo[i]) > exact_lo:
-            lo[i] = np.nextafter(lo[i], -np.inf)
-        if Fraction(hi[i]) < exact_hi:
-            hi[i] = np.nextafter(hi[i], np.inf)
-    return lo, hi
-
-
-def _row_bound(expr: ca.SX, xs: ca.SX) -> tuple[int, str, float] | None:
-    """``(i, "hi"|"lo", c)`` when the row ``expr <= 0`` reads ``x_i <= c`` or ``x_i >= c``
-    exactly (the SX is ``x_i``, ``x_i - c``, ``c - x_i``, ``x_i + c`` or ``c + x_i``)."""
-    def state(e):
-        for i in range(xs.numel()):
-            if ca.is_equal(e, xs[i]):
-                return i
-        return None
-    i = state(expr)
-    if i is not None:
-        return i, "hi", 0.0
-    if not (expr.is_op(ca.OP_SUB) or expr.is_op(ca.OP_ADD)):
-        return None
-    a, b = expr.dep(0), expr.dep(1)
-    ia, ib = state(a), state(b)
-    if ia is not None and b.is_constant():
-        c = float(b)
-        return (ia, "hi", c) if expr.is_op(ca.OP_SUB) else (ia, "hi", -c)
-    if ib is not None and a.is_constant():
-        c = float(a)
-        return (ib, "lo", c) if expr.is_op(ca.OP_SUB) else (ib, "hi", -c)
-    return None
-
-
-def _inequality_box(s: Inequalities, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """The box given by the set's own bound rows (infinite where a state has none)."""
-    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-    xs = ca.SX.sym("x", n)
-    g = s.g(xs)
-    for k in range(g.numel()):
-        b = _row_bound(g[k], xs)
-        if b is None:
-            continue
-        i, side, c = b
-        if side == "hi":
-            hi[i] = min(hi[i], c)
-        else:
-            lo[i] = max(lo[i], c)
-    return lo, hi
-
-
 def enclosure(s: StateSet, n: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """A finite box that contains ``s`` for sure, or ``None`` when none is known."""
-    if isinstance(s, Box):
-        return s.bounding_box()
-    if isinstance(s, Ball):
-        if not (np.all(np.isfinite(s.center)) and np.isfinite(s.radius)):
-            return None
-        return _ball_box(np.asarray(s.center, float), float(s.radius))
-    if isinstance(s, Inequalities):
-        lo, hi = _inequality_box(s, n)
-        return (lo, hi) if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None
-    if isinstance(s, Union):
-        boxes = [enclosure(m, n) for m in s.members]
-        if any(b is None for b in boxes):
-            return None
-        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
-    return None   # OutsideBox and unknown kinds: unbounded or unknown
+    """A finite box that contains ``s`` for sure, or ``None`` when none is known (each set
+    kind gives its own: :meth:`StateSet.enclosure`)."""
+    return s.enclosure(n)
 
 
 def _witness(sets: Sequence[StateSet], P: np.ndarray,

@@ -6,9 +6,14 @@ Every set answers, for many points or boxes at once:
 * ``classify(lo, hi)``: sound box tests ``(all_inside, all_outside)`` for boxes of shape
   ``(B, n)``; ``all_inside[b]`` is True only if every point of box ``b`` is in the set, and
   ``all_outside[b]`` only if no point is (outward-rounded interval arithmetic);
+* ``classify_rigorous(lo, hi)``: the same two answers for one box ``(n,)``, independent of
+  float rounding (exact comparisons of doubles, or python-flint ``arb`` balls), for
+  ``symbarrier recheck``;
 * ``formula(x)``: membership as a formula over CasADi SX, for SMT export:
   ``("le", g)`` means ``g <= 0``, ``("lt", g)`` means ``g < 0``, ``("and"|"or", [...])``;
-* ``bounding_box()``: ``(lo, hi)`` arrays, or ``None`` if unbounded.
+* ``bounding_box()``: ``(lo, hi)`` arrays, or ``None`` if unbounded;
+* ``enclosure(n)``: a finite box that surely contains the set (rounded outward where needed),
+  or ``None`` when none is known (:mod:`symbarrier.system.relations` searches it).
 
 ``outside_box`` is the *closed* complement of the open box, ``{x : some x_i <= lo_i or
 x_i >= hi_i}``, so the faces of the box count as unsafe: that is the conservative reading.
@@ -18,18 +23,32 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
 
 from .. import interval as iv
 from ..errors import SamplingError
+from ..graph.program import compile_function
 
 Formula = tuple
 
 
 def _as_boxes(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
+
+
+def _rg():
+    """The arb rules, imported on first use (python-flint is only needed by the re-check)."""
+    from ..interval import rigorous
+    return rigorous
+
+
+def _exact(s: StateSet, lo: np.ndarray, hi: np.ndarray) -> tuple[bool, bool]:
+    """One box through the float ``classify`` of a set that only compares doubles (exact)."""
+    inside, outside = s.classify(np.asarray(lo, float)[None, :], np.asarray(hi, float)[None, :])
+    return bool(inside[0]), bool(outside[0])
 
 
 def rejection_sample(rng: np.random.Generator, count: int, lo: np.ndarray, hi: np.ndarray,
@@ -69,10 +88,18 @@ class StateSet(ABC):
         """Sound ``(all_inside, all_outside)`` for the boxes ``(B, n)``."""
 
     @abstractmethod
+    def classify_rigorous(self, lo: np.ndarray, hi: np.ndarray) -> tuple[bool, bool]:
+        """``(all_inside, all_outside)`` for one box ``(n,)``, independent of float rounding."""
+
+    @abstractmethod
     def formula(self, x: ca.SX) -> Formula:
         """Membership as a formula over ``x`` (for SMT export)."""
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        return None
+
+    def enclosure(self, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """A finite box that contains the set for sure, or ``None`` when none is known."""
         return None
 
     def sample(self, rng: np.random.Generator, count: int, domain: Box,
@@ -107,6 +134,9 @@ class Box(StateSet):
         outside = np.any((hi < self.lo) | (lo > self.hi), axis=1)
         return inside, outside
 
+    def classify_rigorous(self, lo, hi):
+        return _exact(self, lo, hi)
+
     def formula(self, x):
         parts = []
         for i in range(self.lo.size):
@@ -120,6 +150,9 @@ class Box(StateSet):
         if np.all(np.isfinite(self.lo)) and np.all(np.isfinite(self.hi)):
             return self.lo.copy(), self.hi.copy()
         return None
+
+    def enclosure(self, n):
+        return self.bounding_box()
 
     @property
     def is_bounded(self) -> bool:
@@ -163,6 +196,9 @@ class OutsideBox(StateSet):
         outside = np.all((lo > self.box.lo) & (hi < self.box.hi), axis=1)
         return inside, outside
 
+    def classify_rigorous(self, lo, hi):
+        return _exact(self, lo, hi)
+
     def formula(self, x):
         parts = []
         for i in range(self.box.lo.size):
@@ -197,11 +233,25 @@ class Ball(StateSet):
         r2 = iv.sq(iv.const(np.float64(self.radius)))
         return s[1] <= r2[0], s[0] > r2[1]
 
+    def classify_rigorous(self, lo, hi):
+        """``sum (x_i - c_i)^2`` against ``r^2`` in arb."""
+        rg = _rg()
+        d = rg.const(0.0)
+        for a, b, c in zip(lo, hi, self.center):
+            d = d + (rg.to_arb(a, b) - rg.const(c)) ** 2
+        r2 = rg.const(self.radius) ** 2
+        return bool(d <= r2), bool(d > r2)
+
     def formula(self, x):
         return ("le", ca.sumsqr(x - ca.DM(self.center)) - self.radius ** 2)
 
     def bounding_box(self):
         return self.center - self.radius, self.center + self.radius
+
+    def enclosure(self, n):
+        if not (np.all(np.isfinite(self.center)) and np.isfinite(self.radius)):
+            return None
+        return _ball_box(np.asarray(self.center, float), float(self.radius))
 
     def describe(self, states):
         return f"ball center {list(np.round(self.center, 6))} radius {self.radius:.6g}"
@@ -225,16 +275,29 @@ class Inequalities(StateSet):
         strict = np.array(self.strict)[:, None]
         return np.all(np.where(strict, G < 0, G <= 0), axis=0)
 
-    def classify(self, lo, hi):
-        from ..graph.program import compile_function
-        lo, hi = _as_boxes(lo, hi)
+    def _compiled(self):
         if not self._program:
             self._program.append(compile_function(self.g))
-        glo, ghi = self._program[0].interval([lo.T], [hi.T])[0]
+        return self._program[0]
+
+    def classify(self, lo, hi):
+        lo, hi = _as_boxes(lo, hi)
+        glo, ghi = self._compiled().interval([lo.T], [hi.T])[0]
         strict = np.array(self.strict)[:, None]
         inside = np.all(np.where(strict, ghi < 0, ghi <= 0), axis=0)
         outside = np.any(np.where(strict, glo >= 0, glo > 0), axis=0)
         return inside, outside
+
+    def classify_rigorous(self, lo, hi):
+        """Each ``g_k`` as an arb ball over the box (:meth:`Program.rigorous`)."""
+        g = self._compiled().rigorous([list(zip(lo, hi))])[0]
+        inside = all((gk < 0) if strict else (gk <= 0) for gk, strict in zip(g, self.strict))
+        outside = any((gk >= 0) if strict else (gk > 0) for gk, strict in zip(g, self.strict))
+        return inside, outside
+
+    def enclosure(self, n):
+        lo, hi = _inequality_box(self, n)
+        return (lo, hi) if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None
 
     def formula(self, x):
         gx = self.g(x)
@@ -260,6 +323,10 @@ class Union(StateSet):
         outside = np.all([p[1] for p in parts], axis=0)
         return inside, outside
 
+    def classify_rigorous(self, lo, hi):
+        parts = [m.classify_rigorous(lo, hi) for m in self.members]
+        return any(p[0] for p in parts), all(p[1] for p in parts)
+
     def formula(self, x):
         return ("or", [m.formula(x) for m in self.members])
 
@@ -269,5 +336,65 @@ class Union(StateSet):
             return None
         return (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
 
+    def enclosure(self, n):
+        boxes = [m.enclosure(n) for m in self.members]
+        if any(b is None for b in boxes):
+            return None
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
     def describe(self, states):
         return "union of " + "; ".join(m.describe(states) for m in self.members)
+
+
+# -- enclosures: finite boxes around a set, for the relation searches ------------------------
+def _ball_box(center: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """``[c - r, c + r]`` rounded outward only where the double result is not exact."""
+    lo, hi = center - radius, center + radius
+    for i, c in enumerate(center):
+        exact_lo, exact_hi = Fraction(c) - Fraction(radius), Fraction(c) + Fraction(radius)
+        if Fraction(lo[i]) > exact_lo:
+            lo[i] = np.nextafter(lo[i], -np.inf)
+        if Fraction(hi[i]) < exact_hi:
+            hi[i] = np.nextafter(hi[i], np.inf)
+    return lo, hi
+
+
+def _row_bound(expr: ca.SX, xs: ca.SX) -> tuple[int, str, float] | None:
+    """``(i, "hi"|"lo", c)`` when the row ``expr <= 0`` reads ``x_i <= c`` or ``x_i >= c``
+    exactly (the SX is ``x_i``, ``x_i - c``, ``c - x_i``, ``x_i + c`` or ``c + x_i``)."""
+    def state(e):
+        for i in range(xs.numel()):
+            if ca.is_equal(e, xs[i]):
+                return i
+        return None
+    i = state(expr)
+    if i is not None:
+        return i, "hi", 0.0
+    if not (expr.is_op(ca.OP_SUB) or expr.is_op(ca.OP_ADD)):
+        return None
+    a, b = expr.dep(0), expr.dep(1)
+    ia, ib = state(a), state(b)
+    if ia is not None and b.is_constant():
+        c = float(b)
+        return (ia, "hi", c) if expr.is_op(ca.OP_SUB) else (ia, "hi", -c)
+    if ib is not None and a.is_constant():
+        c = float(a)
+        return (ib, "lo", c) if expr.is_op(ca.OP_SUB) else (ib, "hi", -c)
+    return None
+
+
+def _inequality_box(s: Inequalities, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The box given by the set's own bound rows (infinite where a state has none)."""
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    xs = ca.SX.sym("x", n)
+    g = s.g(xs)
+    for k in range(g.numel()):
+        b = _row_bound(g[k], xs)
+        if b is None:
+            continue
+        i, side, c = b
+        if side == "hi":
+            hi[i] = min(hi[i], c)
+        else:
+            lo[i] = max(lo[i], c)
+    return lo, hi

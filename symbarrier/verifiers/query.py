@@ -27,7 +27,7 @@ class Query:
     band_sx: ca.SX | None = None
     math: str = ""
     #: optional structure: ``goal(x) = goal_xu(x, u(x))`` with the network ``u`` kept as
-    #: matrices (see :mod:`symbarrier.verifiers.network_bound`); ``goal_sx`` stays the truth
+    #: matrices (see :mod:`symbarrier.system.enclosures`); ``goal_sx`` stays the truth
     factor: object | None = None
     u: ca.SX | None = None
     goal_xu_sx: ca.SX | None = None

@@ -3,7 +3,7 @@
 Independent of the float verifier's rounding: a fresh branch-and-prune in which every bound
 is an ``arb`` ball (python-flint, 128-bit working precision) computed by
 :meth:`Program.rigorous` (network controllers: by ``arb_mat`` layer products, see
-:mod:`symbarrier.verifiers.network_arb`), every region test is exact (box comparisons of
+:mod:`symbarrier.system.enclosures_arb`), every region test is exact (box comparisons of
 doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
 proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
@@ -17,13 +17,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from flint import arb
 
 from ..certificate import Certificate
 from ..graph.program import compile_function
 from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
-from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
+from ..system.enclosures_arb import NetworkArb
 from .query import Query
 
 
@@ -56,30 +55,6 @@ def _box_arb(lo, hi):
     return [rg.to_arb(a, b) for a, b in zip(lo, hi)]
 
 
-def _classify(s: StateSet, lo: np.ndarray, hi: np.ndarray) -> tuple[bool, bool]:
-    """Rigorous ``(all_inside, all_outside)`` for one box."""
-    if isinstance(s, (Box, OutsideBox)):   # comparisons of doubles are exact
-        inside, outside = s.classify(lo[None, :], hi[None, :])
-        return bool(inside[0]), bool(outside[0])
-    if isinstance(s, Ball):
-        d = arb(0)
-        for x, c in zip(_box_arb(lo, hi), s.center):
-            d = d + (x - rg.const(c)) ** 2
-        r2 = rg.const(s.radius) ** 2
-        return bool(d <= r2), bool(d > r2)
-    if isinstance(s, Inequalities):
-        if not s._program:
-            s._program.append(compile_function(s.g))
-        g = s._program[0].rigorous([list(zip(lo, hi))])[0]
-        inside = all((gk < 0) if strict else (gk <= 0) for gk, strict in zip(g, s.strict))
-        outside = any((gk >= 0) if strict else (gk > 0) for gk, strict in zip(g, s.strict))
-        return inside, outside
-    if isinstance(s, Union):
-        parts = [_classify(m, lo, hi) for m in s.members]
-        return any(p[0] for p in parts), all(p[1] for p in parts)
-    raise TypeError(f"recheck cannot classify boxes of a {type(s).__name__} set")
-
-
 class _Rigorous:
     """Rigorous bounds of one query: the full scalar graph, or, for a network controller,
     the plant graph with the network enclosed by ``arb_mat`` products (much faster)."""
@@ -88,7 +63,6 @@ class _Rigorous:
         self.q = query
         self.net = None
         if query.factor is not None:
-            from .network_arb import NetworkArb
             self.net = NetworkArb(query.factor)
             self.gg = compile_function(query.goal_and_gradient_factored())
             self.g = compile_function(query.goal_xu())
@@ -100,10 +74,10 @@ class _Rigorous:
 
     def outside_region(self, lo, hi) -> bool:
         for s in self.q.include:
-            if _classify(s, lo, hi)[1]:
+            if s.classify_rigorous(lo, hi)[1]:
                 return True
         for s in self.q.exclude:
-            if _classify(s, lo, hi)[0]:
+            if s.classify_rigorous(lo, hi)[0]:
                 return True
         if self.band is not None:
             b = self.band.rigorous([list(zip(lo, hi))])[0][0]

@@ -8,23 +8,23 @@ through its scalar SX graph: for a layer ``z = W v + b`` over interval vectors `
 widened by ``2 (q + 2) u (|W| max(|lo_v|, |hi_v|) + |b|)`` (``u = 2^-53``, ``q`` the row
 length: the floating-point dot-product bound, doubled to cover the rounding of the bound),
 plus ``2 (q + 1) 2^-1074`` for products that underflow, and one ulp outward.  Activations
-use the outward-rounded interval rules; their derivatives are enclosed by
-``tanh' = 1 - tanh^2 ∈ [0, 1]``, ``sigmoid' = s (1 - s) ∈ [0, 1/4]``,
-``relu' ∈ {0, 1}`` (``[0, 1]`` where ``z`` straddles 0, the generalised gradient), ``1`` for
-linear and ``sigmoid(z)`` for softplus.  The Jacobian follows the chain rule
-``dz/dx = W dv/dx`` with the same affine rule (no offset) and
+and their derivatives are enclosed by the ``interval`` and ``derivative`` forms of their row
+in :mod:`symbarrier.system.activations` (e.g. ``tanh' = 1 - tanh^2 ∈ [0, 1]``,
+``relu' ∈ [0, 1]`` where ``z`` straddles 0, the generalised gradient).  The Jacobian
+follows the chain rule ``dz/dx = W dv/dx`` with the same affine rule (no offset) and
 ``da/dx = act'(z) * dz/dx`` elementwise.  Every enclosure contains the real values, so a
 query bounded through it is as sound as the scalar-graph evaluation, and much faster for
 wide layers (one BLAS product per layer instead of one graph node per weight).
 
 Mean-value form.  The verifiers use ``du/dx`` in ``g(c) + J(X) (X - c)``, which needs ``u``
-continuous on the box.  Every activation is continuous and locally Lipschitz (relu =
-``fmax(z, 0)`` has a kink at 0, not a jump), and the enclosure above contains the Clarke
-generalized Jacobian there (``relu' ∈ [0, 1]``, products of enclosures by the chain rule),
-so by Lebourg's mean value theorem the form stays valid through the network.  Only the
+continuous on the box.  Every activation of the table is continuous and locally Lipschitz
+(relu = ``fmax(z, 0)`` has a kink at 0, not a jump), and the enclosure above contains the
+Clarke generalized Jacobian there (``relu' ∈ [0, 1]``, products of enclosures by the chain
+rule), so by Lebourg's mean value theorem the form stays valid through the network.  The
 network inputs ``y(x)`` are arbitrary model expressions: :meth:`NetworkFactor.enclose` with
 ``jumps=True`` reports per box whether a discontinuity of ``y`` may lie in it (the jump
 tests of :mod:`symbarrier.graph.continuity`), and the verifiers then use the naive bound.
+A row marked ``smooth="jump"`` (none is today) makes every box report a possible jump.
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ import numpy as np
 from .. import interval as iv
 from ..graph.program import compile_function
 from ..interval._base import SUBNORMAL, rd, ru
-from ..system.network import ACTIVATIONS, Network
+from .activations import ACTIVATIONS
+from .network import Network
 
 U = 2.0 ** -53
 
@@ -69,8 +70,8 @@ class NetworkFactor:
     def enclose(self, lo: np.ndarray, hi: np.ndarray, jacobian: bool = True,
                 jumps: bool = False):
         """Intervals of ``u`` ``(B, m)`` and, if asked, ``du/dx`` ``(B, m, n)`` over boxes;
-        with ``jumps`` also ``(B,)`` "a discontinuity of ``u`` may lie in the box" (only the
-        network inputs ``y(x)`` can have one: the activations are continuous)."""
+        with ``jumps`` also ``(B,)`` "a discontinuity of ``u`` may lie in the box" (in the
+        network inputs ``y(x)``, or anywhere for an activation marked discontinuous)."""
         ((ylo, yhi), (jlo, jhi)), jump = self._y_program().interval_jumps([lo.T], [hi.T])
         B, n = lo.shape
         net = self.network
@@ -82,12 +83,15 @@ class NetworkFactor:
             J = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
             J = iv.mul(J, iv.const(net.input_gain[None, :, None]))
         for layer in net.layers:
+            act = ACTIVATIONS[layer.activation]
             z = affine(layer.weights, layer.bias, v)
-            v = activation(layer.activation, z)
+            v = act.interval(z)
             if jacobian:
                 Jz = affine_jacobian(layer.weights, J)
-                d = activation_derivative(layer.activation, z, v)
+                d = act.derivative(z, v)
                 J = iv.mul((d[0][:, :, None], d[1][:, :, None]), Jz)
+            if jumps and not act.continuous:
+                jump = np.ones(B, bool)
         u = iv.add(iv.mul(v, iv.const(net.output_gain)), iv.const(net.output_offset))
         if jacobian:
             J = iv.mul(J, iv.const(net.output_gain[None, :, None]))
@@ -145,37 +149,3 @@ def affine_jacobian(W: np.ndarray, J):
     zl, zh = affine(W, np.zeros(W.shape[0]), flat)
     k = W.shape[0]
     return zl.reshape(B, n, k).transpose(0, 2, 1), zh.reshape(B, n, k).transpose(0, 2, 1)
-
-
-def activation(name: str, z):
-    kind = ACTIVATIONS[name]
-    if kind == "tanh":
-        return iv.tanh(z)
-    if kind == "sigmoid":
-        return iv.sigmoid(z)
-    if kind == "relu":
-        return iv.fmax(z, iv.const(np.zeros_like(z[0])))
-    if kind == "softplus":
-        return iv.log1p(iv.exp(z))
-    return z
-
-
-def _clip(a, lo: float, hi: float):
-    return np.clip(a[0], lo, hi), np.clip(a[1], lo, hi)
-
-
-def activation_derivative(name: str, z, a):
-    """Enclosure of ``act'(z)`` given ``z`` and ``a = act(z)`` (see module docstring)."""
-    kind = ACTIVATIONS[name]
-    one = iv.const(np.ones_like(z[0]))
-    if kind == "tanh":
-        return _clip(iv.sub(one, iv.sq(a)), 0.0, 1.0)
-    if kind == "sigmoid":
-        return _clip(iv.mul(a, iv.sub(one, a)), 0.0, 0.25)
-    if kind == "relu":
-        lo = np.where(z[0] > 0, 1.0, 0.0)
-        hi = np.where(z[1] < 0, 0.0, 1.0)
-        return lo, hi
-    if kind == "softplus":
-        return iv.sigmoid(z)
-    return one
