@@ -9,8 +9,8 @@ from scipy.linalg import expm
 
 from symbarrier.model.loader import load_model
 from symbarrier.simulate import simulate
-from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.activations import ACTIVATIONS
+from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.network import Layer, Network, load_network
 from symbarrier.system.sets import Ball, Box, Inequalities, OutsideBox, Union
 
@@ -128,6 +128,49 @@ def test_set_classify_is_sound(s):
         if outside[b]:
             assert not member.any()
     assert inside.any() and outside.any()   # the test can fail on a useless classifier
+
+
+def _formula_set():
+    """An SMT-reader set: ``x1^2 + x2^2 - 4 <= 0 or (x2 - x1 < 0 and x1 - 1 = 0)``."""
+    from symbarrier.export.smt2_reader import FormulaSet
+    x = ca.SX.sym("x", 2)
+    g = ca.Function("g", [x], [ca.vertcat(x[0] ** 2 + x[1] ** 2 - 4, x[1] - x[0], x[0] - 1)])
+    tree = ("or", (("atom", 0), ("and", (("atom", 1), ("atom", 2)))))
+    return FormulaSet(x, tree, ("le", "lt", "eq"), g)
+
+
+@pytest.mark.parametrize("s", [*SETS, _formula_set()], ids=lambda s: s.kind)
+def test_set_classify_rigorous_is_sound(s):
+    """The arb (or exact) one-box classification every set kind has for the re-check is sound
+    on sampled points and decides some boxes each way (it may decide fewer boxes than the
+    float ``classify``: the arb ball of ``(x - c)^2`` is wider where ``x - c`` straddles 0)."""
+    rng = np.random.default_rng(7)
+    lo, hi = _boxes(rng, 150)
+    found = np.zeros(2, bool)
+    for b in range(len(lo)):
+        r_in, r_out = s.classify_rigorous(lo[b], hi[b])
+        assert isinstance(r_in, bool) and isinstance(r_out, bool) and not (r_in and r_out)
+        member = s.contains(np.r_[rng.uniform(lo[b], hi[b], size=(100, 2)), [lo[b], hi[b]]])
+        assert (not r_in or member.all()) and (not r_out or not member.any())
+        found |= (r_in, r_out)
+    assert found.all()   # the test can fail on a classifier that never decides
+
+
+def test_a_set_kind_without_a_rigorous_classification_cannot_exist():
+    from symbarrier.system.sets import StateSet
+
+    class Half(StateSet):   # float methods only
+        def contains(self, X):
+            return X[:, 0] <= 0
+
+        def classify(self, lo, hi):
+            return hi[:, 0] <= 0, lo[:, 0] > 0
+
+        def formula(self, x):
+            return ("le", x[0])
+
+    with pytest.raises(TypeError, match="classify_rigorous"):
+        Half()
 
 
 @pytest.mark.parametrize("s", SETS, ids=lambda s: s.kind)
