@@ -150,14 +150,16 @@ def chain_matrix(coeffs: list[int]) -> np.ndarray:
     return A
 
 
-def tight_lyapunov(A: np.ndarray, level_of, scale: np.ndarray, loop=None) -> np.ndarray:
+def tight_lyapunov(A: np.ndarray, level_of, scale: np.ndarray, loop=None,
+                   samples: int = 2000, iters: tuple[int, int] = (400, 3000)) -> np.ndarray:
     """A Lyapunov ``P`` (``A^T P + P A = -L L^T``) whose ellipsoid ``{V <= level_of(P)}``
     has a small bounding box relative to ``scale``: L-BFGS then Nelder-Mead on the entries
     of ``L`` (from ``L = I``), minimising ``max_i log(halfwidth_i / scale_i)`` (smoothed).
     With the real closed loop ``loop``, the size term is floored at ``log 0.7`` (every
     half-width at most 0.7 of the domain's: face ratio >= 2 is enough) and a penalty
-    ``100 max(0, max dV/dt / l + 0.05)`` on 2000 fixed samples of ``{V = l}`` makes V
-    decrease on the level set of the real loop.
+    ``100 max(0, max dV/dt / l + 0.05)`` on ``samples`` fixed samples of ``{V = l}`` makes
+    V decrease on the level set of the real loop.  ``iters``: L-BFGS and Nelder-Mead
+    iteration limits.
     Returned scaled so that ``level_of(P) = 1``."""
     n = A.shape[0]
     tri = np.tril_indices(n)
@@ -179,10 +181,10 @@ def tight_lyapunov(A: np.ndarray, level_of, scale: np.ndarray, loop=None) -> np.
         if loop is None:
             return size
         return max(size, np.log(0.7)) + 100 * max(
-            0.0, level_set_vdot(loop, P, level_of(P), 2000) + 0.05)
-    best = minimize(cost, np.eye(n)[tri], method="L-BFGS-B", options={"maxiter": 400})
+            0.0, level_set_vdot(loop, P, level_of(P), samples) + 0.05)
+    best = minimize(cost, np.eye(n)[tri], method="L-BFGS-B", options={"maxiter": iters[0]})
     best = minimize(cost, best.x, method="Nelder-Mead",
-                    options={"maxiter": 3000, "xatol": 1e-6, "fatol": 1e-9})
+                    options={"maxiter": iters[1], "xatol": 1e-6, "fatol": 1e-9})
     P = lyapunov(A, unpack(best.x))
     return P / level_of(P)
 
@@ -374,7 +376,8 @@ class NetDesign:
     eig: np.ndarray | None = None
 
 
-def add_evidence(d: NetDesign, path: Path, x0: np.ndarray, dom: np.ndarray) -> None:
+def add_evidence(d: NetDesign, path: Path, x0: np.ndarray, dom: np.ndarray,
+                 **tight) -> None:
     """Closed-loop linearisation ``J`` (CasADi Jacobian at 0 of the model's real loop), a
     tight Lyapunov ``P`` for it, ``l = max V`` on the X0 box (at a vertex), the face ratio
     and the largest sampled ``dV/dt / l`` on ``{V = l}`` with the real loop."""
@@ -382,18 +385,19 @@ def add_evidence(d: NetDesign, path: Path, x0: np.ndarray, dom: np.ndarray) -> N
     from symbarrier.system.closed_loop import build_closed_loop
     loop = build_closed_loop(symbarrier.load_model(path))
     J = np.asarray(loop.jacobian(np.zeros(loop.n)))
-    d.P = tight_lyapunov(J, lambda P: box_max(P, -x0, x0), dom, loop)
+    d.P = tight_lyapunov(J, lambda P: box_max(P, -x0, x0), dom, loop, **tight)
     d.level = box_max(d.P, -x0, x0)
     d.face_ratio = face_min(d.P, -dom, dom) / d.level
     d.vdot = level_set_vdot(loop, d.P, d.level)
     d.eig = np.sort(np.linalg.eigvals(J).real)
 
 
-def fit_controller(name, K, umax, dom, hidden, names_in, names_out, offset, seed, maxiter):
-    """Fit ``clip(-K x, -umax, umax)`` on 20000 uniform points of the domain box; report
-    max/RMS error on 100000 fresh points (see :func:`fit_mlp`)."""
+def fit_controller(name, K, umax, dom, hidden, names_in, names_out, offset, seed, maxiter,
+                   points=20000):
+    """Fit ``clip(-K x, -umax, umax)`` on ``points`` uniform points of the domain box;
+    report max/RMS error on 100000 fresh points (see :func:`fit_mlp`)."""
     rng = np.random.default_rng(seed)
-    X = rng.uniform(-dom, dom, (20000, len(dom)))
+    X = rng.uniform(-dom, dom, (points, len(dom)))
     T = np.clip(-X @ K.T, -umax, umax)
     dirs = -K * dom / umax
     dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
@@ -413,7 +417,8 @@ def net_header(d: NetDesign) -> list[str]:
         f"#   Controller: controllers/{d.name}.yaml, {d.net.hidden_neurons} tanh neurons "
         f"({' x '.join(str(L.bias.size) for L in d.net.layers[:-1])}), linear output,",
         "#   fitted by scripts/make_benchmarks.py to the saturated LQR law "
-        f"(K = {np.array2string(d.K, precision=4, separator=', ', max_line_width=400)});",
+        f"(K = {np.array2string(d.K, precision=4, separator=', ', max_line_width=10**4)});"
+        .replace("\n", ""),
         f"#   fit error on {d.fit_points} uniform points of the domain: max {d.fit_max:.3g}, "
         f"RMS {d.fit_rms:.3g}.",
         "# Why it is plausibly safe (evidence, scripts/make_benchmarks.py): closed-loop "
@@ -516,7 +521,7 @@ def cartpole_text(d: NetDesign, final: bool) -> str:
 QUAD = {"m": 0.486, "L": 0.25, "I": 0.00383, "g": 9.81}
 Q_STATES = ["px", "pz", "theta", "vx", "vz", "omega"]
 Q_DOMAIN = np.array([1.0, 1.0, np.pi / 4, 1.5, 1.5, 4.0])
-Q_X0 = np.array([0.2, 0.2, 0.1, 0.2, 0.2, 0.2])
+Q_X0 = np.array([0.1, 0.1, 0.05, 0.1, 0.1, 0.1])
 Q_HIDDEN = [64, 64]
 
 
@@ -539,13 +544,13 @@ def make_quadrotor(seed: int = 0) -> NetDesign:
     K, _ = lqr(A, B, np.eye(6), np.eye(2))
     hover = QUAD["m"] * QUAD["g"] / 2
     d = fit_controller("quadrotor2d_tanh", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
-                       ["u1", "u2"], [hover, hover], seed, 3000)
+                       ["u1", "u2"], [hover, hover], seed, 1500, points=8000)
     d.net.save(OUT / "controllers/quadrotor2d_tanh.yaml")
     path = OUT / "quadrotor2d_tanh.yaml"
     for final in (False, True):
         path.write_text(quad_text(d, final))
         if not final:
-            add_evidence(d, path, Q_X0, Q_DOMAIN)
+            add_evidence(d, path, Q_X0, Q_DOMAIN, samples=500, iters=(60, 1500))
     return d
 
 

@@ -1,0 +1,39 @@
+symbarrier: 1
+name: quadrotor2d_tanh
+description: Planar quadrotor (nonlinear) with a 6-64-64-2 tanh network fitted to a saturated LQR law around hover
+# Source: dynamics of R. Tedrake, Underactuated Robotics (MIT course notes), ch. 3, the planar
+#   quadrotor: x'' = -(u1+u2) sin(theta)/m, z'' = (u1+u2) cos(theta)/m - g, theta'' = L (u1-u2)/I,
+#   u1, u2 the rotor thrusts; parameters m = 0.486 kg, L = 0.25 m, I = 0.00383 kg m^2,
+#   g = 9.81 (Bouadi, Bouchoucha, Tadjine 2007, as used by FOSSIL's Quadrotor2d in oxford-oxcav/fossil,
+#   experiments/benchmarks/models.py).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, R = I;
+#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].
+# U = outside the box |px|, |pz| <= 1 m, |theta| <= pi/4, |vx|, |vz| <= 1.5 m/s,
+#   |omega| <= 4 rad/s; the domain is that box.
+#   Controller: controllers/quadrotor2d_tanh.yaml, 128 tanh neurons (64 x 64), linear output,
+#   fitted by scripts/make_benchmarks.py to the saturated LQR law (K = [[-0.7071,  0.7071,  3.9472, -1.0339,  0.9185,  0.7486], [ 0.7071,  0.7071, -3.9472,  1.0339,  0.9185, -0.7486]]);
+#   fit error on 100000 uniform points of the domain: max 0.292, RMS 0.0451.
+# Why it is plausibly safe (evidence, scripts/make_benchmarks.py): closed-loop linearisation J
+#   (eigenvalue real parts -84.5, -2.34, -2.22, -2.22, -1.15, -1.01); V = x^T P x with J^T P + P J = -L L^T
+#   (L tuned for a small ellipsoid), l = max V on X0 = 1; min V on the domain faces / l = 2.268
+#   (> 1: {V <= l} holds X0 and lies inside the domain); largest sampled dV/dt / l on {V = l}: -0.04384
+#   (< 0: V decreases there on 20000 samples with the real network; sampling, not a proof).
+states: [px, pz, theta, vx, vz, omega]
+inputs: [u1, u2]
+parameters: {m: 0.486, L: 0.25, I: 0.00383, g: 9.81}
+dynamics:
+  px: vx
+  pz: vz
+  theta: omega
+  vx: -(u1 + u2)*sin(theta)/m
+  vz: (u1 + u2)*cos(theta)/m - g
+  omega: L*(u1 - u2)/I
+controller:
+  network: controllers/quadrotor2d_tanh.yaml
+sets:
+  initial: {box: {px: [-0.1, 0.1], pz: [-0.1, 0.1], theta: [-0.05, 0.05], vx: [-0.1, 0.1], vz: [-0.1, 0.1], omega: [-0.1, 0.1]}}
+  unsafe:  {outside_box: {px: [-1.0, 1.0], pz: [-1.0, 1.0], theta: [-0.7853981633974483, 0.7853981633974483], vx: [-1.5, 1.5], vz: [-1.5, 1.5], omega: [-4.0, 4.0]}}
+  domain:  {box: {px: [-1.0, 1.0], pz: [-1.0, 1.0], theta: [-0.7853981633974483, 0.7853981633974483], vx: [-1.5, 1.5], vz: [-1.5, 1.5], omega: [-4.0, 4.0]}}
+synthesis:
+  template: quadratic
+  seed_traces: 100
+  horizon: 10.0
