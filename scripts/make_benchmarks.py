@@ -17,19 +17,25 @@ What it makes (numbers: see the header comment of each model file and docs/bench
   to make the ellipsoid ``{V <= l}``, ``l = max V on X0``, small; the domain box is that
   ellipsoid's bounding box times 1.25, rounded up.
 * ``cartpole_tanh``: the linearised (frictionless) cart-pole of Barto, Sutton & Anderson
-  1983 with a 4-8-1 tanh network fitted by least squares to the saturated LQR law
-  ``F = clip(-K x, -10, 10)`` (LQR: scipy.linalg.solve_continuous_are).
+  1983 with a 4-8-1 tanh network fitted by least squares (L-BFGS, 20000 uniform domain
+  points, seeded start along K) to the saturated LQR law ``F = clip(-K x, -10, 10)``
+  (LQR: scipy.linalg.solve_continuous_are, Q = diag(1, 1, 10, 1), R = 1).  Fit error on
+  100000 fresh domain points (seed 0): max 0.52 N, RMS 0.112 N.
 * ``quadrotor2d_tanh``: the planar quadrotor (Tedrake, Underactuated Robotics, ch. 3;
-  parameters of Bouadi et al. 2007 as in FOSSIL's Quadrotor2d) with a 6-64-64-2 tanh
-  network fitted by L-BFGS to the saturated LQR law around hover.
+  parameters of Bouadi et al. 2007 as in FOSSIL's Quadrotor2d; nonlinear plant) with a
+  6-64-64-2 tanh network fitted the same way (8000 points, 1500 L-BFGS iterations) to the
+  LQR law around hover (Q = I, R = I), saturated so that each rotor thrust stays in
+  [0, m g]: max 0.292 N, RMS 0.0451 N per rotor (hover thrust 2.384 N).
 
-For the networks the output bias is shifted after the fit so that the network is exactly
-zero at the origin (the equilibrium stays at the origin).  Every model's header reports the
-evidence that a quadratic certificate plausibly exists: with ``P`` from the Lyapunov
-equation of the closed-loop linearisation, ``l = max V`` on X0, the ratios
-``min V on U / l`` and ``min V on the domain faces / l`` (> 1 means the ellipsoid separates
-X0 from U inside the domain), and the largest ``dV/dt`` sampled on ``{V = l}`` with the real
-(nonlinear, network) closed loop (< 0 means it decreases there).
+For the networks the output bias is shifted after the fit so that the network gives exactly
+0 N (cart-pole) or the hover thrust (quadrotor) at the origin, which stays the equilibrium.
+Every model's header reports the evidence that a quadratic certificate plausibly exists:
+with ``P`` from the Lyapunov equation of the closed-loop linearisation, ``l = max V`` on X0,
+the ratios ``min V on U / l`` and ``min V on the domain faces / l`` (> 1 means the ellipsoid
+separates X0 from U inside the domain), and the largest ``dV/dt`` sampled on ``{V = l}``
+with the real (nonlinear, network) closed loop (< 0 means it decreases there). Last, 200
+traces from X0 per model (symbarrier's CVODES integrator, 20 s) are checked to stay out of U
+and inside the domain. The numbers of seed 0 are in docs/benchmarks.md.
 """
 
 from __future__ import annotations
