@@ -148,7 +148,7 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     if certificate is not None:
         cert.save(certificate)
     if smt2_dir is not None and cert.safe:
-        from .export.smt2 import export_certificate
+        from .export.printer import export_certificate
         export_certificate(spec, cert, smt2_dir, certificate_path=certificate)
     return cert
 

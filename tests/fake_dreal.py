@@ -413,7 +413,7 @@ if opts["--format"] != "smt2" and not path.endswith(".smt2"):
     sys.stderr.write(f"Unknown extension: {{path}}\n\n")
     sys.exit(1)
 text = open(path).read()
-from symbarrier.export.smt2 import numeral_tokens
+from symbarrier.export.printer import numeral_tokens
 for tok in numeral_tokens(text):
     if not tok.lstrip("+-").isdigit():
         continue
@@ -428,7 +428,8 @@ for tok in numeral_tokens(text):
                          "'std::runtime_error'\n  what():  dreal/util/math.cc:53 Fail to "
                          f"convert a int64_t value {{n}} to double\n")
         sys.exit(134)
-from symbarrier.export.smt2_reader import Smt2Error, solve_smt2_text
+from symbarrier.export.reader import Smt2Error
+from symbarrier.verifiers.smt2_solve import solve_smt2_text
 try:
     answer, result = solve_smt2_text(text, delta)
 except Smt2Error as err:

@@ -23,13 +23,14 @@ import numpy as np
 import pytest
 
 from symbarrier.errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
-from symbarrier.export.smt2 import export_queries, numerals_beyond, query_to_smt2, region_mask
-from symbarrier.export.smt2_reader import read_smt2
+from symbarrier.export.dialects import CVC5
+from symbarrier.export.printer import export_queries, numerals_beyond, query_to_smt2, region_mask
+from symbarrier.export.reader import read_smt2
 from symbarrier.model.spec import VerifierBudget
+from symbarrier.verifiers import dreal as dreal_backend
 from symbarrier.verifiers.base import Verdict
 from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-from symbarrier.verifiers import dreal as dreal_backend
-from symbarrier.verifiers.cvc5 import CVC5, Cvc5Verifier
+from symbarrier.verifiers.cvc5 import Cvc5Verifier
 from symbarrier.verifiers.dreal import DRealVerifier, _to_dreal, parse_dreal_output
 from symbarrier.verifiers.query import Query
 from symbarrier.verifiers.registry import (

@@ -253,8 +253,8 @@ def test_domain_query_fails_where_the_band_query_holds():
 
 
 def test_band_query_smt2_round_trip():
-    from symbarrier.export.smt2 import query_to_smt2
-    from symbarrier.export.smt2_reader import solve_smt2_text
+    from symbarrier.export.printer import query_to_smt2
+    from symbarrier.verifiers.smt2_solve import solve_smt2_text
     for level, answer in [(2.25, "unsat"), (0.25, "sat")]:
         text = query_to_smt2(circle_query(level), ["x1", "x2"])
         assert "(= W_minus_l 0)" in text
@@ -276,8 +276,8 @@ def test_band_sampling_and_projection():
 
 
 def test_level_set_certificate_exports_and_reads_back(certified, tmp_path):
-    from symbarrier.export.smt2 import export_certificate
-    from symbarrier.export.smt2_reader import solve_smt2_text
+    from symbarrier.export.printer import export_certificate
+    from symbarrier.verifiers.smt2_solve import solve_smt2_text
     cert, path = certified["examples/vanderpol_cycle.yaml"]
     spec = symbarrier.load_model(MODELS / "examples/vanderpol_cycle.yaml")
     files = {p.name: p for p in export_certificate(spec, cert, tmp_path)}

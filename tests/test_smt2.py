@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 
 from symbarrier.errors import UnsupportedOperatorError
 from symbarrier.export.cli import register
-from symbarrier.export.smt2 import (
-    CORE_WORDS,
+from symbarrier.export.dialects import CORE_WORDS, DREAL_FUNCTIONS
+from symbarrier.export.printer import (
     NUMERAL_LIMIT,
     Header,
     export_queries,
@@ -33,12 +33,13 @@ from symbarrier.export.smt2 import (
     region_mask,
     smt_number,
 )
-from symbarrier.export.smt2_reader import Smt2Error, Sym, parse_sexprs, read_smt2, solve_smt2_text
-from symbarrier.graph.ops import DREAL_FUNCTIONS, OPS
+from symbarrier.export.reader import Smt2Error, Sym, parse_sexprs, read_smt2
+from symbarrier.graph.ops import OPS
 from symbarrier.model.loader import load_model
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.sets import Box
 from symbarrier.verifiers.query import Query, initial_query, lie_query, unsafe_query
+from symbarrier.verifiers.smt2_solve import solve_smt2_text
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

@@ -67,7 +67,7 @@ def timed_out(timeout: float, host=None, pid=None, wall=None) -> dict:
 
 #: imported once per worker before its first job, so that its deadline and timings are fair
 WARM_UP_MODULES = ("symbarrier.api", "symbarrier.verifiers.registry", "symbarrier.graph.program",
-                   "symbarrier.export.smt2", "scipy.sparse")
+                   "symbarrier.export.printer", "scipy.sparse")
 
 
 def warm_up() -> int:

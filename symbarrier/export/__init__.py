@@ -1,7 +1,10 @@
-"""Exported artifacts: SMT-LIB2 files in dReal's dialect (:mod:`.smt2`) and their reader
-(:mod:`.smt2_reader`), which answers them with the built-in verifier."""
+"""Exported artifacts: the SMT-LIB2 printer (:mod:`.printer`), its dialects derived from the
+op table (:mod:`.dialects`: dReal's, cvc5's) and the reader (:mod:`.reader`) that turns a
+script back into verifier queries.  Answering a script is the verifiers' job
+(:mod:`symbarrier.verifiers.smt2_solve`)."""
 
-from .smt2 import DREAL, Dialect, Header, export_queries, header_for, query_to_smt2, smt_number
+from .dialects import CVC5, DREAL, Dialect
+from .printer import Header, export_queries, header_for, query_to_smt2, smt_number
 
-__all__ = ["DREAL", "Dialect", "Header", "export_queries", "header_for", "query_to_smt2",
-           "smt_number"]
+__all__ = ["CVC5", "DREAL", "Dialect", "Header", "export_queries", "header_for",
+           "query_to_smt2", "smt_number"]

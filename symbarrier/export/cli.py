@@ -54,7 +54,8 @@ def register(subparsers) -> None:
 def run_export_smt2(args: argparse.Namespace) -> int:
     from ..certificate import Certificate
     from ..model.loader import load_model
-    from .smt2 import DREAL, export_certificate
+    from .dialects import DREAL
+    from .printer import export_certificate
     try:
         spec = load_model(args.model)
         cert = Certificate.load(args.certificate)
@@ -67,7 +68,7 @@ def run_export_smt2(args: argparse.Namespace) -> int:
                   f"version of {args.model} (sha256 differs)", file=sys.stderr)
         dialect = DREAL
         if args.dialect == "cvc5":
-            from ..verifiers.cvc5 import CVC5
+            from .dialects import CVC5
             dialect = CVC5
         paths = export_certificate(spec, cert, args.out, certificate_path=args.certificate,
                                    dialect=dialect)
@@ -83,7 +84,7 @@ def run_export_smt2(args: argparse.Namespace) -> int:
 def run_solve_smt2(args: argparse.Namespace) -> int:
     from ..model.spec import VerifierBudget
     from ..verifiers.registry import get_verifier
-    from .smt2_reader import solve_smt2_text
+    from ..verifiers.smt2_solve import dreal_file_answer, solve_smt2_text
     try:
         text = Path(args.file).read_text()
     except OSError as err:
@@ -98,10 +99,10 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
         return _fail("solve-smt2", err)
     try:
         if verifier.name == "dreal":                 # dReal reads the file itself
-            answer = _dreal_answer(verifier, args.file, text, args.delta, args.seconds)
+            answer = dreal_file_answer(verifier, args.file, text, args.delta, args.seconds)
             print(answer)
             return 0 if answer == "unsat" else 1
-        from .smt2 import NUMERAL_LIMIT, numerals_beyond
+        from .printer import NUMERAL_LIMIT, numerals_beyond
         big = numerals_beyond(text)
         if big:
             print(f"{PROG} solve-smt2: warning: {args.file} has {len(big)} numeral(s) above "
@@ -115,22 +116,6 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
         return _fail("solve-smt2", f"{args.file}: {err}")
     print(answer)
     return 0 if result.proved else 1
-
-
-def _dreal_answer(verifier, path: str, text: str, delta: float, seconds: float) -> str:
-    """dReal's answer on the file (``dreal --precision D --model FILE``), in dReal's format:
-    ``unsat``, ``unknown`` (time budget), or ``delta-sat with delta = D`` and the box."""
-    from .smt2_reader import Smt2Error, read_smt2
-    answer, box = verifier.solve_file(path, delta, seconds)
-    if answer != "delta-sat":
-        return "unsat" if answer == "unsat" else "unknown"
-    try:
-        names = [n for n in read_smt2(text).names if n in box] or list(box)
-    except Smt2Error:                                # dReal read it; print its order
-        names = list(box)
-    lines = [f"delta-sat with delta = {delta!r}"]
-    lines += [f"{n} : [{box[n][0]!r}, {box[n][1]!r}]" for n in names]
-    return "\n".join(lines)
 
 
 def run_backends(args: argparse.Namespace) -> int:

@@ -2,7 +2,8 @@
 
 Each entry gives the op's arity, the name of its interval rule (a key of
 ``symbarrier.interval.RULES`` and ``symbarrier.interval.rigorous.RULES``), its SMT-LIB word
-in dReal's dialect (``None`` when dReal has no such function, so export refuses it), its
+in dReal's dialect (``None`` when dReal has no such function, so export refuses it; the
+dialects' word sets are derived from these, :mod:`symbarrier.export.dialects`), its
 monotonicity (``inc``, ``dec`` or ``none``, informational for bisection heuristics) and its
 smoothness class ``smooth``:
 
@@ -115,9 +116,6 @@ STRUCTURAL = {ca.OP_INPUT: "input", ca.OP_OUTPUT: "output", ca.OP_CONST: "const"
               ca.OP_ASSIGN: "assign", ca.OP_PARAMETER: "parameter"}
 #: op code -> CasADi name, for messages
 OP_NAMES = {getattr(ca, k): k for k in dir(ca) if k.startswith("OP_")}
-#: words the dReal dialect accepts (the SMT printer must only use these and core SMT-LIB)
-DREAL_FUNCTIONS = ("exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2",
-                   "sinh", "cosh", "tanh", "sqrt", "pow", "min", "max", "abs")
 
 
 def op_info(code: int) -> OpInfo:

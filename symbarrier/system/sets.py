@@ -271,3 +271,73 @@ class Union(StateSet):
 
     def describe(self, states):
         return "union of " + "; ".join(m.describe(states) for m in self.members)
+
+
+@dataclass(frozen=True, eq=False)
+class FormulaSet(StateSet):
+    """``{x : tree(x)}`` for an and/or tree of atoms ``g_k(x) <= 0`` (``le``), ``< 0``
+    (``lt``) or ``= 0`` (``eq``); ``tree`` nodes are ``("atom", k)``, ``("and"|"or", (...))``.
+
+    Boxes are classified by one interval evaluation of all ``g_k`` (compiled program):
+    ``le`` is inside when ``hi <= 0`` and outside when ``lo > 0``, and so on; ``and``/``or``
+    combine these three-valued answers soundly.  The SMT-LIB reader
+    (:mod:`symbarrier.export.reader`) builds one for the conjuncts of a script that are not
+    bounds, the goal or the band.
+    """
+
+    x: ca.SX
+    tree: tuple
+    kinds: tuple[str, ...]
+    g: ca.Function
+    kind = "formula"
+    _program: list = field(default_factory=list, repr=False)
+
+    def _combine(self, tree, inside, outside):
+        if tree[0] == "atom":
+            return inside[tree[1]], outside[tree[1]]
+        parts = [self._combine(t, inside, outside) for t in tree[1]]
+        if tree[0] == "and":
+            return (np.all([p[0] for p in parts], axis=0),
+                    np.any([p[1] for p in parts], axis=0))
+        return (np.any([p[0] for p in parts], axis=0), np.all([p[1] for p in parts], axis=0))
+
+    def contains(self, X):
+        X = np.atleast_2d(np.asarray(X, float))
+        G = np.asarray(self.g(X.T)).reshape(len(self.kinds), -1)
+        with np.errstate(invalid="ignore"):
+            sat = np.array([G[k] <= 0 if kd == "le" else G[k] < 0 if kd == "lt" else G[k] == 0
+                            for k, kd in enumerate(self.kinds)])
+        return self._combine(self.tree, sat, ~sat)[0]
+
+    def classify(self, lo, hi):
+        from ..graph.program import compile_function
+        lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+        if not self._program:
+            self._program.append(compile_function(self.g))
+        glo, ghi = self._program[0].interval([lo.T], [hi.T])[0]
+        ins, outs = [], []
+        with np.errstate(invalid="ignore"):
+            for k, kd in enumerate(self.kinds):
+                a, b = glo[k], ghi[k]
+                if kd == "le":
+                    ins.append(b <= 0), outs.append(a > 0)
+                elif kd == "lt":
+                    ins.append(b < 0), outs.append(a >= 0)
+                else:
+                    ins.append((a == 0) & (b == 0)), outs.append((a > 0) | (b < 0))
+        return self._combine(self.tree, np.array(ins), np.array(outs))
+
+    def formula(self, x):
+        gx = self.g(x)
+
+        def walk(t):
+            if t[0] == "atom":
+                k = t[1]
+                if self.kinds[k] == "eq":
+                    return ("and", [("le", gx[k]), ("le", -gx[k])])
+                return (self.kinds[k], gx[k])
+            return (t[0], [walk(p) for p in t[1]])
+        return walk(self.tree)
+
+    def describe(self, states):
+        return f"formula with {len(self.kinds)} atoms"

@@ -1,13 +1,12 @@
 """cvc5 backend (registered as ``cvc5``, extra ``smt``: ``pip install cvc5``): a second
 opinion, not the default.
 
-Each query is printed by :func:`symbarrier.export.smt2.query_to_smt2` in cvc5's dialect
-(:data:`CVC5`): logic ``QF_NRAT`` (nonlinear real arithmetic with transcendentals) when a
-transcendental word is used, else ``QF_NRA``; ``asin acos atan`` become ``arcsin arccos
-arctan``; ``tanh(z)`` becomes ``(1 - exp(-2z)) / (1 + exp(-2z))``, ``sinh``/``cosh`` their
-``exp`` forms, ``min``/``max`` an ``ite``, integer powers products; ``log``, ``atan2`` and
-non-integer powers have no cvc5 form and raise
-:class:`~symbarrier.errors.UnsupportedOperatorError` naming the op.
+Each query is printed by :func:`symbarrier.export.printer.query_to_smt2` in cvc5's dialect
+(:data:`symbarrier.export.dialects.CVC5`): logic ``QF_NRAT`` (nonlinear real arithmetic with
+transcendentals) when a transcendental word is used, else ``QF_NRA``; ``asin acos atan``
+become ``arcsin arccos arctan``; ``tanh``, ``sinh``, ``cosh`` their ``exp`` forms, ``min``/
+``max`` an ``ite``, integer powers products; ``log``, ``atan2`` and non-integer powers have no
+cvc5 form and raise :class:`~symbarrier.errors.UnsupportedOperatorError` naming the op.
 
 The text is parsed by cvc5's own ``InputParser`` and decided with a per-query time limit
 (``tlimit-per``), in a child process that is killed shortly after the limit (cvc5's
@@ -27,75 +26,16 @@ import sys
 import time
 from fractions import Fraction
 
-import casadi as ca
 import numpy as np
 
-from ..errors import BackendUnavailableError, UnsupportedOperatorError, VerificationError
-from ..export.smt2 import Dialect, query_to_smt2, violations
-from ..graph.instructions import Node, SSAGraph
-from ..graph.ops import OP_NAMES
+from ..errors import BackendUnavailableError, VerificationError
+from ..export.dialects import CVC5
+from ..export.printer import query_to_smt2, violations
 from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
 from .query import Query
 
 INSTALL_HINT = "cvc5 is not installed: pip install 'symbarrier[smt]' (or pip install cvc5)"
-#: cvc5 words that need the transcendental logic
-TRANSCENDENTAL = frozenset({"exp", "sin", "cos", "tan", "arcsin", "arccos", "arctan", "sqrt"})
-
-_TEMPLATES = {
-    ca.OP_ASIN: "(arcsin {0})",
-    ca.OP_ACOS: "(arccos {0})",
-    ca.OP_ATAN: "(arctan {0})",
-    ca.OP_FMIN: "(ite (<= {0} {1}) {0} {1})",
-    ca.OP_FMAX: "(ite (>= {0} {1}) {0} {1})",
-    ca.OP_SINH: "(/ (- (exp {0}) (exp (- {0}))) 2)",
-    ca.OP_COSH: "(/ (+ (exp {0}) (exp (- {0}))) 2)",
-    ca.OP_TANH: "(/ (- 1 (exp (* (- 2) {0}))) (+ 1 (exp (* (- 2) {0}))))",
-}
-_UNSUPPORTED = {ca.OP_LOG: "log", ca.OP_ATAN2: "atan2", ca.OP_POW: "pow with a variable exponent",
-                ca.OP_LOG1P: "log1p (needs log)"}
-
-
-class Cvc5Dialect(Dialect):
-    """cvc5's transcendental arithmetic vocabulary (see module docstring)."""
-
-    name = "cvc5"
-    logic = "QF_NRAT"
-    functions = ("exp", "sin", "cos", "tan", "arcsin", "arccos", "arctan", "sqrt", "abs")
-
-    def template(self, node: Node, graph: SSAGraph) -> str:
-        code = node.code
-        if code in _UNSUPPORTED:
-            raise UnsupportedOperatorError(
-                f"CasADi operation {OP_NAMES.get(code, code)} ({_UNSUPPORTED[code]}) has no "
-                "form in cvc5's transcendental logic; use the interval or dreal verifier")
-        if code in _TEMPLATES:
-            return _TEMPLATES[code]
-        if code == ca.OP_CONSTPOW:
-            return self._constpow(node, graph)
-        return super().template(node, graph)
-
-    @staticmethod
-    def _constpow(node: Node, graph: SSAGraph) -> str:
-        e = graph.nodes[node.args[1]]
-        k = e.payload if e.kind == "const" else None
-        if k == 0.5:
-            return "(sqrt {0})"
-        if k is None or k != int(k) or abs(k) > 64:
-            raise UnsupportedOperatorError(
-                f"CasADi operation OP_CONSTPOW with exponent {k!r} has no form in cvc5's "
-                "logic (only integer powers up to 64 and 0.5)")
-        k = int(k)
-        if k == 0:
-            return "1"
-        prod = "{0}" if abs(k) == 1 else "(* " + " ".join(["{0}"] * abs(k)) + ")"
-        return prod if k > 0 else f"(/ 1 {prod})"
-
-    def logic_for(self, words: set[str]) -> str:
-        return "QF_NRAT" if words & TRANSCENDENTAL else "QF_NRA"
-
-
-CVC5 = Cvc5Dialect()
 
 
 #: runs in a child process (cvc5's own time limit is not honoured by every procedure, e.g.

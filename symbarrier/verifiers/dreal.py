@@ -1,6 +1,6 @@
 """dReal 4 backend (registered as ``dreal``, extra ``dreal``).
 
-Each query is exported with :func:`symbarrier.export.smt2.query_to_smt2` (the same text
+Each query is exported with :func:`symbarrier.export.printer.query_to_smt2` (the same text
 ``symbarrier export-smt2`` writes) and answered by dReal at precision ``delta``:
 
 * with a ``dreal`` executable (on ``PATH``, or where dReal's Ubuntu install script puts it,
@@ -8,7 +8,7 @@ Each query is exported with :func:`symbarrier.export.smt2.query_to_smt2` (the sa
   ``dreal --precision D --model FILE.smt2`` (``--model`` makes dReal print its box after
   ``delta-sat``); the time budget is enforced by killing the process;
 * else with the ``dreal`` Python module when it imports: the exported text is read back by
-  :mod:`symbarrier.export.smt2_reader` and lowered to dReal's Python API (the module has no
+  :mod:`symbarrier.export.reader` and lowered to dReal's Python API (the module has no
   SMT-LIB entry point); the time budget cannot be enforced there.
 
 ``unsat`` -> ``proved``.  ``delta-sat`` -> the centre of dReal's box is evaluated in floating
@@ -32,11 +32,15 @@ import shutil
 import subprocess
 import tempfile
 import time
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import BackendUnavailableError, VerificationError
+from ..export.dialects import DREAL_FUNCTIONS
+from ..export.printer import query_to_smt2, violations
+from ..export.reader import FALSE, TRUE, Ite, Num, Var, apply_word, combine, nnf, read_smt2
 from ..model.spec import VerifierBudget
 from .base import QueryResult, Verdict, Verifier
 from .query import Query
@@ -179,7 +183,6 @@ class DRealVerifier(Verifier):
     def check(self, query: Query, budget: VerifierBudget | None = None, *,
               want: int = 1) -> QueryResult:
         budget = budget or VerifierBudget()
-        from ..export.smt2 import query_to_smt2, violations
         t0 = time.perf_counter()
         precision = self.precision or max(float(budget.delta), 1e-6)
         names = [f"x{i + 1}" for i in range(query.n)]
@@ -262,7 +265,6 @@ def parse_dreal_output(stdout: str):
 
 # -- the Python module -------------------------------------------------------------------
 def _run_module(dreal, text: str, precision: float):
-    from ..export.smt2_reader import read_smt2
     problem = read_smt2(text)
     formula, variables = _to_dreal(problem, dreal)
     if formula is True:
@@ -284,28 +286,8 @@ def _functions(dreal) -> dict:
     """SMT-LIB word -> callable of dReal's Python API (``dreal/dreal_py.cc``): ``abs`` is
     the builtin (``Expression.__abs__``), ``min``/``max`` are ``Min``/``Max``, ``pow`` is
     ``dreal.pow`` (a float base has no ``__rpow__`` with an Expression)."""
-    funcs = {w: getattr(dreal, w) for w in ("exp", "log", "sin", "cos", "tan", "asin", "acos",
-                                             "atan", "atan2", "sinh", "cosh", "tanh", "sqrt",
-                                             "pow")}
-    funcs.update(abs=builtins.abs, min=dreal.Min, max=dreal.Max)
-    return funcs
-
-
-def _apply(word: str, a: list, funcs: dict):
-    if word in ("+", "-", "*", "/"):
-        if word == "-" and len(a) == 1:
-            return -a[0]
-        acc = a[0]
-        for b in a[1:]:
-            acc = acc + b if word == "+" else acc - b if word == "-" else \
-                acc * b if word == "*" else acc / b
-        return acc
-    if word in ("min", "max"):
-        acc = a[0]
-        for b in a[1:]:
-            acc = funcs[word](acc, b)
-        return acc
-    return funcs[word](*a)
+    special = {"abs": builtins.abs, "min": dreal.Min, "max": dreal.Max}
+    return {w: special[w] if w in special else getattr(dreal, w) for w in DREAL_FUNCTIONS}
 
 
 def _atom_terms(f, out: list) -> None:
@@ -327,9 +309,6 @@ def _to_dreal(problem, dreal):
     Terms are lowered bottom-up with an explicit stack over the reader's term DAG (memoized
     by identity, so let-shared subterms are built once); no recursion on the term depth, so
     a 10 000-neuron graph is fine.  Formulas (and/or/not trees) are shallow."""
-    from fractions import Fraction
-
-    from ..export.smt2_reader import FALSE, TRUE, Ite, Num, Var, _logic, nnf
     variables = [dreal.Variable(n) for n in problem.names]
     funcs = _functions(dreal)
     memo: dict[int, object] = {}
@@ -343,7 +322,7 @@ def _to_dreal(problem, dreal):
                 return TRUE if ok else FALSE
             return f
         if f[0] in ("and", "or"):
-            return _logic(f[0], [fold(p) for p in f[1]])
+            return combine(f[0], [fold(p) for p in f[1]])
         return f
 
     def term(root):
@@ -374,7 +353,7 @@ def _to_dreal(problem, dreal):
                                if cond == FALSE else dreal.if_then_else(
                                    formula(cond), memo[id(t.then)], memo[id(t.other)]))
             else:
-                memo[id(t)] = _apply(t.word, [memo[id(a)] for a in t.args], funcs)
+                memo[id(t)] = apply_word(t.word, [memo[id(a)] for a in t.args], funcs)
         return memo[id(root)]
 
     def formula(f):

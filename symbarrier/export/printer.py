@@ -1,4 +1,5 @@
-"""SMT-LIB2 printer (dReal dialect) for verifier queries, from the same expanded SX graph.
+"""SMT-LIB2 printer for verifier queries (dReal's dialect by default, see :mod:`.dialects`),
+from the same expanded SX graph.
 
 A :class:`~symbarrier.verifiers.query.Query` says "goal(x) < 0 for every x in the region".
 Its file asserts the negation, so the expected answer is ``unsat``::
@@ -17,9 +18,9 @@ Printing walks the SSA graph of one Function ``x -> (goal, band, set atoms...)``
   1000-neuron layer stays linear in file size;
 * single-use instructions are inlined, up to a nesting depth of :data:`MAX_INLINE_DEPTH`;
 * the goal and the band are bound to the names ``goal`` and ``W_minus_l``;
-* only dReal's function words (:data:`~symbarrier.graph.ops.DREAL_FUNCTIONS`) and core
-  SMT-LIB (:data:`CORE_WORDS`) are printed; an op without a dReal word raises
-  :class:`~symbarrier.errors.UnsupportedOperatorError`;
+* only the dialect's function words (for dReal :data:`~.dialects.DREAL_FUNCTIONS`, the
+  words of the op table) and core SMT-LIB (:data:`~.dialects.CORE_WORDS`) are printed; an op
+  without a word raises :class:`~symbarrier.errors.UnsupportedOperatorError`;
 * every double is printed exactly, and every numeral in the file is at most
   :data:`NUMERAL_LIMIT` ``= 2^53`` in magnitude: dReal converts each numeral to a double and
   refuses larger ones (``convert_int64_to_double`` in dReal's ``dreal/util/math.cc``).  A
@@ -39,20 +40,18 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..errors import UnsupportedOperatorError
-from ..graph.instructions import Node, SSAGraph, read
-from ..graph.ops import DREAL_FUNCTIONS, OP_NAMES, op_info
+from ..graph.instructions import read
 from ..verifiers.query import Query
+from .dialects import CORE_WORDS, CVC5_FUNCTIONS, DREAL, READ_WORDS, Dialect
 
-#: core SMT-LIB words the printer may use besides the dialect's functions
-CORE_WORDS = ("+", "-", "*", "/", "ite", "and", "or", "not", "=", "<", "<=", ">", ">=")
-#: commands and reserved words that must never be used as plain symbols
+#: commands and reserved words that must never be used as plain symbols (with every word a
+#: dialect prints or the reader reads)
 RESERVED = frozenset({
     "let", "forall", "exists", "par", "as", "_", "!", "true", "false", "assert", "check-sat",
     "declare-fun", "declare-const", "define-fun", "exit", "set-logic", "set-info",
     "set-option", "push", "pop", "get-model", "maximize", "minimize", "BINARY", "DECIMAL",
-    "HEXADECIMAL", "NUMERAL", "STRING", "arcsin", "arccos", "arctan", "arctan2", "^",
-    *CORE_WORDS, "=>", "xor", "distinct", *DREAL_FUNCTIONS})
+    "HEXADECIMAL", "NUMERAL", "STRING", *CORE_WORDS, "=>", "xor", "distinct", *READ_WORDS,
+    *CVC5_FUNCTIONS})
 #: deepest single-use chain printed inline before a binding is introduced
 MAX_INLINE_DEPTH = 48
 #: largest numeral magnitude dReal reads (``convert_int64_to_double``: 2^digits of a double)
@@ -137,31 +136,6 @@ def _ascii(text: str) -> str:
         text = text.replace(a, b)
     text = re.sub(r"  +", " ", text)
     return text.encode("ascii", "replace").decode("ascii")
-
-
-# -- dialects -----------------------------------------------------------------------------
-class Dialect:
-    """Which SMT-LIB words an op prints as.  The default is dReal's, from the op table."""
-
-    name = "dreal"
-    logic = "QF_NRA"
-    functions: tuple[str, ...] = DREAL_FUNCTIONS
-
-    def template(self, node: Node, graph: SSAGraph) -> str:
-        """Template of op ``node`` with ``{0}``, ``{1}`` for its printed arguments."""
-        info = op_info(node.code)
-        if info.smt is None:
-            raise UnsupportedOperatorError(
-                f"CasADi operation {OP_NAMES.get(node.code, node.code)} ({info.name}) has no "
-                f"{self.name} function, so this query cannot be exported; dReal knows "
-                + ", ".join(DREAL_FUNCTIONS))
-        return info.smt
-
-    def logic_for(self, words: set[str]) -> str:
-        return self.logic
-
-
-DREAL = Dialect()
 
 
 # -- the printer --------------------------------------------------------------------------
