@@ -22,9 +22,19 @@ from hypothesis import strategies as st
 
 from symbarrier.errors import UnsupportedOperatorError
 from symbarrier.export.cli import register
-from symbarrier.export.dialects import CORE_WORDS, DREAL_FUNCTIONS
+from symbarrier.export.dialects import (
+    CORE_WORDS,
+    CVC5,
+    CVC5_TEMPLATES,
+    CVC5_UNSUPPORTED,
+    DREAL,
+    DREAL_FUNCTIONS,
+    READ_WORDS,
+    WORD_OPS,
+)
 from symbarrier.export.printer import (
     NUMERAL_LIMIT,
+    RESERVED,
     Header,
     export_queries,
     numeral_tokens,
@@ -33,7 +43,8 @@ from symbarrier.export.printer import (
     region_mask,
     smt_number,
 )
-from symbarrier.export.reader import Smt2Error, Sym, parse_sexprs, read_smt2
+from symbarrier.export.reader import SX_FUNCTIONS, Smt2Error, Sym, parse_sexprs, read_smt2
+from symbarrier.graph.instructions import read as read_graph
 from symbarrier.graph.ops import OPS
 from symbarrier.model.loader import load_model
 from symbarrier.system.closed_loop import build_closed_loop
@@ -215,12 +226,93 @@ def test_vocabulary_of_exported_files(tmp_path):
         assert words <= allowed, words - allowed
 
 
-def test_vocabulary_of_op_table():
-    allowed = set(DREAL_FUNCTIONS) | set(CORE_WORDS)
-    for row in OPS.values():
-        if row.smt is not None:
-            words = set(re.findall(r"\(\s*([^\s()]+)", row.smt))
-            assert words <= allowed, (row.name, row.smt)
+#: function words of dReal 4's SMT-LIB scanner (dreal/smt2/scanner.ll: TK_EXP ... TK_POW,
+#: with its aliases arcsin arccos arctan arctan2 ^), the oracle for the derived word sets
+DREAL_SCANNER_WORDS = frozenset({
+    "exp", "log", "abs", "sin", "cos", "tan", "asin", "arcsin", "acos", "arccos", "atan",
+    "arctan", "atan2", "arctan2", "sinh", "cosh", "tanh", "min", "max", "sqrt", "^", "pow"})
+
+
+def test_dialect_words_are_derived_from_the_op_table():
+    table_words = {w for row in OPS.values() if row.smt
+                   for w in re.findall(r"\(\s*([^\s()]+)", row.smt)} - set(CORE_WORDS)
+    assert set(DREAL.functions) == table_words == set(DREAL_FUNCTIONS)
+    assert table_words <= DREAL_SCANNER_WORDS, table_words - DREAL_SCANNER_WORDS
+    # the reader accepts exactly dReal's words, and lowers each through the op it came from
+    assert set(READ_WORDS) == DREAL_SCANNER_WORDS
+    assert set(SX_FUNCTIONS) == set(WORD_OPS) == table_words
+    for word, (code, arity) in WORD_OPS.items():
+        args = " ".join("{%d}" % k for k in range(arity))
+        assert OPS[code].smt == f"({word} {args})", (word, OPS[code])
+    # cvc5's words are the table's with its own rows (x^k: sqrt and products), all readable
+    cvc5_words = {w for row in OPS.values()
+                  if row.smt and row.code not in CVC5_UNSUPPORTED and row.code != ca.OP_CONSTPOW
+                  for w in re.findall(r"\(\s*([^\s()]+)",
+                                      CVC5_TEMPLATES.get(row.code, row.smt))}
+    assert set(CVC5.functions) == (cvc5_words | {"sqrt"}) - set(CORE_WORDS)
+    assert set(CVC5.functions) <= set(READ_WORDS)
+    assert set(READ_WORDS) | set(CVC5.functions) | set(CORE_WORDS) <= RESERVED
+
+
+def _op_expr(row, x: ca.SX) -> ca.SX:
+    """The op of ``row`` on ``x[0]`` (and ``x[1]``); CONSTPOW gets the exponent 2.5 (CasADi
+    turns integer exponents into products)."""
+    if row.code == ca.OP_CONSTPOW:
+        return ca.SX.binary(row.code, x[0], ca.SX(2.5))
+    if row.arity == 1:
+        return ca.SX.unary(row.code, x[0])
+    return ca.SX.binary(row.code, x[0], x[1])
+
+
+def _op_box(rule: str) -> tuple[np.ndarray, np.ndarray]:
+    """A box inside the natural domain of op ``rule`` (the arguments are ``x1``, ``x2``)."""
+    lo, hi = np.array([-2.0, -2.0]), np.array([2.0, 2.0])
+    if rule in ("log", "sqrt", "pow", "constpow"):
+        lo[0] = 0.25
+    elif rule in ("asin", "acos"):
+        lo[0], hi[0] = -0.9, 0.9
+    elif rule == "tan":
+        lo[0], hi[0] = -1.2, 1.2
+    elif rule == "inv":
+        lo[0] = 0.5
+    elif rule == "div":
+        lo[1] = 0.5
+    elif rule == "log1p":
+        lo[0] = -0.5
+    return lo, hi
+
+
+SMT_OPS = [row for row in OPS.values() if row.smt is not None]
+
+
+@pytest.mark.parametrize("dialect", [DREAL, CVC5], ids=lambda d: d.name)
+@pytest.mark.parametrize("row", SMT_OPS, ids=lambda r: r.name)
+def test_every_op_round_trips(row, dialect):
+    """print -> read -> evaluate equals CasADi's value of the op, at random points of a box in
+    its domain and on a grid (where comparisons, ``sign`` and logic switch)."""
+    x = ca.SX.sym("x", 2)
+    expr = _op_expr(row, x)
+    f = ca.Function("op", [x], [expr])
+    assert row.code in {n.code for n in read_graph(f).nodes if n.kind == "op"}
+    lo, hi = _op_box(row.rule)
+    q = Query(row.name, x, expr, ((lo, hi),))
+    if dialect is CVC5 and (row.code in CVC5_UNSUPPORTED or row.code == ca.OP_CONSTPOW):
+        with pytest.raises(UnsupportedOperatorError, match="cvc5"):
+            query_to_smt2(q, dialect=dialect)
+        return
+    text = query_to_smt2(q, dialect=dialect)
+    assert _words(text) <= set(dialect.functions) | set(CORE_WORDS) | set(COMMANDS)
+    (back,) = read_smt2(text).queries()
+    np.testing.assert_array_equal(back.search[0][0], lo)
+    np.testing.assert_array_equal(back.search[0][1], hi)
+    rng = np.random.default_rng(row.code)
+    grid = np.array(np.meshgrid(*[np.linspace(-1, 1, 5)] * 2)).reshape(2, -1).T
+    X = np.concatenate([rng.uniform(lo, hi, size=(300, 2)),
+                        grid[np.all((grid >= lo) & (grid <= hi), axis=1)]])
+    want = np.asarray(f(X.T)).ravel()
+    got = np.asarray(back.goal()(X.T)).ravel()
+    assert np.all(np.isfinite(want))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
 
 
 def test_op_without_dreal_word_raises():

@@ -81,7 +81,8 @@ WORD_OPS: dict[str, tuple[int, int]] = _word_ops()
 #: every function word the reader accepts -> (the word it stands for, arity; None: n-ary)
 READ_WORDS: dict[str, tuple[str, int | None]] = {
     **{w: (w, None if w in NARY else arity) for w, (_, arity) in WORD_OPS.items()},
-    **{a: (w, None if w in NARY else WORD_OPS[w][1]) for a, w in DREAL_ALIASES.items()}}
+    **{a: (w, None if w in NARY else WORD_OPS[w][1]) for a, w in DREAL_ALIASES.items()
+       if w in WORD_OPS}}
 
 
 class Dialect:
