@@ -42,7 +42,7 @@ from symbarrier.verifiers.registry import (
 )
 
 from . import fake_dreal
-from .test_smt2 import MODELS, ROOT, _cli, _layer_query, model_queries
+from .test_smt2 import MODELS, ROOT, SMT_OPS, _cli, _layer_query, _op_box, _op_expr, model_queries
 from .verifier_corpus import CORPUS
 
 DREAL_MISSING = DRealVerifier.unavailable_reason()
@@ -226,6 +226,22 @@ def test_dreal_lowering_matches_casadi():
         want = region_mask(q, P) & (g >= 0)
         np.testing.assert_array_equal(got, want, err_msg=name)
     assert 0 < want.sum() < len(P)                      # abs_min_max: both answers occur
+
+
+@pytest.mark.parametrize("row", SMT_OPS, ids=lambda r: r.name)
+def test_every_dreal_word_lowers_to_dreals_api(row):
+    """Each op with a dReal word, printed, read and lowered to dReal's Python API (the fake's
+    names are dReal's), decides ``op(x) >= c`` as CasADi does at random points of its box."""
+    x = ca.SX.sym("x", 2)
+    expr = _op_expr(row, x)
+    lo, hi = _op_box(row.rule)
+    P = np.random.default_rng(row.code).uniform(lo, hi, size=(500, 2))
+    v = np.asarray(ca.Function("f", [x], [expr])(P.T)).ravel()
+    c = 0.5 * (v.min() + v.max()) if v.max() > v.min() else v.min() - 0.5
+    got = _lowered_values(fake_dreal.make_module(), Query(row.name, x, expr - c, ((lo, hi),)), P)
+    clear = np.abs(v - c) > 1e-9 * (1 + np.abs(v))       # not decided by rounding
+    assert clear.sum() > 450
+    np.testing.assert_array_equal(got[clear], (v >= c)[clear])
 
 
 def test_dreal_module_path_agrees_with_corpus(fake_module):
