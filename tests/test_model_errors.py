@@ -413,3 +413,20 @@ def test_fullwidth_keys_match_declared_states(write_yaml):
                                                             "ｘ1: [-3, 3], x2: [-3, 3]}}\n")
     spec = load_model(write_yaml(text))
     assert spec.states == ("x1", "x2") and spec.dynamics[0] == "x2"
+
+
+@pytest.mark.parametrize("body, fragment", [
+    ("name: !!timestamp foo\n", "YAML tag"),         # PyYAML's constructor crashed here
+    ("name: 2024-01-01\n", "quote a date"),
+    ("name: !!binary aGVsbG8=\n", "YAML tag"),
+    ("name: !!set {a, b}\n", "YAML tag"),
+    ("name: !custom x\n", "YAML tag"),
+    ("? [a, b]\n: 1\n", "mapping key must be a plain"),   # an unhashable key crashed the walk
+])
+def test_yaml_tags_and_complex_keys_are_refused(tmp_path, body, fragment, capsys):
+    """Found by the fuzz test: explicit tags and list keys end in exit 2, not a traceback."""
+    path = tmp_path / "m.yaml"
+    path.write_text("symbarrier: 1\n" + body)
+    assert main(["check-model", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err

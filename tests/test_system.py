@@ -132,7 +132,7 @@ def test_set_classify_is_sound(s):
 
 def _formula_set():
     """An SMT-reader set: ``x1^2 + x2^2 - 4 <= 0 or (x2 - x1 < 0 and x1 - 1 = 0)``."""
-    from symbarrier.export.smt2_reader import FormulaSet
+    from symbarrier.system.sets import FormulaSet
     x = ca.SX.sym("x", 2)
     g = ca.Function("g", [x], [ca.vertcat(x[0] ** 2 + x[1] ** 2 - 4, x[1] - x[0], x[0] - 1)])
     tree = ("or", (("atom", 0), ("and", (("atom", 1), ("atom", 2)))))

@@ -52,12 +52,19 @@ def _walk(doc: YamlDoc, root: yaml.Node, lines: dict[KeyPath, int]) -> None:
         if len(path) > MAX_DEPTH:
             raise doc.error(f"the YAML is nested more than {MAX_DEPTH} levels deep", path)
         lines.setdefault(path, node.start_mark.line + 1)
+        if node.tag not in PLAIN_TAGS:
+            raise doc.error(f"YAML tag '{node.tag}' is not allowed: values are plain "
+                            "numbers, strings, booleans, null, lists and mappings (quote a "
+                            "date or a tagged value to make it a string)", path)
         if isinstance(node, yaml.MappingNode):
             on_path.add(id(node))
             stack.append((node, path, True))
             keys: dict[tuple[str, Any], int] = {}
             children = []
             for key_node, value_node in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    raise doc.error("a mapping key must be a plain name or number, not a "
+                                    "list or a mapping", path)
                 ident = (key_node.tag, key_node.value if isinstance(key_node, yaml.ScalarNode)
                          else id(key_node))
                 line = key_node.start_mark.line + 1
@@ -75,6 +82,11 @@ def _walk(doc: YamlDoc, root: yaml.Node, lines: dict[KeyPath, int]) -> None:
             stack.append((node, path, True))
             stack.extend(reversed([(item, (*path, i), False)
                                    for i, item in enumerate(node.value)]))
+
+
+#: the only node tags a symbarrier file may use (implicit or explicit): YAML's JSON-like core
+PLAIN_TAGS = frozenset(f"tag:yaml.org,2002:{t}" for t in
+                       ("str", "int", "float", "bool", "null", "seq", "map", "merge"))
 
 
 def _not_keyword(doc: YamlDoc, name: str, path: KeyPath) -> None:
