@@ -1,4 +1,4 @@
-"""The barrier conditions of a candidate ``(W, l)`` as queries (DESIGN.md (a)-(d)).
+"""The barrier conditions of a candidate ``(W, l)`` as queries (conditions (a)-(d) below).
 
 With ``L = {W <= l}``, the conditions are
 

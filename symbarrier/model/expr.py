@@ -1,6 +1,6 @@
 """The model-file expression grammar, built into CasADi SX.
 
-Grammar (DESIGN.md): numbers, declared names, ``+ - * / ^ **``, unary minus, parentheses,
+Grammar (README, "Model files"): numbers, declared names, ``+ - * / ^ **``, unary minus, parentheses,
 the constants ``pi`` and ``e``, and the functions in :data:`FUNCTIONS`.  ``^`` means power
 (it binds like ``**``).  It is a subset of Python's expression syntax with Python's precedence
 and Python's NFKC normalisation of names, parsed by the iterative parser in :mod:`.grammar`

@@ -1,6 +1,6 @@
 """Proved relations between sets: ``X0 ⊂ domain`` and ``X0 ∩ U = ∅``.
 
-The barrier argument (DESIGN.md) needs both facts, and neither may be sampled:
+The barrier argument (:mod:`symbarrier.conditions.barrier`) needs both facts, and neither may be sampled:
 
 * ``X0 ⊂ domain``: (a) is proved on ``X0`` and the invariance argument lives in the domain;
   a point of ``X0`` outside the domain is covered by nothing.

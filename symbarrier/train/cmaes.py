@@ -375,7 +375,7 @@ def _vec(v: np.ndarray) -> str:
 
 
 def network_yaml_text(result: TrainResult) -> str:
-    """The network file (DESIGN.md, ``symbarrier-network: 1``) as text."""
+    """The network file (README, ``symbarrier-network: 1``) as text."""
     (W1, b1), (W2, b2) = result.layers()
     c = result.config
     lines = [
@@ -397,7 +397,7 @@ def network_yaml_text(result: TrainResult) -> str:
 
 
 def save_network_yaml(result: TrainResult, path: str | FsPath) -> FsPath:
-    """Write the trained network in the network file format of DESIGN.md."""
+    """Write the trained network in the network file format (``symbarrier-network: 1``)."""
     path = FsPath(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(network_yaml_text(result), encoding="utf-8")
