@@ -44,6 +44,7 @@ MAX_LP_POINTS = 1_000_000       # seed_traces * min(lp_points_per_trace, steps +
 MAX_ITERATIONS = 100_000
 MAX_COUNT = 100_000             # counterexamples_per_iteration, lp_points_per_trace
 MAX_BOXES = 10**10
+MAX_WORKERS = 256               # processes of one verifier query (verify --workers)
 _MAX_TEXT = 200                 # characters of a number given as text
 
 LIE_REGIONS = ("level_set", "domain")
@@ -145,6 +146,8 @@ class SynthesisOptions:
     lp_points_per_trace: int = _opt(25, "int", "trace points (evenly spaced in time) that "
                                     "give LP rows", ge=1, le=MAX_COUNT)
     seconds: float = _opt(600.0, "float", "wall-clock budget of the whole run (s)", gt=0)
+    workers: int = _opt(1, "int", "processes one interval query is split over (1: in this "
+                        "process; see verify --workers)", ge=1, le=MAX_WORKERS)
 
     def __post_init__(self) -> None:
         src = _Constructor()

@@ -34,6 +34,7 @@ from ..graph.program import Program, compile_function
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult, Verifier
+from .progress import ProgressHook, Ticker
 
 
 class _Compiled:
@@ -95,8 +96,22 @@ class BranchAndPrune(Verifier):
     capabilities = frozenset({"band", "counterexample", "cover", "delta-sat"})
 
     def __init__(self, batch: int = 512, presample: int = 2048, save_cover: bool = False,
-                 seed: int = 0) -> None:
+                 seed: int = 0, workers: int = 1, scheduler: str | None = None,
+                 progress: ProgressHook | None = None) -> None:
+        """``workers > 1`` splits each query's cover over that many local processes, or over
+        Dask with ``scheduler`` (``"local"``: a LocalCluster of ``workers`` processes, else a
+        scheduler address); see :mod:`symbarrier.verifiers.parallel`.  ``progress`` is
+        called with a :class:`~symbarrier.verifiers.progress.ProgressInfo` on long queries
+        (the library never prints)."""
         self.batch, self.presample, self.save_cover, self.seed = batch, presample, save_cover, seed
+        self.workers, self.scheduler, self.progress = workers, scheduler, progress
+        self._pool = None
+
+    def close(self) -> None:
+        """Stop the worker processes (or Dask client) of a parallel verifier, if started."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
 
     def check(self, query: Query, budget: VerifierBudget = VerifierBudget(), *,
               want: int = 1) -> QueryResult:
@@ -107,6 +122,9 @@ class BranchAndPrune(Verifier):
             return QueryResult(query.name, Verdict.COUNTEREXAMPLE, 0, time.perf_counter() - t0,
                                hit[0], hit[1], verifier=self.name,
                                message="found by sampling the region")
+        if self.workers > 1 or self.scheduler is not None:
+            from .parallel import ParallelSearch
+            return ParallelSearch(self, comp, budget, want, t0).run()
         return _Search(self, comp, budget, want, t0).run()
 
     def _presample(self, comp: _Compiled, want: int):
@@ -149,6 +167,7 @@ class _Search:
         self.cover: list[tuple] = []
         rows = max(comp.program.n_rows, 1)
         self.batch = int(np.clip(2e7 / (rows * 2), 16, owner.batch))
+        self.ticker = Ticker(owner.progress, q.name, self.LO, self.HI, self.scale, t0)
 
     def result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
         cover = None
@@ -159,12 +178,18 @@ class _Search:
         vals = np.concatenate(self.cex_values)[: self.want] if self.cex else np.zeros(0)
         if len(cex):
             verdict = Verdict.COUNTEREXAMPLE
+        self.ticker.finish(self.boxes, 0.0 if verdict is Verdict.PROVED else None)
         return QueryResult(self.comp.query.name, verdict, self.boxes,
                            time.perf_counter() - self.t0, cex, vals, box, message,
                            self.owner.name, cover)
 
-    def run(self) -> QueryResult:
+    def run(self, until=None) -> QueryResult | None:
+        """The search; with ``until`` (a no-argument predicate, checked before each batch)
+        it returns ``None`` when ``until()`` holds, leaving the undecided boxes on the stack
+        (the hand-off of :mod:`symbarrier.verifiers.parallel`)."""
         while len(self.LO):
+            if until is not None and until():
+                return None
             if time.perf_counter() - self.t0 > self.budget.seconds:
                 return self.result(Verdict.TIMEOUT, message=f"{self.budget.seconds} s spent")
             if self.boxes >= self.budget.max_boxes:
@@ -178,7 +203,12 @@ class _Search:
                 return outcome
             if len(self.cex) and sum(len(c) for c in self.cex) >= self.want:
                 return self.result(Verdict.COUNTEREXAMPLE)
+            self.ticker.tick(self.boxes, self.LO, self.HI)
         return self.result(Verdict.PROVED)
+
+    def found(self) -> int:
+        """Counterexamples recorded so far."""
+        return sum(len(c) for c in self.cex)
 
     def prune(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Mask of boxes that may meet the region (False = certainly outside)."""

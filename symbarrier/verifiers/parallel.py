@@ -1,0 +1,349 @@
+"""One branch-and-prune query split over worker processes (``verify --workers N``, Dask).
+
+The proof stays one proof.  The parent runs the ordinary search (:class:`_Search`) until the
+query has run ``HANDOFF_S`` seconds and the stack holds at least ``CHUNKS_PER_WORKER * N``
+boxes (a query decided before that never starts a worker).  Then the stack is cut into
+chunks, and each chunk is a *task*: a worker rebuilds the compiled query from its pickled
+:class:`~symbarrier.conditions.query.Query` (CasADi SX pickled in a
+``casadi.global_pickle_context``; built once per worker and query) and runs the same
+``_Search.step`` on the chunk for at most ``SLICE_S`` seconds or its box allowance.  A task
+returns the boxes it did not decide, which go back on the parent's queue.  So at every
+moment::
+
+    search region = proved boxes ∪ pruned boxes ∪ queued chunks ∪ chunks out at workers
+
+and the query is proved only when the queue is empty and no task is out.  A task lost with
+its worker (a local process killed, a Dask worker gone) is queued again: its chunk is redone
+from scratch.  The verdict follows the sequential rules: counterexamples (re-evaluated in the
+parent at float precision: ``goal >= 0`` or NaN at a point of the region) win; then an
+undecided box narrower than ``delta`` (``delta-sat``); the box budget (``unknown``, counted
+over all workers) and the time budget (``timeout``) stop the query.  The order in which
+boxes are searched differs from the sequential run, so box counts (and which counterexample
+is found first) differ; the verdict can differ only between the undecided verdicts and
+a decided one, never between ``proved`` and ``counterexample``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+import tempfile
+import time
+from collections import deque
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..model.spec import VerifierBudget
+from ..verdicts import Verdict
+from .base import QueryResult
+from .progress import Ticker
+
+log = logging.getLogger(__name__)
+
+HANDOFF_S = 0.25          # parent-only search time before any worker is used
+CHUNKS_PER_WORKER = 4     # chunks queued per worker at the hand-off
+SLICE_S = 1.0             # longest run of one task before it returns its undecided boxes
+MAX_LOSSES = 20           # lost tasks per query before giving up (unknown)
+DIST_MISSING = ("Dask is not installed; verify --dask and --scheduler need it: "
+                "pip install 'symbarrier[dist]'")
+
+
+def dumps_query(query) -> bytes:
+    with ca.global_pickle_context():
+        return pickle.dumps(query)
+
+
+_CACHE: dict[str, Any] = {}
+
+
+def _compiled(key: str, source: bytes | str):
+    """The worker's ``_Compiled`` of a query (``source``: pickle bytes, or a file of them)."""
+    if key not in _CACHE:
+        from .branch_and_prune import _Compiled
+        data = source if isinstance(source, bytes) else open(source, "rb").read()
+        with ca.global_unpickle_context():
+            query = pickle.loads(data)
+        _CACHE.clear()                       # one query at a time per worker
+        _CACHE[key] = _Compiled(query)
+    return _CACHE[key]
+
+
+def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allowance: int,
+             seconds: float, want: int, delta: float, batch: int, save_cover: bool) -> dict:
+    """The worker side: the ordinary search on the boxes ``lo, hi`` until they are decided,
+    ``allowance`` boxes or ``seconds`` are spent, ``want`` counterexamples are found or a
+    ``delta``-box is undecided; returns the undecided boxes with the findings."""
+    from .branch_and_prune import BranchAndPrune, _Search
+    t0 = time.perf_counter()
+    owner = BranchAndPrune(batch=batch, presample=0, save_cover=save_cover)
+    s = _Search(owner, _compiled(key, source), VerifierBudget(delta=delta), want, t0)
+    s.LO, s.HI = lo, hi
+    delta_box = None
+    while len(s.LO) and s.boxes < allowance and time.perf_counter() - t0 < seconds:
+        k = min(s.batch, len(s.LO))
+        blo, bhi = s.LO[-k:], s.HI[-k:]
+        s.LO, s.HI = s.LO[:-k], s.HI[:-k]
+        s.boxes += k
+        out = s.step(blo, bhi)
+        if out is not None:
+            delta_box = out.box
+            break
+        if s.found() >= want:
+            break
+    cex = np.concatenate(s.cex) if s.cex else np.zeros((0, lo.shape[1]))
+    return {"lo": s.LO, "hi": s.HI, "boxes": s.boxes, "cex": cex,
+            "delta_box": delta_box, "cover": s.cover}
+
+
+class _Lost(Exception):
+    """A task's worker is gone; its chunk must be redone."""
+
+
+class LocalPool:
+    """A pool of local worker processes (``concurrent.futures``, forkserver start)."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._start()
+        self._files: dict[str, str] = {}
+
+    def _start(self) -> None:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload([__name__])
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
+
+    def source(self, key: str, data: bytes) -> str:
+        """The query's pickle, in a temporary file the workers read once."""
+        fd, path = tempfile.mkstemp(prefix="symbarrier-query-", suffix=".pkl")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        self._files[key] = path
+        return path
+
+    def release(self, key: str) -> None:
+        path = self._files.pop(key, None)
+        if path is not None and os.path.exists(path):
+            os.unlink(path)
+
+    def submit(self, *args):
+        return self.pool.submit(run_task, *args)
+
+    def result(self, fut) -> dict:
+        from concurrent.futures.process import BrokenProcessPool
+        try:
+            return fut.result()
+        except BrokenProcessPool as err:
+            raise _Lost(str(err)) from err
+
+    def recover(self) -> None:
+        """After a lost worker: the executor is broken as a whole; start a fresh one."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        self._start()
+
+    def pids(self) -> list[int]:
+        """The worker processes' ids (diagnostics and tests)."""
+        return list(getattr(self.pool, "_processes", None) or {})
+
+    def cancel(self, futures) -> None:
+        for f in futures:
+            f.cancel()
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        for key in list(self._files):
+            self.release(key)
+
+
+class DaskPool:
+    """Dask futures: a LocalCluster of ``workers`` processes, or a scheduler ``address``."""
+
+    def __init__(self, workers: int, address: str | None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as err:
+            from ..errors import UsageError
+            raise UsageError(DIST_MISSING) from err
+        self.cluster = None
+        if address is None:
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                        processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+        else:
+            self.client = Client(address)
+        self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
+        self._data: dict[str, Any] = {}
+
+    def source(self, key: str, data: bytes):
+        self._data[key] = self.client.scatter(data, broadcast=True)
+        return self._data[key]
+
+    def release(self, key: str) -> None:
+        fut = self._data.pop(key, None)
+        if fut is not None:
+            fut.release()
+
+    def submit(self, *args):
+        return self.client.submit(run_task, *args, pure=False)
+
+    def result(self, fut) -> dict:
+        from distributed.client import FutureCancelledError
+        from distributed.scheduler import KilledWorker
+        try:
+            return fut.result()
+        except (KilledWorker, FutureCancelledError, OSError) as err:
+            raise _Lost(repr(err)) from err
+
+    def recover(self) -> None:
+        pass                              # Dask replaces workers itself
+
+    def pids(self) -> list[int]:
+        return []
+
+    def cancel(self, futures) -> None:
+        self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_pool(workers: int, scheduler: str | None):
+    if scheduler is None:
+        return LocalPool(workers)
+    return DaskPool(workers, None if scheduler == "local" else scheduler)
+
+
+def _chunks(lo: np.ndarray, hi: np.ndarray, pieces: int) -> list[tuple]:
+    """The stack cut into at most ``pieces`` contiguous chunks (neighbouring boxes)."""
+    idx = np.array_split(np.arange(len(lo)), max(1, min(pieces, len(lo))))
+    return [(lo[i], hi[i]) for i in idx if len(i)]
+
+
+class ParallelSearch:
+    """The parent side of a split query (see module docstring)."""
+
+    def __init__(self, owner, comp, budget: VerifierBudget, want: int, t0: float) -> None:
+        from .branch_and_prune import _Search
+        self.owner, self.comp, self.budget, self.want, self.t0 = owner, comp, budget, want, t0
+        self.s = _Search(owner, comp, budget, want, t0)
+        self.losses = 0
+        self.n = max(owner.workers, 1)
+
+    def _handoff(self) -> bool:
+        return (time.perf_counter() - self.t0 >= HANDOFF_S
+                and len(self.s.LO) >= CHUNKS_PER_WORKER * self.n)
+
+    def run(self) -> QueryResult:
+        out = self.s.run(until=self._handoff)
+        if out is not None:
+            return out
+        if self.owner._pool is None:
+            self.owner._pool = make_pool(self.n, self.owner.scheduler)
+        pool = self.owner._pool
+        self.n = pool.workers
+        key = f"{os.getpid()}-{id(self)}-{time.time_ns()}"
+        source = pool.source(key, dumps_query(self.comp.query))
+        running: dict = {}
+        try:
+            return self._loop(pool, key, source, running)
+        finally:
+            pool.cancel(running)
+            pool.release(key)
+
+    def _loop(self, pool, key: str, source, running: dict) -> QueryResult:
+        s, budget = self.s, self.budget
+        queue = deque(_chunks(s.LO, s.HI, CHUNKS_PER_WORKER * self.n))
+        s.LO, s.HI = s.LO[:0], s.HI[:0]
+        s.ticker.workers = self.n
+        delta_box = None
+        while True:
+            elapsed = time.perf_counter() - self.t0
+            if s.found() >= self.want:
+                return self._result(Verdict.COUNTEREXAMPLE)
+            if delta_box is not None:
+                return self._result(Verdict.DELTA_SAT, delta_box,
+                                    f"undecided box of width <= {budget.delta}")
+            if not queue and not running:
+                return self._result(Verdict.PROVED)
+            if elapsed > budget.seconds:
+                return self._result(Verdict.TIMEOUT, message=f"{budget.seconds} s spent")
+            if s.boxes >= budget.max_boxes:
+                return self._result(Verdict.UNKNOWN, message=f"{s.boxes} boxes spent")
+            if self.losses > MAX_LOSSES:
+                return self._result(Verdict.UNKNOWN, message=f"{self.losses} tasks lost "
+                                    "with their workers")
+            self._submit(pool, key, source, queue, running, budget.seconds - elapsed)
+            done = [f for f in running if f.done()]
+            if not done:
+                if s.ticker.due():
+                    vol = sum(s.ticker.volume(lo, hi) for lo, hi in
+                              [*queue, *((c[0], c[1]) for c in running.values())])
+                    s.ticker.emit(s.boxes, vol)
+                time.sleep(0.005)
+                continue
+            for f in done:
+                if f not in running:
+                    continue                  # requeued after a lost worker
+                lo, hi, _ = running.pop(f)
+                try:
+                    r = pool.result(f)
+                except _Lost as err:
+                    self._lost(pool, err, (lo, hi), queue, running)
+                    continue
+                delta_box = self._absorb(r, queue) or delta_box
+
+    def _submit(self, pool, key, source, queue: deque, running: dict, seconds: float) -> None:
+        s, o = self.s, self.owner
+        committed = s.boxes + sum(c[2] for c in running.values())
+        while queue and len(running) < self.n:
+            allowance = max(self.budget.max_boxes - committed, s.batch)
+            lo, hi = queue.popleft()
+            fut = pool.submit(key, source, lo, hi, allowance, max(min(SLICE_S, seconds), 0.0),
+                              max(self.want - s.found(), 1), self.budget.delta, o.batch,
+                              o.save_cover)
+            running[fut] = (lo, hi, allowance)
+            committed += allowance
+
+    def _lost(self, pool, err: Exception, chunk: tuple, queue: deque, running: dict) -> None:
+        """A worker died: redo its chunk (a broken local pool loses every running task)."""
+        self.losses += 1
+        log.warning("a verifier worker was lost (%s); its boxes are redone", err)
+        queue.appendleft(chunk)
+        if isinstance(pool, LocalPool):
+            for lo, hi, _ in running.values():
+                queue.appendleft((lo, hi))
+            running.clear()
+            pool.recover()
+
+    def _absorb(self, r: dict, queue: deque):
+        """Count a finished task's boxes, queue its undecided ones, keep its counterexamples
+        that hold in the parent (``goal >= 0`` or NaN at a point of the sets)."""
+        s = self.s
+        s.boxes += r["boxes"]
+        if self.owner.save_cover:
+            s.cover.extend(r["cover"])
+        if len(r["lo"]):
+            pieces = max(1, min(self.n, len(r["lo"]) // max(s.batch, 1)))
+            queue.extend(_chunks(r["lo"], r["hi"], pieces))
+        c = r["cex"]
+        if len(c):
+            g = self.comp.point_goal(c)
+            ok = ~(g < 0) & self.comp.query.in_sets(c) & self.comp.query.in_search(c)
+            if (~ok).any():
+                log.warning("%d worker counterexample(s) did not hold in the parent; dropped",
+                            int((~ok).sum()))
+            if ok.any():
+                s.cex.append(c[ok])
+                s.cex_values.append(g[ok])
+        return r["delta_box"]
+
+    def _result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
+        note = f"{self.n} workers" + (f", {self.losses} lost tasks redone" if self.losses
+                                      else "")
+        return self.s.result(verdict, box, f"{message}; {note}" if message else note)
