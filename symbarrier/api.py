@@ -26,6 +26,7 @@ from .options import OptionSource, SynthesisOptions, validate_options
 from .synth.cegis import Synthesizer
 from .synth.context import LoopOutcome
 from .verifiers.base import Verifier
+from .verifiers.progress import ProgressHook
 
 log = logging.getLogger(__name__)
 __all__ = ["load_model", "verify", "recheck", "synthesis_options"]
@@ -91,10 +92,34 @@ def _plugin_class(plugin: type[Verifier] | Verifier | None) -> type[Verifier] | 
     return plugin if plugin is None or isinstance(plugin, type) else type(plugin)
 
 
+def _parallel_options(verifier: str | type[Verifier] | Verifier, workers: int,
+                      scheduler: str | None, progress: ProgressHook | None) -> dict:
+    """Constructor options of the interval verifier: ``workers``, ``scheduler``,
+    ``progress``; other verifiers take none of them (a request for workers is an error)."""
+    from .verifiers.registry import verifier_class
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise UsageError(f"keyword argument 'scheduler': expected 'local' or a scheduler "
+                         f"address such as tcp://HOST:8786, got {scheduler!r}", key="scheduler")
+    instance = isinstance(verifier, Verifier)
+    name = type(verifier).name if instance else verifier_class(verifier).name
+    if name != "interval" or instance:
+        if workers > 1 or scheduler is not None:
+            why = ("a Verifier instance is used as given (construct it with workers=N)"
+                   if instance else f"the '{name}' verifier runs each query in one process; "
+                   "use the interval verifier (or workers: 1)")
+            raise UsageError(f"workers / scheduler: {why}", key="workers")
+        return {}
+    out: dict = {"progress": progress} if progress is not None else {}
+    if workers > 1 or scheduler is not None:
+        out.update(workers=workers, scheduler=scheduler)
+    return out
+
+
 def verify(model: ModelSpec | str | Path, *, seed: int = 0,
            verifier: str | type[Verifier] | Verifier | None = None,
            certificate: str | Path | None = None, smt2_dir: str | Path | None = None,
            cover: str | Path | None = None, method: str = "cvodes",
+           scheduler: str | None = None, progress: ProgressHook | None = None,
            **overrides: Any) -> Certificate:
     """Synthesize and prove a barrier certificate (the paper's Fig. 1).
 
@@ -114,6 +139,14 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     cover : path, optional
         Save the proofs' final box covers (``.npz``: ``<condition>_lo``, ``_hi`` and
         ``_bound``, an upper bound of the condition's goal on each box) of a safe certificate.
+    scheduler : str, optional
+        Run the interval verifier's split queries on Dask: ``"local"`` (a LocalCluster of
+        ``workers`` processes) or a scheduler address ``tcp://HOST:PORT``.  Without it,
+        ``workers=N`` (a ``synthesis:`` option) uses N local processes; a script that does
+        so needs the ``if __name__ == "__main__":`` guard of :mod:`multiprocessing`.
+    progress : callable, optional
+        Called with a :class:`~symbarrier.verifiers.progress.ProgressInfo` during long
+        interval queries (after 2 s, at most every 0.5 s); the CLI's progress line.
     **overrides
         Any ``synthesis:`` option, e.g. ``max_iterations=5`` or ``seconds=60`` (the whole
         run's time budget); checked like the model file's (a bad value raises
@@ -141,9 +174,14 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
             raise UsageError(f"keyword argument 'cover': the '{opts.verifier}' verifier cannot "
                              "save box covers; use the interval verifier", key="cover")
         extra["save_cover"] = True
+    extra.update(_parallel_options(plugin or opts.verifier, opts.workers, scheduler, progress))
     engine = (plugin if isinstance(plugin, Verifier) else
               get_verifier(plugin or opts.verifier, seed=seed, **extra))
-    out = Synthesizer(spec, engine, seed, opts, method).run()
+    try:
+        out = Synthesizer(spec, engine, seed, opts, method).run()
+    finally:
+        if plugin is None:
+            engine.close()
     cert = _certificate(spec, out, opts, seed, engine.name, t0)
     if cover is not None and cert.safe:
         _save_cover(out, cover)

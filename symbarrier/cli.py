@@ -12,6 +12,7 @@ import argparse
 import importlib
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -180,7 +181,59 @@ def _verify_options(spec, args) -> dict:
             raise _Flag("--verifier").error(f"'{args.verifier}' disagrees with --set verifier="
                                             f"{raw['verifier']}; give one of them")
         out["verifier"] = flag
+    if args.workers is not None:
+        if "workers" in raw and raw["workers"] != args.workers:
+            raise _Flag("--workers").error(f"{args.workers} disagrees with --set workers="
+                                           f"{raw['workers']}; give one of them")
+        out["workers"] = validate_options({"workers": args.workers},
+                                          source=_Flag("--workers"), base=opts).workers
+    if args.dask and args.scheduler:
+        raise _Flag("--dask").error("give --dask (a LocalCluster) or --scheduler ADDRESS, "
+                                    "not both")
+    if args.dask and args.workers is None and "workers" not in raw:
+        out["workers"] = max(os.cpu_count() or 1, 1)
     return out
+
+
+class ProgressLine:
+    """The progress of long verifier queries on stderr: boxes done, volume left, rate.
+
+    On a terminal one line rewritten in place (at most every 0.5 s, after a query has run
+    2 s) and cleared when the query ends; forced onto a non-terminal (``--progress``), one
+    line every 5 s.  Installed by ``verify`` unless ``--json`` or stderr is not a terminal
+    (``--progress`` forces it, ``--no-progress`` turns it off).
+    """
+
+    after = 2.0
+
+    def __init__(self, stream=None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every = 0.5 if self.tty else 5.0
+        self.width = 0
+
+    def __call__(self, info) -> None:
+        left = "?" if info.left != info.left else f"{100 * info.left:.3g} %"
+        text = (f"  {info.query}: {info.boxes:,} boxes, {left} of the region left, "
+                f"{info.rate:,.0f} boxes/s" + (f", {info.workers} workers"
+                                               if info.workers > 1 else ""))
+        if self.tty:
+            pad = " " * max(self.width - len(text), 0)
+            self.stream.write("\r" + ("" if info.done else text + pad)
+                              + ("\r" + " " * self.width + "\r" if info.done else ""))
+            self.width = 0 if info.done else len(text)
+        else:
+            self.stream.write(text + (" (done)" if info.done else "") + "\n")
+        self.stream.flush()
+
+
+def _progress_hook(args):
+    """The progress printer ``verify`` installs, or ``None`` (see :class:`ProgressLine`)."""
+    if args.progress is False:
+        return None
+    if args.progress is None and (args.json or not sys.stderr.isatty()):
+        return None
+    return ProgressLine()
 
 
 def print_certificate(cert) -> None:
@@ -208,8 +261,10 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     options = _verify_options(spec, args)
+    scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,
-                  smt2_dir=args.smt2_dir, cover=args.cover, **options)
+                  smt2_dir=args.smt2_dir, cover=args.cover, scheduler=scheduler,
+                  progress=_progress_hook(args), **options)
     if args.json:
         print(json.dumps(cert.to_dict()))
     else:
@@ -292,6 +347,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="save the proofs' box covers with a bound per box")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a synthesis option, e.g. --set max_iterations=5")
+    s.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="split each interval query over N processes (synthesis.workers; "
+                        "default 1; with --dask: the cores)")
+    s.add_argument("--dask", action="store_true",
+                   help="run the split queries on a Dask LocalCluster of --workers processes")
+    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run the split queries on this Dask distributed scheduler")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress of long queries on stderr (default: on a terminal and "
+                        "not with --json)")
     s.set_defaults(func=cmd_verify)
     s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals")
     s.add_argument("model")

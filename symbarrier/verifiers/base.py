@@ -74,6 +74,11 @@ class Verifier(ABC):
         """``None`` when usable, else one sentence saying what is missing and how to get it."""
         return None
 
+    def close(self) -> None:
+        """Release what the verifier holds between queries (worker processes); a no-op
+        unless overridden."""
+        return None
+
     @abstractmethod
     def check(self, query: Query, budget: VerifierBudget, *, want: int = 1) -> QueryResult:
         """Decide ``query.goal(x) < 0`` on the query region.

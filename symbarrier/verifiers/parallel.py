@@ -31,6 +31,7 @@ import pickle
 import tempfile
 import time
 from collections import deque
+from types import SimpleNamespace
 from typing import Any
 
 import casadi as ca
@@ -39,7 +40,7 @@ import numpy as np
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
-from .progress import Ticker
+from .search import _Compiled, _Search
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +63,6 @@ _CACHE: dict[str, Any] = {}
 def _compiled(key: str, source: bytes | str):
     """The worker's ``_Compiled`` of a query (``source``: pickle bytes, or a file of them)."""
     if key not in _CACHE:
-        from .branch_and_prune import _Compiled
         data = source if isinstance(source, bytes) else open(source, "rb").read()
         with ca.global_unpickle_context():
             query = pickle.loads(data)
@@ -76,9 +76,8 @@ def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allo
     """The worker side: the ordinary search on the boxes ``lo, hi`` until they are decided,
     ``allowance`` boxes or ``seconds`` are spent, ``want`` counterexamples are found or a
     ``delta``-box is undecided; returns the undecided boxes with the findings."""
-    from .branch_and_prune import BranchAndPrune, _Search
-    t0 = time.perf_counter()
-    owner = BranchAndPrune(batch=batch, presample=0, save_cover=save_cover)
+    t0, c0 = time.perf_counter(), time.process_time()
+    owner = SimpleNamespace(name="interval", batch=batch, save_cover=save_cover, progress=None)
     s = _Search(owner, _compiled(key, source), VerifierBudget(delta=delta), want, t0)
     s.LO, s.HI = lo, hi
     delta_box = None
@@ -95,7 +94,8 @@ def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allo
             break
     cex = np.concatenate(s.cex) if s.cex else np.zeros((0, lo.shape[1]))
     return {"lo": s.LO, "hi": s.HI, "boxes": s.boxes, "cex": cex,
-            "delta_box": delta_box, "cover": s.cover}
+            "delta_box": delta_box, "cover": s.cover, "seconds": time.perf_counter() - t0,
+            "cpu": time.process_time() - c0}
 
 
 class _Lost(Exception):
@@ -229,11 +229,11 @@ class ParallelSearch:
     """The parent side of a split query (see module docstring)."""
 
     def __init__(self, owner, comp, budget: VerifierBudget, want: int, t0: float) -> None:
-        from .branch_and_prune import _Search
         self.owner, self.comp, self.budget, self.want, self.t0 = owner, comp, budget, want, t0
         self.s = _Search(owner, comp, budget, want, t0)
         self.losses = 0
         self.n = max(owner.workers, 1)
+        self.busy, self.cpu, self.tasks = 0.0, 0.0, 0   # of the finished tasks
 
     def _handoff(self) -> bool:
         return (time.perf_counter() - self.t0 >= HANDOFF_S
@@ -326,6 +326,9 @@ class ParallelSearch:
         that hold in the parent (``goal >= 0`` or NaN at a point of the sets)."""
         s = self.s
         s.boxes += r["boxes"]
+        self.busy += r["seconds"]
+        self.cpu += r["cpu"]
+        self.tasks += 1
         if self.owner.save_cover:
             s.cover.extend(r["cover"])
         if len(r["lo"]):
@@ -344,6 +347,9 @@ class ParallelSearch:
         return r["delta_box"]
 
     def _result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
+        log.debug("%s: %d tasks, %.3f worker-seconds (%.3f CPU) in %.3f s on %d workers",
+                  self.comp.query.name, self.tasks, self.busy, self.cpu,
+                  time.perf_counter() - self.t0, self.n)
         note = f"{self.n} workers" + (f", {self.losses} lost tasks redone" if self.losses
                                       else "")
         return self.s.result(verdict, box, f"{message}; {note}" if message else note)
