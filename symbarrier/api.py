@@ -180,7 +180,7 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     try:
         out = Synthesizer(spec, engine, seed, opts, method).run()
     finally:
-        if plugin is None:
+        if not isinstance(plugin, Verifier):     # an instance given by the caller stays open
             engine.close()
     cert = _certificate(spec, out, opts, seed, engine.name, t0)
     if cover is not None and cert.safe:

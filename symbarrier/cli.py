@@ -191,7 +191,8 @@ def _verify_options(spec, args) -> dict:
         raise _Flag("--dask").error("give --dask (a LocalCluster) or --scheduler ADDRESS, "
                                     "not both")
     if args.dask and args.workers is None and "workers" not in raw:
-        out["workers"] = max(os.cpu_count() or 1, 1)
+        from .options import MAX_WORKERS
+        out["workers"] = min(max(os.cpu_count() or 1, 1), MAX_WORKERS)
     return out
 
 

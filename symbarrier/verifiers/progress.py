@@ -63,6 +63,7 @@ class Ticker:
         self.flat = np.max(hi - lo, axis=0) <= 0 if len(lo) else np.zeros(0, bool)
         self.total = self.volume(lo, hi) if hook is not None else 1.0
         self.last: float | None = None
+        self.left = 1.0
 
     def due(self) -> bool:
         if self.hook is None:
@@ -86,12 +87,13 @@ class Ticker:
         now = time.perf_counter()
         self.last = now
         left = volume / self.total if self.total > 0 else 0.0
-        left = left if np.isnan(left) else min(max(left, 0.0), 1.0)
+        left = self.left if np.isnan(left) else min(max(left, 0.0), 1.0)
+        self.left = left
         self.hook(ProgressInfo(self.query, int(boxes), left, now - self.t0, done,
                                self.workers))
 
     def finish(self, boxes: int, volume: float | None) -> None:
         """The closing report (only if an earlier one was made); ``volume`` ``None``: the
-        query stopped undecided, report the last known fraction as unknown (NaN)."""
+        query stopped undecided, with the last reported fraction left."""
         if self.hook is not None and self.last is not None:
             self.emit(boxes, float("nan") if volume is None else volume, done=True)
