@@ -106,12 +106,18 @@ def cmd_simulate(args) -> int:
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
     tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
-    final = tr.states[:, :, -1]
+    D = spec.domain
+    left, escaped, failed = tr.left_box(D.lo, D.hi), tr.escaped(), tr.failures
+    final = tr.states[~escaped, :, -1]
     print(f"simulated {len(x0)} traces of {spec.name} for {args.horizon:g} s "
-          f"({len(tr.timepts)} time points, {args.method})")
-    print(f"final |x| median {np.nanmedian(np.linalg.norm(final, axis=1)):.4g}, "
-          f"max {np.nanmax(np.linalg.norm(final, axis=1)):.4g}; "
-          f"{int(np.sum(~np.isfinite(final).all(axis=1)))} blew up")
+          f"({len(tr.timepts)} time points, {tr.method})")
+    if len(final):
+        norm = np.linalg.norm(final, axis=1)
+        print(f"Euclidean norm of the final state over the {len(final)} traces that stayed "
+              f"finite: median {np.median(norm):.4g}, max {np.max(norm):.4g}")
+    print(f"{int(left.sum())} of {len(x0)} traces left the domain; {int(escaped.sum())} "
+          f"escaped (non-finite, |state| > 1e12 or integration failed: {int(failed.sum())}), "
+          "kept up to the escape, NaN after")
     if args.out:
         tr.save(args.out)
         print(f"traces written to {args.out}")
