@@ -132,10 +132,11 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
     """Simulate from each row of ``x0`` (shape ``(N, n)``) on ``t = 0, dt, ..., horizon``.
 
     ``rtol``/``atol`` are CVODES tolerances (traces only guide the LP; the proof does not
-    depend on their accuracy).  Measured against scipy ``solve_ivp`` (Radau, rtol 1e-10):
-    with the defaults the points stay within ``2e-4`` (absolute, states of order 1) of the
-    reference: 1000-neuron Dubins loop (Adams, 0.52 s for 100 traces of 10 s) and the stiff
-    hi_ord_4/hi_ord_6 chains (BDF), see tests/test_simulate.py.
+    depend on their accuracy).  With the defaults the points stay within ``2e-4`` of a 1e-10
+    reference on the 1000-neuron Dubins loop (Adams, 0.52 s for 100 traces of 10 s), and
+    within ``1e-3 * max(1, |x|)`` of the exact solution on the stiff hi_ord_4/hi_ord_6 chains
+    (BDF; measured 3.3e-4 and 7.2e-4 over 100 seed traces, Adams 8.2e-4 and 5.6e-4) and of
+    scipy Radau at rtol 1e-10 on a nonlinear stiff loop (tests/test_simulate.py).
     ``stiff``: ``None`` decides by :func:`stiffness` at a few of the ``x0``; ``True``/``False``
     force BDF/Newton or Adams/functional.
     A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
