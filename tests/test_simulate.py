@@ -21,7 +21,8 @@ from symbarrier.system.closed_loop import build_closed_loop
 from .conftest import DATA, MODELS, ROOT
 
 ESCAPE = DATA / "finite_escape.yaml"   # x' = x^2: x(t) = c / (1 - c t), escapes at t = 1/c
-NON_STIFF = sorted((MODELS / "dubins").glob("*.yaml")) + sorted((MODELS / "examples").glob("*.yaml"))
+NON_STIFF = sorted((MODELS / "dubins").glob("*.yaml")) \
+    + sorted((MODELS / "examples").glob("*.yaml"))
 
 
 def _seed_loop(path, count):
