@@ -48,6 +48,7 @@ _MAX_TEXT = 200                 # characters of a number given as text
 
 LIE_REGIONS = ("level_set", "domain")
 POSITIVITY = ("samples", "dsos")
+CANDIDATES = ("linearisation", "none")
 
 
 @dataclass(frozen=True)
@@ -118,13 +119,15 @@ class SynthesisOptions:
     gives the same checks with the source named in the message).
     """
 
-    template: str = _opt("quadratic", "name", "quadratic, polynomial (with degree), custom "
+    template: str = _opt("quadratic", "name", "auto (quadratic, then polynomial degree 2 "
+                         "with constant and linear terms, then quartic; the first that "
+                         "proves), quadratic, polynomial (with degree), custom "
                          "(with basis), a built-in template file (quartic, sextic) or a path "
                          "to a template file")
     degree: int = _opt(2, "int", "degree of template: polynomial", ge=1, le=MAX_DEGREE)
     basis: tuple[str, ...] = _opt((), "expressions", "the basis of template: custom")
-    constant_and_linear: bool = _opt(False, "bool", "polynomial: include the constant and "
-                                     "linear monomials")
+    constant_and_linear: bool = _opt(True, "bool", "polynomial: include the constant and "
+                                     "linear monomials (false: degrees 2..degree only)")
     seed_traces: int = _opt(100, "int", "random initial states of the seed simulations",
                             ge=1, le=MAX_SEED_TRACES)
     horizon: float = _opt(10.0, "float", "simulation horizon (s)", gt=0, le=MAX_HORIZON)
@@ -138,6 +141,9 @@ class SynthesisOptions:
     verifier_budget: VerifierBudget = _opt(VerifierBudget, "budget", "limits of each query")
     lie_region: str = _opt("level_set", "choice", "level_set (condition (d)) or domain "
                            "(paper query (4))", choices=LIE_REGIONS)
+    candidates: str = _opt("linearisation", "choice", "linearisation (Lyapunov quadratic of the "
+                           "linearised loop, tried before the LP; level_set only) or none",
+                           choices=CANDIDATES)
     positivity: str = _opt("samples", "choice", "samples (LP rows at sample points) or dsos "
                            "(level_set only)", choices=POSITIVITY)
     counterexamples_per_iteration: int = _opt(8, "int", "counterexamples fed back per "

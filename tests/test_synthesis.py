@@ -110,7 +110,7 @@ def test_template_override_is_honoured_and_rechecked(tmp_path):
     model = MODELS / "dubins/dubins_tanh_expr.yaml"
     out = tmp_path / "c.json"
     cert = symbarrier.verify(model, template="polynomial", degree=4, lie_region="domain",
-                             certificate=out)
+                             constant_and_linear=False, certificate=out)
     assert cert.safe and len(cert.generator.coefficients) == 12 and cert.template == "polynomial"
     assert symbarrier.recheck(model, out).ok      # rebuilt from the certificate's monomials
 

@@ -14,5 +14,6 @@ sets:
 synthesis:
   template: polynomial
   degree: 4
+  constant_and_linear: false
   seed_traces: 60
   horizon: 5.0

@@ -14,7 +14,9 @@ bookkeeping), ``total_s``.
 
 from __future__ import annotations
 
+import logging
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,11 +24,13 @@ from ..errors import ModelFileError
 from ..model.spec import ModelSpec, SynthesisOptions
 from ..system.closed_loop import build_closed_loop
 from ..system.relations import VIOLATED, inside_domain, meets_unsafe
-from ..template.basis import build_template
+from ..template.basis import AUTO_STAGES, build_template
 from ..verdicts import Reason
 from ..verifiers.base import Verifier
 from . import domain_loop, level_loop
 from .context import LoopContext, LoopOutcome, LoopRecord, RunClock
+
+log = logging.getLogger(__name__)
 
 
 class Synthesizer:
@@ -46,6 +50,8 @@ class Synthesizer:
         self.loop = build_closed_loop(spec)
         self.template = build_template(spec, self.loop, self.opts)
         self.method = method
+        self.stages = ([replace(self.opts, **kw) for kw in AUTO_STAGES]
+                       if self.opts.template == "auto" else [self.opts])
 
     def precheck(self, samples: int = 20000) -> tuple[Reason, str] | None:
         """``(reason, message)`` when this model cannot be certified because of its sets.
@@ -84,15 +90,32 @@ class Synthesizer:
         return None
 
     def run(self) -> LoopOutcome:
-        """Precheck, then the loop of ``lie_region``; the run's clock starts here."""
+        """Precheck, then the loop of ``lie_region``; the run's clock starts here.
+
+        With ``template: auto`` the loop runs once per stage (:data:`AUTO_STAGES`: quadratic,
+        polynomial degree 2 with constant and linear terms, quartic) under the one clock of
+        ``synthesis.seconds``, stopping at the first ``safe`` outcome; the outcome's template
+        (recorded in the certificate's ``template`` field) is the stage that won, and its
+        record holds that stage's iterations, LPs and queries (``total_s`` counts from the
+        start of the first stage).  When none proves, the last stage's outcome is returned.
+        """
         t0 = time.perf_counter()
-        ctx = LoopContext(spec=self.spec, opts=self.opts, loop=self.loop,
-                          template=self.template,
-                          verifier=RunClock(self.engine, t0 + self.opts.seconds),
-                          rng=self.rng, method=self.method, record=LoopRecord(), t0=t0)
+        clock = RunClock(self.engine, t0 + self.opts.seconds)
         problem = self.precheck()
-        if problem is not None:
-            return ctx.finish(None, problem[0], None, None, problem[1])
-        if self.opts.lie_region == "level_set":
-            return level_loop.run(ctx)
-        return domain_loop.run(ctx)
+        out = None
+        for k, opts in enumerate(self.stages):
+            template = (self.template if k == 0 else
+                        build_template(self.spec, self.loop, opts))
+            ctx = LoopContext(spec=self.spec, opts=opts, loop=self.loop, template=template,
+                              verifier=clock, rng=self.rng, method=self.method,
+                              record=LoopRecord(), t0=t0)
+            if problem is not None:
+                return ctx.finish(None, problem[0], None, None, problem[1])
+            run = level_loop.run if opts.lie_region == "level_set" else domain_loop.run
+            out = run(ctx)
+            if out.status == "safe" or out.reason is Reason.TIME_BUDGET:
+                break
+            if len(self.stages) > 1:
+                log.info("template %s: not certified (%s); next template", template.name,
+                         out.reason and out.reason.value)
+        return out

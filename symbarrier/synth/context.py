@@ -108,11 +108,13 @@ class LoopContext:
         o = self.opts
         return simulate(self.loop, x0, o.horizon, o.time_step, self.method, clip=self.clip)
 
-    def lie_check(self, query: Query) -> QueryResult:
-        """One Lie query (recorded in ``record.lie``, its time in ``record.query_s``)."""
+    def lie_check(self, query: Query, budget: VerifierBudget | None = None) -> QueryResult:
+        """One Lie query (recorded in ``record.lie``, its time in ``record.query_s``), under
+        ``budget`` (default ``verifier_budget``)."""
         o = self.opts
         t_q = time.perf_counter()
-        lie = self.verifier.check(query, o.verifier_budget, want=o.counterexamples_per_iteration)
+        lie = self.verifier.check(query, budget or o.verifier_budget,
+                                  want=o.counterexamples_per_iteration)
         self.record.query_s += time.perf_counter() - t_q
         self.record.lie.append(lie)
         return lie

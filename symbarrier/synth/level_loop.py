@@ -78,7 +78,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -86,6 +86,7 @@ from ..conditions.barrier import level_conditions, lie_condition, w_function
 from ..errors import ModelFileError
 from ..verdicts import Reason, Verdict
 from ..verifiers.base import QueryResult
+from .candidates import lyapunov_candidates, scaled_candidate
 from .context import LoopContext, LoopOutcome
 from .dsos import dsos_block
 from .levelset import LevelResult
@@ -302,8 +303,52 @@ class _LevelLoop:
             self.feed_lie(pts, seeds)
         return pts, None
 
+    def try_candidates(self) -> LoopOutcome | None:
+        """The linearisation candidates (:mod:`~symbarrier.synth.candidates`), each scaled to
+        level 1, sampled, then proved by the band Lie query and the level queries under a
+        quarter of the verifier budget; the ``safe`` outcome of the first that proves."""
+        ctx, o = self.ctx, self.o
+        if o.candidates != "linearisation":
+            return None
+        b = o.verifier_budget
+        budget = replace(b, max_boxes=max(1, b.max_boxes // 4), seconds=b.seconds / 4)
+        X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)
+        outer = outer_samples(self.spec, SET_SAMPLES, self.rng)
+        for cand in lyapunov_candidates(ctx.loop, ctx.template, X0, outer):
+            c = scaled_candidate(cand.coefficients, self.w_values(cand.coefficients, X0),
+                                 self.w_values(cand.coefficients, outer))
+            if c is None or ctx.out_of_time():
+                log.info("candidate %s: no level separates the X0 and U/face samples",
+                         cand.label)
+                continue
+            lie_cex, _, x0_cex, out_cex = self.sample_falsify(c)
+            log.info("candidate %s: sampled counterexamples lie %d, X0 %d, U/faces %d",
+                     cand.label, len(lie_cex), len(x0_cex), len(out_cex))
+            if len(lie_cex) or len(x0_cex) or len(out_cex):
+                continue
+            lie = ctx.lie_check(lie_condition(ctx.loop, ctx.template, c, o.gamma, LEVEL,
+                                              "level_set"), budget)
+            log.info("candidate %s: lie %s (%d boxes)", cand.label, lie.verdict.value,
+                     lie.boxes)
+            if not lie.proved:
+                continue
+            self.rec.generator_s = time.perf_counter() - self.t0
+            t_l = time.perf_counter()
+            results = tuple(ctx.verifier.check(q, budget)
+                            for q in level_conditions(ctx.loop, ctx.template, c, LEVEL))
+            if all(r.proved for r in results):
+                level = LevelResult(LEVEL, self.window(c), results, 0,
+                                    time.perf_counter() - t_l,
+                                    f"linearisation candidate ({cand.label}, l = 1)")
+                return ctx.finish(self.traces, None, c, lie, level=level)
+            self.rec.generator_s = 0.0
+        return None
+
     def run(self) -> LoopOutcome:
         ctx, o, rec = self.ctx, self.o, self.rec
+        done = self.try_candidates()
+        if done is not None:
+            return done
         pts, failure = self.start()
         if failure:
             return ctx.finish(self.traces, failure[0], None, None, failure[1])

@@ -1,8 +1,9 @@
 """Generator templates ``W(x) = sum_i c_i phi_i(x)``.
 
 Built-in: ``quadratic`` (all degree-2 monomials), ``polynomial`` (all monomials of degree
-``min_degree..degree``; ``constant_and_linear`` includes degrees 0 and 1), ``custom`` (a
-list of expressions).  A template file, shipped in the package (``symbarrier/template/data/``:
+``0..degree``; ``constant_and_linear: false`` leaves out degrees 0 and 1), ``custom`` (a
+list of expressions), ``auto`` (the stages :data:`AUTO_STAGES`, tried in order by
+:class:`~symbarrier.synth.cegis.Synthesizer`; :func:`build_template` gives the first).  A template file, shipped in the package (``symbarrier/template/data/``:
 ``quartic``, ``sextic``; found by name) or at any path (``NAME.yaml``), has the form::
 
     symbarrier-template: 1
@@ -33,7 +34,15 @@ from ..model.yamlio import YamlDoc
 from ..system.closed_loop import ClosedLoop
 
 #: the template names built in code; any other name without a suffix is a package data file
-CODE_TEMPLATES = ("quadratic", "polynomial", "custom")
+CODE_TEMPLATES = ("quadratic", "polynomial", "custom", "auto")
+
+#: ``template: auto`` tries these in order (option overrides of each stage): the quadratic
+#: monomials, all monomials up to degree 2, then the quartic template file
+AUTO_STAGES: tuple[dict, ...] = (
+    {"template": "quadratic"},
+    {"template": "polynomial", "degree": 2, "constant_and_linear": True},
+    {"template": "quartic"},
+)
 
 
 def monomials(n: int, degree: int, min_degree: int = 0) -> list[tuple[int, ...]]:
@@ -147,7 +156,7 @@ def _is_product(label: str) -> bool:
 def _template_spec(spec: ModelSpec, opts) -> tuple[str, int, int, tuple[str, ...]]:
     """Resolve the template option to ``(kind, degree, min_degree, basis)``."""
     name = opts.template
-    if name == "quadratic":
+    if name in ("quadratic", "auto"):   # auto: its first stage (see AUTO_STAGES)
         return "polynomial", 2, 2, ()
     if name == "polynomial":
         return "polynomial", opts.degree, 0 if opts.constant_and_linear else 2, ()
