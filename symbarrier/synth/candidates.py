@@ -51,7 +51,8 @@ log = logging.getLogger(__name__)
 
 MIN_RATIO = 1.0         # the cone LP must separate the samples by at least this ratio
 CONE_ROUNDS = 100       # cutting-plane rounds of each phase of the cone LP
-CONE_SECONDS = 2.0      # and at most this long per phase (the verifier checks P anyway)
+PHASE1_TOL = 1e-3       # phase 1 stops when max eig(A^T P + P A) <= this * max |entry|
+CONE_SECONDS = 3.0      # and at most this long per phase (the verifier checks P anyway)
 CONE_POINTS = 600       # sample points of each side kept as LP rows
 ROOT_TOL = 1e-9          # accepted |f(x*)|, relative to 1 + the scale of f on the domain
 
@@ -151,6 +152,8 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
     the decrease margin ``mu`` (an LP optimum of phase 1 has a singular ``Q``, whose zero
     decrease directions make the band Lie query needlessly hard).  ``ratio`` is
     ``min W(outer) / max W(inner)`` of the final ``P``; ``t*`` must exceed :data:`MIN_RATIO`.
+    Phase 1 stops at a loose tolerance (:data:`PHASE1_TOL`), phase 2 as soon as
+    ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS`).
     ``A^T P + P A`` negative definite and ``P`` positive definite are checked at the end."""
     n = len(x_star)
     if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
@@ -193,7 +196,11 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
             mu = res.x[m + 1]
             M = A.T @ P + P @ A + mu * Q0
             ev, V = np.linalg.eigh(M)
-            if ev[-1] <= 1e-9 * np.max(np.abs(M)) or time.perf_counter() > t_end:
+            if phase == 1:   # only t matters here: a loose tolerance
+                done = ev[-1] <= PHASE1_TOL * np.max(np.abs(M))
+            else:            # done once the decrease is strict: half of mu is kept
+                done = np.max(np.linalg.eigvalsh(M - 0.5 * mu * Q0)) < 0
+            if done or time.perf_counter() > t_end:
                 break
             cuts += [V[:, k] for k in range(n) if ev[k] > 0]
         if phase == 1:
@@ -205,7 +212,7 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
         return None
     p = np.array([P[i, j] for i, j in idx])
     ratio = float(np.min(Ro @ p) / np.max(Ri @ p))
-    log.info("linearisation cone LP: sampled separation ratio %.4g", ratio)
+    log.info("linearisation cone LP: sampled separation ratio %.4g (%d cuts)", ratio, len(cuts))
     return (P, ratio) if ratio > MIN_RATIO else None
 
 

@@ -48,10 +48,10 @@ class Synthesizer:
         self.opts = options or spec.synthesis
         self.rng = np.random.default_rng(seed)
         self.loop = build_closed_loop(spec)
-        self.template = build_template(spec, self.loop, self.opts)
         self.method = method
         self.stages = ([replace(self.opts, **kw) for kw in AUTO_STAGES]
                        if self.opts.template == "auto" else [self.opts])
+        self.template = build_template(spec, self.loop, self.stages[0])
 
     def precheck(self, samples: int = 20000) -> tuple[Reason, str] | None:
         """``(reason, message)`` when this model cannot be certified because of its sets.
