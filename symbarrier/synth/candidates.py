@@ -257,6 +257,9 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
         log.info("linearisation candidates: no equilibrium found in the domain")
         return []
     A = np.asarray(loop.jacobian(x_star)).reshape(loop.n, loop.n)
+    if not np.all(np.isfinite(A)):
+        log.info("linearisation candidates: the Jacobian at x* is not finite")
+        return []
     D = loop.spec.domain
     r = np.maximum(np.abs(D.lo - x_star), np.abs(D.hi - x_star))
     r = np.where(r > 0, r, 1.0)
