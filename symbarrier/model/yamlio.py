@@ -122,7 +122,13 @@ class YamlDoc:
                     self.data = None
                 else:
                     _walk(self, root, self.lines)
-                    self.data = yaml.SafeLoader(self.text).construct_document(root)
+                    try:
+                        self.data = yaml.SafeLoader(self.text).construct_document(root)
+                    except (AttributeError, TypeError) as err:
+                        # PyYAML's constructors crash on some tagged scalars whose text
+                        # does not fit the tag (e.g. '!!timestamp x')
+                        raise ValueError(f"a tagged value does not fit its tag ({err})") \
+                            from err
         except (yaml.YAMLError, json.JSONDecodeError) as err:
             line = getattr(getattr(err, "problem_mark", None), "line", None)
             line = line + 1 if line is not None else getattr(err, "lineno", None)

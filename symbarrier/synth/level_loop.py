@@ -47,6 +47,12 @@ Simulations use the closed loop with ``f(x)`` replaced by ``f(clip(x))`` outside
 box (widened by 5 %): identical up to a trajectory's escape, which is all the loop looks at,
 and it keeps finite-time blow-ups (e.g. the time-reversed Van der Pol) cheap to integrate.
 
+Before the first simulation, with ``candidates: linearisation`` (the default), the Lyapunov
+candidates of :mod:`~symbarrier.synth.candidates` are tried (:meth:`_LevelLoop.try_candidates`):
+each is scaled to ``l = 1``, sampled like an LP candidate, and proved by the same band Lie
+query and level queries (under a quarter of the verifier budget); the first that proves is
+the result (0 iterations), otherwise the loop below runs unchanged.
+
 Each iteration then looks for counterexamples, cheapest first:
 
 1. **sampling** (:mod:`symbarrier.synth.samplers`): random points projected onto ``{W = 1}``
