@@ -99,7 +99,7 @@ def test_cone_lp_gives_a_lyapunov_matrix_that_separates():
     P, ratio = C.cone_lp(A, np.zeros(4), r, inner, outer)
     assert np.max(np.linalg.eigvalsh(A.T @ P + P @ A)) < 0 < np.min(np.linalg.eigvalsh(P))
     W = lambda X: np.einsum("ni,ij,nj->n", X, P, X)     # noqa: E731
-    assert ratio > 1 and np.isclose(np.min(W(C._thin(outer))) / np.max(W(C._thin(inner))),
+    assert ratio > 1 and np.isclose(np.min(W(outer)) / np.max(W(inner)),
                                     ratio)
     # no separating ellipsoid: an outer point inside X0 makes the LP ratio < 1
     assert C.cone_lp(A, np.zeros(4), r, inner, np.concatenate([outer, inner[:1]])) is None

@@ -52,7 +52,8 @@ log = logging.getLogger(__name__)
 MIN_RATIO = 1.0         # the cone LP must separate the samples by at least this ratio
 CONE_ROUNDS = 100       # cutting-plane rounds of each phase of the cone LP
 PHASE1_TOL = 1e-3       # phase 1 stops when max eig(A^T P + P A) <= this * max |entry|
-CONE_SECONDS = 3.0      # and at most this long per phase (the verifier checks P anyway)
+CONE_SECONDS = 1.5      # and at most this long per phase (the verifier checks P anyway)
+SAMPLE_ROUNDS = 4       # cone LP re-solves with the worst left-out samples added
 CONE_POINTS = 600       # sample points of each side kept as LP rows
 ROOT_TOL = 1e-9          # accepted |f(x*)|, relative to 1 + the scale of f on the domain
 
@@ -129,13 +130,13 @@ def _unpack(p: np.ndarray, n: int, idx: list[tuple[int, int]]) -> np.ndarray:
     return P
 
 
-def _thin(X: np.ndarray) -> np.ndarray:
-    """At most :data:`CONE_POINTS` rows of ``X``: the first half as given (vertices come
-    first in ``initial_samples``), the rest evenly spaced."""
-    if len(X) <= CONE_POINTS:
-        return X
+def _thin(N: int) -> np.ndarray:
+    """Indices of at most :data:`CONE_POINTS` of ``N`` rows: the first half as given
+    (vertices come first in ``initial_samples``), the rest evenly spaced."""
+    if N <= CONE_POINTS:
+        return np.arange(N)
     h = CONE_POINTS // 2
-    return np.concatenate([X[:h], X[h:][np.linspace(0, len(X) - h - 1, h).astype(int)]])
+    return np.concatenate([np.arange(h), h + np.linspace(0, N - h - 1, h).astype(int)])
 
 
 def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
@@ -154,12 +155,35 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
     ``min W(outer) / max W(inner)`` of the final ``P``; ``t*`` must exceed :data:`MIN_RATIO`.
     Phase 1 stops at a loose tolerance (:data:`PHASE1_TOL`), phase 2 as soon as
     ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS`).
+    The LP sees :data:`CONE_POINTS` of each side; when the ratio on *all* samples is not
+    above :data:`MIN_RATIO`, the worst left-out samples join and it is solved again (up to
+    :data:`SAMPLE_ROUNDS` times).
     ``A^T P + P A`` negative definite and ``P`` positive definite are checked at the end."""
-    n = len(x_star)
     if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
         return None
+    Ii, Io = _thin(len(inner)), _thin(len(outer))
+    for _ in range(SAMPLE_ROUNDS):       # add the worst samples left out, then re-solve
+        got = _cone_lp(A, x_star, r, inner[Ii], outer[Io], rounds)
+        if got is None:
+            return None
+        P = got[0]
+        Wi = np.einsum("ni,ij,nj->n", inner - x_star, P, inner - x_star)
+        Wo = np.einsum("ni,ij,nj->n", outer - x_star, P, outer - x_star)
+        ratio = float(np.min(Wo) / np.max(Wi))
+        if ratio > MIN_RATIO:
+            log.info("linearisation cone LP: separation ratio %.4g on all samples", ratio)
+            return P, ratio
+        Ii = np.union1d(Ii, np.argsort(-Wi)[:CONE_POINTS // 6])
+        Io = np.union1d(Io, np.argsort(Wo)[:CONE_POINTS // 6])
+    return None
+
+
+def _cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
+             outer: np.ndarray, rounds: int) -> tuple[np.ndarray, float] | None:
+    """One solve of :func:`cone_lp` on the given rows."""
+    n = len(x_star)
     idx = _sym_index(n)
-    Zi, Zo = _thin(inner) - x_star, _thin(outer) - x_star
+    Zi, Zo = inner - x_star, outer - x_star
     t_end = time.perf_counter() + CONE_SECONDS
     Ri, Ro = _quad_rows(Zi, idx), _quad_rows(Zo, idx)
     m = len(idx)
