@@ -312,10 +312,11 @@ class _LevelLoop:
     def try_candidates(self) -> LoopOutcome | None:
         """The linearisation candidates (:mod:`~symbarrier.synth.candidates`), each scaled to
         level 1, sampled, then proved by the band Lie query and the level queries under a
-        quarter of the verifier budget; the ``safe`` outcome of the first that proves."""
+        quarter of the verifier budget; the ``safe`` outcome of the first that proves.  Not with
+        ``positivity: dsos``, whose ``W`` must come from the LP with its DSOS rows."""
         ctx, o = self.ctx, self.o
-        if o.candidates != "linearisation":
-            return None
+        if o.candidates != "linearisation" or self.extra is not None:
+            return None        # positivity: dsos asks for an LP-made W with a DD Gram matrix
         b = o.verifier_budget
         budget = replace(b, max_boxes=max(1, b.max_boxes // 4), seconds=b.seconds / 4)
         X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)

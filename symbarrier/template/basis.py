@@ -3,8 +3,9 @@
 Built-in: ``quadratic`` (all degree-2 monomials), ``polynomial`` (all monomials of degree
 ``0..degree``; ``constant_and_linear: false`` leaves out degrees 0 and 1), ``custom`` (a
 list of expressions), ``auto`` (the stages :data:`AUTO_STAGES`, tried in order by
-:class:`~symbarrier.synth.cegis.Synthesizer`; :func:`build_template` gives the first).  A template file, shipped in the package (``symbarrier/template/data/``:
-``quartic``, ``sextic``; found by name) or at any path (``NAME.yaml``), has the form::
+:class:`~symbarrier.synth.cegis.Synthesizer`; :func:`build_template` gives the first).
+A template file, shipped in the package (``symbarrier/template/data/``: ``quartic``,
+``sextic``; found by name) or at any path (``NAME.yaml``), has the form::
 
     symbarrier-template: 1
     kind: polynomial      # or custom
