@@ -353,7 +353,11 @@ class _LevelLoop:
 
     def run(self) -> LoopOutcome:
         ctx, o, rec = self.ctx, self.o, self.rec
-        done = self.try_candidates()
+        main_rng, self.rng = self.rng, self.rng.spawn(1)[0]   # keep the LP path's stream
+        try:
+            done = self.try_candidates()
+        finally:
+            self.rng = main_rng
         if done is not None:
             return done
         pts, failure = self.start()
