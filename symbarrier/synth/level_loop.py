@@ -47,6 +47,12 @@ Simulations use the closed loop with ``f(x)`` replaced by ``f(clip(x))`` outside
 box (widened by 5 %): identical up to a trajectory's escape, which is all the loop looks at,
 and it keeps finite-time blow-ups (e.g. the time-reversed Van der Pol) cheap to integrate.
 
+Before the first simulation, with ``candidates: linearisation`` (the default), the Lyapunov
+candidates of :mod:`~symbarrier.synth.candidates` are tried (:meth:`_LevelLoop.try_candidates`):
+each is scaled to ``l = 1``, sampled like an LP candidate, and proved by the same band Lie
+query and level queries (under a quarter of the verifier budget); the first that proves is
+the result (0 iterations), otherwise the loop below runs unchanged.
+
 Each iteration then looks for counterexamples, cheapest first:
 
 1. **sampling** (:mod:`symbarrier.synth.samplers`): random points projected onto ``{W = 1}``
@@ -78,7 +84,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -86,6 +92,7 @@ from ..conditions.barrier import level_conditions, lie_condition, w_function
 from ..errors import ModelFileError
 from ..verdicts import Reason, Verdict
 from ..verifiers.base import QueryResult
+from .candidates import lyapunov_candidates, scaled_candidate
 from .context import LoopContext, LoopOutcome
 from .dsos import dsos_block
 from .levelset import LevelResult
@@ -302,8 +309,57 @@ class _LevelLoop:
             self.feed_lie(pts, seeds)
         return pts, None
 
+    def try_candidates(self) -> LoopOutcome | None:
+        """The linearisation candidates (:mod:`~symbarrier.synth.candidates`), each scaled to
+        level 1, sampled, then proved by the band Lie query and the level queries under a
+        quarter of the verifier budget; the ``safe`` outcome of the first that proves.  Not with
+        ``positivity: dsos``, whose ``W`` must come from the LP with its DSOS rows."""
+        ctx, o = self.ctx, self.o
+        if o.candidates != "linearisation" or self.extra is not None:
+            return None        # positivity: dsos asks for an LP-made W with a DD Gram matrix
+        b = o.verifier_budget
+        budget = replace(b, max_boxes=max(1, b.max_boxes // 4), seconds=b.seconds / 4)
+        X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)
+        outer = outer_samples(self.spec, SET_SAMPLES, self.rng)
+        for cand in lyapunov_candidates(ctx.loop, ctx.template, X0, outer):
+            c = scaled_candidate(cand.coefficients, self.w_values(cand.coefficients, X0),
+                                 self.w_values(cand.coefficients, outer))
+            if c is None or ctx.out_of_time():
+                log.info("candidate %s: no level separates the X0 and U/face samples",
+                         cand.label)
+                continue
+            lie_cex, _, x0_cex, out_cex = self.sample_falsify(c)
+            log.info("candidate %s: sampled counterexamples lie %d, X0 %d, U/faces %d",
+                     cand.label, len(lie_cex), len(x0_cex), len(out_cex))
+            if len(lie_cex) or len(x0_cex) or len(out_cex):
+                continue
+            lie = ctx.lie_check(lie_condition(ctx.loop, ctx.template, c, o.gamma, LEVEL,
+                                              "level_set"), budget)
+            log.info("candidate %s: lie %s (%d boxes)", cand.label, lie.verdict.value,
+                     lie.boxes)
+            if not lie.proved:
+                continue
+            self.rec.generator_s = time.perf_counter() - self.t0
+            t_l = time.perf_counter()
+            results = tuple(ctx.verifier.check(q, budget)
+                            for q in level_conditions(ctx.loop, ctx.template, c, LEVEL))
+            if all(r.proved for r in results):
+                level = LevelResult(LEVEL, self.window(c), results, 0,
+                                    time.perf_counter() - t_l,
+                                    f"linearisation candidate ({cand.label}, l = 1)")
+                return ctx.finish(self.traces, None, c, lie, level=level)
+            self.rec.generator_s = 0.0
+        return None
+
     def run(self) -> LoopOutcome:
         ctx, o, rec = self.ctx, self.o, self.rec
+        main_rng, self.rng = self.rng, self.rng.spawn(1)[0]   # keep the LP path's stream
+        try:
+            done = self.try_candidates()
+        finally:
+            self.rng = main_rng
+        if done is not None:
+            return done
         pts, failure = self.start()
         if failure:
             return ctx.finish(self.traces, failure[0], None, None, failure[1])
