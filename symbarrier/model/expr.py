@@ -1,8 +1,8 @@
 """The model-file expression grammar, built into CasADi SX.
 
-Grammar (README, "Model files"): numbers, declared names, ``+ - * / ^ **``, unary minus, parentheses,
-the constants ``pi`` and ``e``, and the functions in :data:`FUNCTIONS`.  ``^`` means power
-(it binds like ``**``).  It is a subset of Python's expression syntax with Python's precedence
+Grammar (README, "Model files"): numbers, declared names, ``+ - * / ^ **``, unary minus,
+parentheses, the constants ``pi`` and ``e``, and the functions in :data:`FUNCTIONS`.  ``^``
+means power (it binds like ``**``).  It is a subset of Python's expression syntax with Python's precedence
 and Python's NFKC normalisation of names, parsed by the iterative parser in :mod:`.grammar`
 (limits: :data:`~.grammar.MAX_CHARS` characters, :data:`~.grammar.MAX_DEPTH` levels of
 nesting).  Nothing is ever ``eval``-ed, and a constant that folds to inf or NaN is an error.

@@ -1,6 +1,7 @@
 """Proved relations between sets: ``X0 ⊂ domain`` and ``X0 ∩ U = ∅``.
 
-The barrier argument (:mod:`symbarrier.conditions.barrier`) needs both facts, and neither may be sampled:
+The barrier argument (:mod:`symbarrier.conditions.barrier`) needs both facts, and neither
+may be sampled:
 
 * ``X0 ⊂ domain``: (a) is proved on ``X0`` and the invariance argument lives in the domain;
   a point of ``X0`` outside the domain is covered by nothing.
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..interval.boxes import bisect
 from .sets import Box, StateSet
 
 PROVED, VIOLATED, UNDECIDED = "proved", "violated", "undecided"
@@ -98,13 +100,7 @@ def prove_empty(sets: Sequence[StateSet], boxes: Sequence[tuple[np.ndarray, np.n
         if count + 2 * len(lo) > max_boxes:
             return SetRelation(UNDECIDED, None, count,
                                f"undecided: box budget {max_boxes} spent")
-        d = np.argmax(width, axis=1)
-        rows = np.arange(len(lo))
-        mid = 0.5 * (lo[rows, d] + hi[rows, d])
-        left_hi, right_lo = hi.copy(), lo.copy()
-        left_hi[rows, d] = mid
-        right_lo[rows, d] = mid
-        lo, hi = np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi])
+        lo, hi = bisect(lo, hi, np.argmax(width, axis=1))
     if narrow:
         return SetRelation(UNDECIDED, None, count,
                            f"undecided: {narrow} boxes narrower than {min_width:g} (relative "

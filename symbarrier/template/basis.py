@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ModelFileError
+from ..interval.boxes import bisect
 from ..model.expr import to_sx
 from ..model.spec import ModelSpec
 from ..model.yamlio import YamlDoc
@@ -277,13 +278,7 @@ def check_c1(x: ca.SX, phi: ca.SX, lo: np.ndarray, hi: np.ndarray, text: str,
         LO, HI = LO[undecided], HI[undecided]
         if 2 * len(LO) > max_boxes:
             break
-        d = np.argmax((HI - LO) / span, axis=1)          # bisect the widest side
-        rows = np.arange(len(LO))
-        mid = 0.5 * (LO[rows, d] + HI[rows, d])
-        left_hi, right_lo = HI.copy(), LO.copy()
-        left_hi[rows, d] = mid
-        right_lo[rows, d] = mid
-        LO, HI = np.concatenate([LO, right_lo]), np.concatenate([left_hi, HI])
+        LO, HI = bisect(LO, HI, np.argmax((HI - LO) / span, axis=1))   # the widest side
     ops = ", ".join(b.rstrip("_") for b in bad)
     where = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in zip(LO[0], HI[0]))
     raise ModelFileError(

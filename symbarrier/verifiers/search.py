@@ -18,6 +18,7 @@ from .. import interval as iv
 from ..conditions.band import band_and_gradient, project_to_band
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
+from ..interval.boxes import bisect as bisect_boxes
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
@@ -201,11 +202,6 @@ class _Search:
         fallback = width / self.scale
         score = np.where(score.max(axis=1, keepdims=True) > 0, score, fallback)
         score = np.where(width > 0, score, -1.0)
-        dim = np.argmax(score, axis=1)
-        rows = np.arange(len(lo))
-        mid = 0.5 * (lo[rows, dim] + hi[rows, dim])
-        left_hi, right_lo = hi.copy(), lo.copy()
-        left_hi[rows, dim] = mid
-        right_lo[rows, dim] = mid
-        self.LO = np.concatenate([self.LO, lo, right_lo])
-        self.HI = np.concatenate([self.HI, left_hi, hi])
+        halves_lo, halves_hi = bisect_boxes(lo, hi, np.argmax(score, axis=1))
+        self.LO = np.concatenate([self.LO, halves_lo])
+        self.HI = np.concatenate([self.HI, halves_hi])
