@@ -2,11 +2,11 @@
 
 Grammar (README, "Model files"): numbers, declared names, ``+ - * / ^ **``, unary minus,
 parentheses, the constants ``pi`` and ``e``, and the functions in :data:`FUNCTIONS`.  ``^``
-means power (it binds like ``**``).  It is a subset of Python's expression syntax with Python's precedence
-and Python's NFKC normalisation of names, parsed by the iterative parser in :mod:`.grammar`
-(limits: :data:`~.grammar.MAX_CHARS` characters, :data:`~.grammar.MAX_DEPTH` levels of
-nesting).  Nothing is ever ``eval``-ed, and a constant that folds to inf or NaN is an error.
-"""
+means power (it binds like ``**``).  It is a subset of Python's expression syntax with
+Python's precedence and Python's NFKC normalisation of names, parsed by the iterative parser
+in :mod:`.grammar` (limits: :data:`~.grammar.MAX_CHARS` characters,
+:data:`~.grammar.MAX_DEPTH` levels of nesting).  Nothing is ever ``eval``-ed, and a constant
+that folds to inf or NaN is an error. """
 
 from __future__ import annotations
 

@@ -2,11 +2,12 @@
 
 The soundness argument (:mod:`symbarrier.conditions.barrier`) needs, for ``L = {W <= l}``:
 (a) ``W < l`` on ``X0``, (b) ``W > l`` on ``U ∩ domain``, (c) ``W > l`` on the domain faces,
-(d) ``grad W · f < 0`` on ``{W = l}`` inside ``domain \\ (X0 ∪ U)``.  Unlike paper query (4), (d) says nothing about
-the inside of ``L`` (an equilibrium or a limit cycle may sit there) nor about its outside
-(trajectories may diverge there).  So the level is fixed first, ``l = 1`` (``W`` is scaled
-to it), and the LP is asked for a level set that separates what must be inside from what
-must be outside, with ``W`` decreasing where it crosses ``{W = 1}``.
+(d) ``grad W · f < 0`` on ``{W = l}`` inside ``domain \\ (X0 ∪ U)``.  Unlike paper query
+(4), (d) says nothing about the inside of ``L`` (an equilibrium or a limit cycle may sit
+there) nor about its outside (trajectories may diverge there).  So the level is fixed first,
+``l = 1`` (``W`` is scaled to it), and the LP is asked for a level set that separates what
+must be inside from what must be outside, with ``W`` decreasing where it crosses
+``{W = 1}``.
 
 Point sets (all inside the domain box):
 
