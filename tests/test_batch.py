@@ -566,3 +566,24 @@ def test_no_stray_dask_import():
     code = ("import sys, symbarrier.batch, symbarrier.batch.cli; "
             "sys.exit(any(m in sys.modules for m in ('dask', 'distributed', 'casadi')))")
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+
+
+@pytest.mark.parametrize("line", [
+    b'{"id": "abc123abc123", "status": "safe"}\n',          # a known status, no model/seed
+    b'{"id": "abc123abc123", "status": "SAFE", "model": "m", "seed": 0, "options": {}}\n',
+])
+def test_records_without_the_written_fields_are_malformed(tmp_path, line):
+    """Found by review: such lines crashed the summary (KeyError) or made jobs vanish from
+    every column; they are malformed lines now (kept byte for byte, the job re-runs)."""
+    from symbarrier.batch.results import read_results
+    path = tmp_path / "r.jsonl"
+    path.write_bytes(line)
+    records, bad = read_results(path)
+    assert records == [] and bad == [1]
+
+
+def test_scheduler_address_without_a_port_is_a_usage_error(tmp_path):
+    """Found by review: distributed's ValueError escaped as an internal error (exit 70)."""
+    rc, _, stderr = _cli(SMALL, "--out", tmp_path / "r.jsonl", "--scheduler", "garbage",
+                         "--no-progress")
+    assert rc == 2 and "HOST:PORT" in stderr and "Traceback" not in stderr

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from contextlib import contextmanager
 from typing import Any
 
+from ..errors import UsageError
 from .worker import JobFn, OnResult, died, run_job, timed_out, warm_up
 
 log = logging.getLogger(__name__)
@@ -107,7 +108,11 @@ class DaskExecutor:
         with _quiet_dask_logs():
             cluster = None
             if self.address:
-                client = distributed.Client(self.address, timeout=30)
+                try:
+                    client = distributed.Client(self.address, timeout=30)
+                except ValueError as err:            # e.g. "missing port number"
+                    raise UsageError(f"--scheduler {self.address!r}: {err}; give HOST:PORT "
+                                     "or tcp://HOST:PORT", key="scheduler") from err
             else:
                 with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
                     cluster = distributed.LocalCluster(

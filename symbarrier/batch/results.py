@@ -57,13 +57,22 @@ def make_record(job: dict, outcome: dict, certificate: str | None) -> dict:
     }
 
 
+#: what every record written by :func:`make_record` has; a line without them is malformed
+RECORD_STATUSES = ("safe", "unknown", "error", "timeout")
+REQUIRED_KEYS = frozenset({"id", "model", "seed", "options", "status"})
+
+
 def _parse(raw: bytes) -> dict | None:
     """The record on one line, or None if the line is not a JSON object with a string id."""
     try:
         rec = json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError):
         return None
-    return rec if isinstance(rec, dict) and isinstance(rec.get("id"), str) else None
+    if not (isinstance(rec, dict) and isinstance(rec.get("id"), str)):
+        return None
+    if rec.get("status") not in RECORD_STATUSES or not REQUIRED_KEYS <= set(rec):
+        return None          # not a record this tool wrote: treated as no record (re-run)
+    return rec
 
 
 def read_results(path: str | Path) -> tuple[list[dict], list[int]]:

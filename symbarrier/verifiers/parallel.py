@@ -37,6 +37,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..errors import UsageError
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
@@ -166,7 +167,6 @@ class DaskPool:
         try:
             from distributed import Client, LocalCluster
         except ImportError as err:
-            from ..errors import UsageError
             raise UsageError(DIST_MISSING) from err
         self.cluster = None
         if address is None:
@@ -174,7 +174,11 @@ class DaskPool:
                                         processes=True, dashboard_address=None)
             self.client = Client(self.cluster)
         else:
-            self.client = Client(address)
+            try:
+                self.client = Client(address)
+            except ValueError as err:                # e.g. "missing port number"
+                raise UsageError(f"scheduler {address!r}: {err}; give HOST:PORT or "
+                                 "tcp://HOST:PORT", key="scheduler") from err
         self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
         self._data: dict[str, Any] = {}
 
