@@ -568,18 +568,21 @@ def test_no_stray_dask_import():
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
 
 
-@pytest.mark.parametrize("line", [
-    b'{"id": "abc123abc123", "status": "safe"}\n',          # a known status, no model/seed
-    b'{"id": "abc123abc123", "status": "SAFE", "model": "m", "seed": 0, "options": {}}\n',
-])
-def test_records_without_the_written_fields_are_malformed(tmp_path, line):
-    """Found by review: such lines crashed the summary (KeyError) or made jobs vanish from
-    every column; they are malformed lines now (kept byte for byte, the job re-runs)."""
+def test_a_record_with_an_unknown_status_is_malformed(tmp_path):
+    """Found by review: such a job vanished from every column of the summary; the line is
+    malformed now (kept byte for byte, the job re-runs)."""
     from symbarrier.batch.results import read_results
     path = tmp_path / "r.jsonl"
-    path.write_bytes(line)
+    path.write_bytes(b'{"id": "abc123abc123", "status": "SAFE", "model": "m"}\n')
     records, bad = read_results(path)
     assert records == [] and bad == [1]
+
+
+def test_summary_of_a_record_without_a_model_does_not_crash():
+    """Found by review: a kept record without 'model' ended the run in a KeyError."""
+    from symbarrier.batch.cli import summary_table
+    table = summary_table([{"id": "x", "status": "safe"}])
+    assert "no model in the record" in table
 
 
 def test_scheduler_address_without_a_port_is_a_usage_error(tmp_path):

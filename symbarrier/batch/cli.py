@@ -145,7 +145,7 @@ def summary_table(records: Sequence[dict]) -> str:
     """Jobs, safe, success rate and min/median/max total time, grouped by model."""
     groups: dict[str, list[dict]] = {}
     for r in records:
-        groups.setdefault(r["model"], []).append(r)
+        groups.setdefault(str(r.get("model") or "(no model in the record)"), []).append(r)
     head = ("model", "jobs", "safe", "unknown", "error", "timeout", "success",
             "min s", "median s", "max s")
     rows = []

@@ -57,9 +57,8 @@ def make_record(job: dict, outcome: dict, certificate: str | None) -> dict:
     }
 
 
-#: what every record written by :func:`make_record` has; a line without them is malformed
+#: the statuses :func:`make_record` writes; a line with any other status is malformed
 RECORD_STATUSES = ("safe", "unknown", "error", "timeout")
-REQUIRED_KEYS = frozenset({"id", "model", "seed", "options", "status"})
 
 
 def _parse(raw: bytes) -> dict | None:
@@ -70,8 +69,8 @@ def _parse(raw: bytes) -> dict | None:
         return None
     if not (isinstance(rec, dict) and isinstance(rec.get("id"), str)):
         return None
-    if rec.get("status") not in RECORD_STATUSES or not REQUIRED_KEYS <= set(rec):
-        return None          # not a record this tool wrote: treated as no record (re-run)
+    if rec.get("status") not in RECORD_STATUSES:
+        return None          # not a status this tool writes: treated as no record (re-run)
     return rec
 
 
