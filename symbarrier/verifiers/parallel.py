@@ -236,6 +236,10 @@ class ParallelSearch:
         self.owner, self.comp, self.budget, self.want, self.t0 = owner, comp, budget, want, t0
         self.s = _Search(owner, comp, budget, want, t0)
         self.losses = 0
+        # a worker that holds a counterexample stops splitting its boxes of width <= delta
+        # (as the sequential search does); if the parent then drops that counterexample,
+        # those boxes were never decided, so the query can no longer be proved
+        self.undecided_dropped = False
         self.n = max(owner.workers, 1)
         self.busy, self.cpu, self.tasks = 0.0, 0.0, 0   # of the finished tasks
 
@@ -273,6 +277,10 @@ class ParallelSearch:
             if delta_box is not None:
                 return self._result(Verdict.DELTA_SAT, delta_box,
                                     f"undecided box of width <= {budget.delta}")
+            if not queue and not running and self.undecided_dropped and not s.cex:
+                return self._result(Verdict.UNKNOWN, message="a worker's counterexample did "
+                                    "not hold in the parent, and the boxes it left undecided "
+                                    "were not searched")
             if not queue and not running:
                 return self._result(Verdict.PROVED)
             if elapsed > budget.seconds:
@@ -343,6 +351,7 @@ class ParallelSearch:
             g = self.comp.point_goal(c)
             ok = ~(g < 0) & self.comp.query.in_sets(c) & self.comp.query.in_search(c)
             if (~ok).any():
+                self.undecided_dropped = True
                 log.warning("%d worker counterexample(s) did not hold in the parent; dropped",
                             int((~ok).sum()))
             if ok.any():
