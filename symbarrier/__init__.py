@@ -7,13 +7,16 @@ queries to dReal's SMT-LIB2 dialect.  See README.md.
 >>> import symbarrier
 >>> cert = symbarrier.verify("models/dubins/dubins_tanh_expr.yaml", seed=0)  # doctest: +SKIP
 
-``verify``, ``recheck`` and ``load_model`` are the plain functions of :mod:`symbarrier.api`
-(full signatures for ``help()`` and IDEs); they are imported on first use (PEP 562), so that
-``import symbarrier`` and the command line's start do not pay for CasADi.
+``verify``, ``recheck`` and ``load_model`` are the plain functions of :mod:`symbarrier.api`,
+``simulate`` and ``plot`` those of :mod:`symbarrier.api_sim` (full signatures for ``help()``
+and IDEs); they are imported on first use (PEP 562), so that ``import symbarrier`` and the
+command line's start do not pay for CasADi.
 """
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import TYPE_CHECKING
 
 from .errors import (
@@ -28,19 +31,39 @@ __version__ = "0.1.0"
 
 if TYPE_CHECKING:
     from .api import load_model, recheck, verify  # noqa: F401
+    from .api_sim import plot, simulate  # noqa: F401
 
 _API = ("load_model", "verify", "recheck")
+_API_SIM = ("simulate", "plot")
 
-__all__ = [*_API, "ModelFileError", "CertificateError", "UsageError",
+__all__ = [*_API, *_API_SIM, "ModelFileError", "CertificateError", "UsageError",
            "BackendUnavailableError", "SymbarrierError", "__version__"]
+
+
+class _Package(types.ModuleType):
+    """``symbarrier.simulate`` and ``symbarrier.plot`` stay the API functions: importing the
+    submodules of the same names (``symbarrier/simulate.py``, ``symbarrier/plot.py``) would
+    otherwise rebind the package attributes to the modules.  Those modules are still
+    imported by their full names (``from symbarrier.simulate import Traces``)."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in _API_SIM and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name: str):
     if name in _API:
         from . import api
         return getattr(api, name)
+    if name in _API_SIM:
+        from . import api_sim
+        return getattr(api_sim, name)
     raise AttributeError(f"module 'symbarrier' has no attribute '{name}'")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+    return sorted(set(globals()) | set(_API) | set(_API_SIM))

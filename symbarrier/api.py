@@ -1,4 +1,6 @@
-"""The Python API: ``load_model``, ``verify``, ``recheck``.
+"""The Python API: ``load_model``, ``verify``, ``recheck`` (``simulate`` and ``plot`` are in
+:mod:`symbarrier.api_sim`).  A model is a :class:`ModelSpec`, a model file's path, or a
+mapping in the model-file schema (:func:`~symbarrier.model.loader.load_model`).
 
 >>> import symbarrier
 >>> cert = symbarrier.verify("models/dubins/dubins_tanh_expr.yaml", seed=0)
@@ -29,7 +31,21 @@ from .verifiers.base import Verifier
 from .verifiers.progress import ProgressHook
 
 log = logging.getLogger(__name__)
-__all__ = ["load_model", "verify", "recheck", "synthesis_options"]
+__all__ = ["load_model", "verify", "recheck", "synthesis_options", "model_spec", "check_seed"]
+Model = ModelSpec | str | Path | Mapping[str, Any]
+
+
+def model_spec(model: Model) -> ModelSpec:
+    """``model`` itself when it is a :class:`ModelSpec`, else :func:`load_model` of it."""
+    return model if isinstance(model, ModelSpec) else load_model(model)
+
+
+def check_seed(seed: Any) -> int:
+    """The ``seed`` keyword: an integer >= 0 (a :class:`UsageError` naming it otherwise)."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise UsageError(f"keyword argument 'seed': expected an integer >= 0, got {seed!r}",
+                         key="seed")
+    return int(seed)
 
 
 def synthesis_options(spec: ModelSpec, overrides: Mapping[str, Any],
@@ -115,7 +131,7 @@ def _parallel_options(verifier: str | type[Verifier] | Verifier, workers: int,
     return out
 
 
-def verify(model: ModelSpec | str | Path, *, seed: int = 0,
+def verify(model: Model, *, seed: int = 0,
            verifier: str | type[Verifier] | Verifier | None = None,
            certificate: str | Path | None = None, smt2_dir: str | Path | None = None,
            cover: str | Path | None = None, method: str = "cvodes",
@@ -125,7 +141,10 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
 
     Parameters
     ----------
-    model : ModelSpec or path
+    model : ModelSpec, path or mapping
+        A model file, or a mapping in its schema (numpy arrays allowed for numbers and
+        network weights); the certificate's ``model_sha256`` is the SHA-256 of the file's
+        bytes or of the mapping's canonical JSON (:mod:`symbarrier.model.inmemory`).
     seed : int
         Seed of the random initial states of the seed traces.
     verifier : str, Verifier subclass or instance, optional
@@ -158,10 +177,8 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
         ``status == "safe"`` only when every condition was proved.
     """
     t0 = time.perf_counter()
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise UsageError(f"keyword argument 'seed': expected an integer >= 0, got {seed!r}",
-                         key="seed")
-    spec = model if isinstance(model, ModelSpec) else load_model(model)
+    check_seed(seed)
+    spec = model_spec(model)
     from .verifiers.registry import get_verifier, verifier_class
     plugin = verifier if isinstance(verifier, Verifier) or (
         isinstance(verifier, type) and issubclass(verifier, Verifier)) else None
@@ -193,7 +210,7 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     return cert
 
 
-def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
+def recheck(model: Model, cert: Certificate | str | Path, *,
             max_boxes: int = 200_000, seconds: float | None = None):
     """Re-prove every condition of ``cert`` with rigorous arb interval arithmetic.
 
@@ -204,7 +221,7 @@ def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
     runs out the report is not ok and says "undecided".
     """
     from .verifiers.recheck import recheck_certificate
-    spec = model if isinstance(model, ModelSpec) else load_model(model)
+    spec = model_spec(model)
     cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
     if seconds is not None and (isinstance(seconds, bool) or not isinstance(
             seconds, int | float) or not 0 < seconds < math.inf):

@@ -113,10 +113,12 @@ def to_relation(text: object, names: Mapping[str, ca.SX], *, file: str | None = 
     return g, op in ("<", ">")
 
 
-def to_number(text: object, *, file: str | None = None, key: str | None = None,
+def to_number(text: object, names: Mapping[str, ca.SX] | None = None, *,
+              file: str | None = None, key: str | None = None,
               line: int | None = None) -> float:
-    """Evaluate a constant expression (no names but ``pi``/``e``) to a finite float."""
-    value = to_sx(text, {}, file=file, key=key, line=line)
+    """Evaluate a constant expression to a finite float: numbers, ``pi``, ``e`` and the
+    constant ``names`` (the model's parameters, where the loader allows them)."""
+    value = to_sx(text, names or {}, file=file, key=key, line=line)
     if not value.is_constant():
         raise ExpressionError(f"expected a constant, got '{_short(str(text))}'", file=file,
                               key=key, line=line)

@@ -1,20 +1,29 @@
-"""Load a ``symbarrier: 1`` model file into a frozen :class:`ModelSpec`."""
+"""Load a ``symbarrier: 1`` model file, or a Python mapping in the same schema, into a frozen
+:class:`ModelSpec`.
+
+Names in scope: parameters are constants usable in every expression (dynamics, outputs,
+controller expressions, set inequalities, ball centres and radii, box bounds, a custom
+basis); states in the dynamics, outputs and sets; inputs only in the dynamics; the outputs
+(and parameters) in controller expressions.  A name may be declared once.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import logging
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ModelFileError
+from ..errors import ModelFileError, UsageError
 from ..options import InFile, validate_options
-from ..system.network import load_network
+from ..system.network import load_network, network_from_doc
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
 from .expr import to_number, to_relation, to_sx
+from .inmemory import canonical_sha256, plain_document
 from .names import describe, lookalike_pairs, normalize
 from .spec import ControllerSpec, ModelSpec, SynthesisOptions
 from .yamlio import KeyPath, YamlDoc
@@ -26,8 +35,8 @@ logger = logging.getLogger(__name__)
 
 
 class _Loader:
-    def __init__(self, path: str | Path) -> None:
-        self.doc = YamlDoc(path, "model file")
+    def __init__(self, path: str | Path, doc: YamlDoc | None = None) -> None:
+        self.doc = YamlDoc(path, "model file") if doc is None else doc
         self.doc.version("symbarrier", 1)
         self.data = self.doc.mapping(self.doc.data, (), TOP_KEYS, ("states", "dynamics", "sets"))
 
@@ -54,7 +63,8 @@ class _Loader:
         self.u = ca.SX.sym("u", len(self.inputs))
         self.symbols = {s: self.x[i] for i, s in enumerate(self.states)}
         self.symbols.update({s: self.u[i] for i, s in enumerate(self.inputs)})
-        self.symbols.update({p: ca.SX(v) for p, v in self.parameters})
+        self.constants = {p: ca.SX(v) for p, v in self.parameters}
+        self.symbols.update(self.constants)
 
     def _distinct(self, groups: list[tuple[str, tuple[str, ...]]]) -> None:
         """No name in two groups; warn about declared names that only look alike."""
@@ -103,6 +113,9 @@ class _Loader:
             if name in names[:i]:
                 raise d.error(f"two outputs are named '{name}'; give distinct names with the "
                               "mapping form {name: expression}", items[i][2])
+            if name in self.constants:      # controller expressions see outputs and parameters
+                raise d.error(f"the output '{name}' has the name of a parameter; rename the "
+                              "output with the mapping form {name: expression}", items[i][2])
         sx = [to_sx(e, state_syms, **d.where(path)) for _, e, path in items]
         return tuple(names), ca.vertcat(*sx)
 
@@ -120,15 +133,7 @@ class _Loader:
         if ("network" in raw) == ("expression" in raw):
             raise d.error("give exactly one of 'network' or 'expression'", ("controller",))
         if "network" in raw:
-            if not isinstance(raw["network"], str) or not raw["network"]:
-                raise d.error("expected the network file's path (relative to this model file)",
-                              ("controller", "network"))
-            path = Path(self.doc.file).parent / raw["network"]
-            try:
-                net = load_network(path, output_names)
-            except ModelFileError as err:
-                raise ModelFileError(f"{err} (referenced from controller.network)",
-                                     **self.doc.where(("controller", "network"))) from err
+            net = self.network(raw["network"], output_names)
             if net.outputs != self.inputs:
                 raise d.error(f"the network outputs {list(net.outputs)} but the model inputs are "
                               f"{list(self.inputs)}", ("controller", "network"))
@@ -136,12 +141,28 @@ class _Loader:
         exprs = d.name_keys(raw["expression"], ("controller", "expression"), self.inputs,
                             self.inputs)
         ysyms = ca.SX.sym("y", y_sx.numel())
-        names = {n: ysyms[i] for i, n in enumerate(output_names)}
+        names = {**{n: ysyms[i] for i, n in enumerate(output_names)}, **self.constants}
         sx = [to_sx(exprs[u], names, **d.where(("controller", "expression", u)))
               for u in self.inputs]
         h = ca.Function("h", [ysyms], [ca.vertcat(*sx)])
         return (ControllerSpec(expressions=tuple((u, str(exprs[u])) for u in self.inputs)),
                 h(y_sx))
+
+    def network(self, raw: Any, output_names: tuple[str, ...]):
+        """``controller.network``: a network file's path (relative to this model file), or
+        the network mapping itself (``layers``, ...; numpy arrays allowed in Python)."""
+        path = ("controller", "network")
+        if isinstance(raw, dict):
+            return network_from_doc(self.doc.sub(raw, path, "network mapping"), output_names,
+                                    f"{self.doc.file} (controller.network)")
+        if not isinstance(raw, str) or not raw:
+            raise self.doc.error("expected the network file's path (relative to this model "
+                                 "file) or a network mapping {layers: [...], ...}", path)
+        try:
+            return load_network(Path(self.doc.file).parent / raw, output_names)
+        except ModelFileError as err:
+            raise ModelFileError(f"{err} (referenced from controller.network)",
+                                 **self.doc.where(path)) from err
 
     def bounds(self, raw: Any, path: KeyPath, need_all: bool) -> Box:
         d = self.doc
@@ -153,7 +174,8 @@ class _Loader:
             pair = raw[s]
             if not isinstance(pair, list) or len(pair) != 2:
                 raise d.error("expected [lower, upper]", (*path, s))
-            lo[i], hi[i] = (to_number(v, **d.where((*path, s, j))) for j, v in enumerate(pair))
+            lo[i], hi[i] = (to_number(v, self.constants, **d.where((*path, s, j)))
+                            for j, v in enumerate(pair))
             if not lo[i] < hi[i]:
                 raise d.error(f"empty or inverted bounds [{pair[0]}, {pair[1]}]: the lower bound "
                               "must be smaller than the upper bound", (*path, s))
@@ -186,8 +208,9 @@ class _Loader:
         if not isinstance(center, list) or len(center) != len(self.states):
             raise d.error(f"center must list {len(self.states)} numbers, one per state",
                           (*path, "center"))
-        c = np.array([to_number(v, **d.where((*path, "center", i))) for i, v in enumerate(center)])
-        r = to_number(body["radius"], **d.where((*path, "radius")))
+        c = np.array([to_number(v, self.constants, **d.where((*path, "center", i)))
+                      for i, v in enumerate(center)])
+        r = to_number(body["radius"], self.constants, **d.where((*path, "radius")))
         if not r > 0:
             raise d.error("radius must be positive", (*path, "radius"))
         return Ball(c, r)
@@ -221,17 +244,39 @@ class _Loader:
                                 n_states=len(self.states))
 
 
-def load_model(path: str | Path) -> ModelSpec:
-    """Read and validate a model file; raises :class:`ModelFileError` on bad input."""
-    ld = _Loader(path)
+def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = None) -> ModelSpec:
+    """Read and validate a model file, or a mapping in the model-file schema; raises
+    :class:`ModelFileError` on bad input.
+
+    A mapping (``{"symbarrier": 1, "states": [...], ...}``, numpy arrays allowed for numbers
+    and network weights, see :mod:`.inmemory`) gets the checks and messages of a file, named
+    ``source`` (default ``<dict>``) with the same key paths and no line numbers.  Paths in it
+    (a network or template file) are relative to the folder of ``source`` (default: the
+    current folder).  ``sha256`` is the SHA-256 of a file's bytes, and of a mapping's
+    canonical JSON (:func:`.inmemory.canonical_sha256`).
+    """
+    if isinstance(model, Mapping):
+        path = "<dict>" if source is None else str(source)
+        plain = plain_document(model, path)
+        ld = _Loader(path, YamlDoc.from_data(plain, path, "model"))
+    elif source is not None:
+        raise UsageError("keyword argument 'source': names a model given as a mapping; a "
+                         "model file is named by its path", key="source")
+    elif not isinstance(model, str | Path):
+        raise UsageError(f"load_model: expected a model file's path or a mapping in the "
+                         f"model-file schema, got {type(model).__name__}", key="model")
+    else:
+        path, ld = str(model), _Loader(model)
     ld.names()
     texts, f_sx = ld.dynamics()
     out_names, y_sx = ld.outputs()
     controller, h_sx = ld.controller(out_names, y_sx)
     initial, unsafe, domain = ld.sets()
     raw_name = ld.data.get("name", Path(path).stem)
+    sha256 = (hashlib.sha256(ld.doc.text.encode()).hexdigest() if ld.doc.text is not None
+              else canonical_sha256(ld.doc.data))
     return ModelSpec(
-        path=str(path), sha256=hashlib.sha256(ld.doc.text.encode()).hexdigest(),
+        path=path, sha256=sha256,
         name=str(raw_name), description=str(ld.data.get("description", "")),
         states=ld.states, inputs=ld.inputs, parameters=ld.parameters, dynamics=texts,
         outputs=out_names, controller=controller, initial=initial, unsafe=unsafe,

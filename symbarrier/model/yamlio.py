@@ -117,6 +117,9 @@ class YamlDoc:
         What the file is, for messages ("model file", "network file", ...).
     """
 
+    #: key path of this document inside the one it is part of (see :meth:`sub`)
+    prefix: KeyPath = ()
+
     def __init__(self, path: str | Path, what: str = "file", max_bytes: int = MAX_TEXT_BYTES,
                  hint: str = "") -> None:
         self.path = Path(path)
@@ -158,8 +161,28 @@ class YamlDoc:
             raise ModelFileError(f"cannot read a value in the {what}: {text}",
                                  file=self.file) from err
 
+    @classmethod
+    def from_data(cls, data: Any, file: str, what: str = "file",
+                  lines: dict[KeyPath, int] | None = None, prefix: KeyPath = ()) -> YamlDoc:
+        """A document already in memory (a Python mapping, or a part of another document).
+
+        ``file`` names it in messages (``<dict>``, a caller's ``source=``); ``text`` is None.
+        Key paths are as for a file; lines are known only from ``lines`` (a parent YAML
+        file's), so messages about a Python mapping have none.
+        """
+        doc = cls.__new__(cls)
+        doc.path, doc.file, doc.what, doc.text = Path(file), file, what, None
+        doc.lines, doc.data, doc.prefix = {} if lines is None else lines, data, tuple(prefix)
+        return doc
+
+    def sub(self, value: Any, path: KeyPath, what: str) -> YamlDoc:
+        """The part ``value`` at ``path`` as a document of its own (a network given inline):
+        its errors name this file, the full key path and its line."""
+        return YamlDoc.from_data(value, self.file, what, self.lines, (*self.prefix, *path))
+
     def error(self, message: str, path: KeyPath = ()) -> ModelFileError:
         """A :class:`ModelFileError` located at ``path`` in this file."""
+        path = (*self.prefix, *path)
         key = ".".join(str(p) for p in path) or None
         if key and len(path) > 12:    # a deeply nested path: its ends say enough
             key = ".".join(str(p) for p in path[:6]) + ".(...)." + \
@@ -215,8 +238,9 @@ class YamlDoc:
                                  f"{lookalike_hint(key, names)}; declared: {', '.join(names)}",
                                  (*path, key))
             out[norm], original[norm] = item, key
-            if norm != key and (*path, key) in self.lines:
-                self.lines.setdefault((*path, norm), self.lines[(*path, key)])
+            full = (*self.prefix, *path)
+            if norm != key and (*full, key) in self.lines:
+                self.lines.setdefault((*full, norm), self.lines[(*full, key)])
         for key in required:
             if key not in out:
                 raise self.error(f"missing required key '{key}'", path)

@@ -238,12 +238,29 @@ def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None)
     path = Path(path)
     hint = " (the path is relative to the model file)"
     if path.suffix == ".npz":
-        doc = YamlDoc.__new__(YamlDoc)
-        doc.path, doc.file, doc.what, doc.lines = path, str(path), "network file", {}
+        doc = YamlDoc.from_data(None, str(path), "network file")
         doc.data = _from_npz(doc, path)
     else:
         doc = YamlDoc(path, "network file", MAX_NETWORK_TEXT_BYTES, hint)
     doc.version("symbarrier-network", 1)
+    return network_from_doc(doc, expected_inputs, str(path))
+
+
+def network_from_mapping(mapping, expected_inputs: Sequence[str] | None = None, *,
+                         source: str = "<network>") -> Network:
+    """A network from an in-memory ``symbarrier-network: 1`` mapping (``layers`` of
+    ``weights``/``bias``/``activation``; lists or numpy arrays), checked as a file is;
+    ``source`` names it in messages.  The version key may be left out."""
+    return network_from_doc(YamlDoc.from_data(mapping, source, "network mapping"),
+                            expected_inputs, source)
+
+
+def network_from_doc(doc: YamlDoc, expected_inputs: Sequence[str] | None = None,
+                     source: str | None = None) -> Network:
+    """The checks of a parsed network document, and its :class:`Network`.  A document in
+    memory or inline in a model file (:meth:`YamlDoc.sub`) may omit the version key."""
+    if isinstance(doc.data, dict) and "symbarrier-network" in doc.data:
+        doc.version("symbarrier-network", 1)     # load_network has required it of a file
     data = doc.mapping(doc.data, (), _KEYS, ("layers",))
     inputs = data.get("inputs", list(expected_inputs) if expected_inputs else None)
     if inputs is None:
@@ -265,4 +282,4 @@ def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None)
                    _vector(doc, data.get("input_gain"), ("input_gain",), len(inputs), 1.0),
                    _vector(doc, data.get("output_gain"), ("output_gain",), n_out, 1.0),
                    _vector(doc, data.get("output_offset"), ("output_offset",), n_out, 0.0),
-                   source=str(path))
+                   source=source)
