@@ -25,11 +25,15 @@ from .query import Query
 
 
 def check_pairing(spec: ModelSpec, cert: Certificate) -> bool:
-    """Whether ``cert`` was made from exactly this model file (equal ``model_sha256``).
+    """Whether ``cert`` was made from exactly this model (equal ``model_sha256``: the SHA-256
+    of a model file's bytes, or of the canonical JSON of a model given as a Python mapping,
+    :mod:`symbarrier.model.inmemory`; a mapping pairs with a mapping of the same content
+    whatever its ``source`` name, not with its file twin).
 
     Raises :class:`CertificateError` (exit 2) when it belongs to a *different* model: other
-    ``states`` (names or order), or another model file name with different content.  The same
-    file name and states with other content is an edited model: ``False``, not an error.
+    ``states`` (names or order), or another model name (file name, ``<dict>`` or the
+    mapping's ``source``) with different content.  The same name and states with other
+    content is an edited model: ``False``, not an error.
     """
     if tuple(cert.states) != tuple(spec.states):
         raise CertificateError(f"this certificate belongs to the model {cert.model} with states "
@@ -40,7 +44,7 @@ def check_pairing(spec: ModelSpec, cert: Certificate) -> bool:
         return True
     if Path(cert.model).name != Path(spec.path).name:
         raise CertificateError(f"this certificate belongs to the model {cert.model}, not to "
-                               f"{spec.path} (the file names and sha256 differ); use the "
+                               f"{spec.path} (the model names and sha256 differ); use the "
                                "certificate verify wrote for this model", file=cert.source,
                                key="model")
     return False
