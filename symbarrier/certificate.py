@@ -23,7 +23,10 @@ and where each is checked:
 ``status``               ``safe``, ``unknown`` or ``unsafe``; only ``safe`` is re-proved, and a
                          safe certificate must have a generator and a level, and no reason
 ``model_sha256``, ``model``  64 hex digits / a path; ``recheck``: a different model (other
-                         states or file name) is exit 2, the same model edited is exit 1
+                         states or file name) is exit 2, the same model edited is exit 1.
+                         The hash is of the model file's bytes, or, for a model given as a
+                         Python mapping (``model`` is ``<dict>`` or its ``source=``), of the
+                         mapping's canonical JSON (:mod:`symbarrier.model.inmemory`)
 =======================  =====================================================================
 
 The other fields are reports and are type-checked only: ``reason`` (``null`` or one of
