@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import symbarrier
 from symbarrier.certificate import Certificate
@@ -225,3 +227,31 @@ def test_load_model_refuses_what_is_no_model():
         load_model(42)
     with pytest.raises(ExpressionError):
         load_model(_set(python_twin(), ("controller",), {"expression": {"u": "k*d_err"}}))
+
+
+def test_loading_leaves_the_callers_mapping_alone():
+    d = python_twin()
+    before = copy.deepcopy(d)
+    load_model(d)
+    w = d["controller"]["network"]["layers"][0]["weights"]
+    assert isinstance(w, np.ndarray) and np.array_equal(w, before["controller"]["network"]
+                                                        ["layers"][0]["weights"])
+    assert d.keys() == before.keys() and d["sets"] == before["sets"]
+
+
+_LEAF = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.text(max_size=5),
+                  st.floats(allow_nan=False, allow_infinity=False))
+_TREE = st.recursive(_LEAF, lambda kids: st.lists(kids, max_size=4) | st.dictionaries(
+    st.text(max_size=4), kids, max_size=4), max_leaves=30)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(st.dictionaries(st.text(max_size=4), _TREE, max_size=5))
+def test_plain_data_is_what_yaml_reads_back(tree):
+    """A plain mapping is its own plain document, as YAML round-trips it, and its hash does
+    not depend on the order of its keys."""
+    plain = plain_document(tree, "<dict>")
+    assert plain == tree
+    assert yaml.safe_load(yaml.safe_dump(plain)) == plain
+    flipped = dict(reversed(list(tree.items())))
+    assert canonical_sha256(plain_document(flipped, "<dict>")) == canonical_sha256(plain)

@@ -29,7 +29,11 @@ class ControllerSpec:
 
 @dataclass(frozen=True, eq=False)
 class ModelSpec:
-    """A validated model file.
+    """A validated model file, or a Python mapping in its schema.
+
+    ``path`` is the file's path, or the mapping's name (``<dict>`` or its ``source=``);
+    ``sha256`` is the SHA-256 of the file's bytes, or of the mapping's canonical JSON
+    (:func:`symbarrier.model.inmemory.canonical_sha256`).
 
     ``symbols`` maps every declared name to its SX (states and inputs are symbols,
     parameters are their constant values), so that the closed loop, the templates and the
