@@ -16,8 +16,8 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import ModelFileError, UsageError
-from .exitcodes import run_command
+from .errors import ModelFileError, ModelFileErrors, SymbarrierError, UsageError
+from .exitcodes import exit_code, run_command
 
 #: modules that add their own subcommands with ``register(subparsers)``
 PLUGIN_COMMANDS = ("symbarrier.export.cli", "symbarrier.train.cli", "symbarrier.batch.cli")
@@ -29,70 +29,127 @@ def _load_model(path):
 
 
 def cmd_check_model(args) -> int:
+    """Load a model, build its closed loop and template, prove the two set facts; print a
+    summary (text, or one JSON object with ``--json``: the summary, or ``errors``)."""
+    as_json = getattr(args, "json", False)
+    try:
+        summary = _model_summary(args.model)
+    except SymbarrierError as err:
+        if not as_json:
+            raise
+        print(json.dumps({"model": str(args.model), "ok": False,
+                          "errors": _error_list(err)}))
+        return exit_code(err)
+    code, problem = summary.pop("exit_code"), summary.pop("problem")
+    if as_json:
+        summary["ok"] = code == 0
+        summary["errors"] = (_error_list(ModelFileError(problem, file=summary["path"],
+                                                        key="sets.initial"))
+                             if code == 2 else [])
+        if code == 1:
+            summary["problem"] = problem
+        print(json.dumps(summary))
+        return code
+    print("\n".join(_summary_lines(summary)))
+    if code == 2:
+        raise ModelFileError(problem, file=summary["path"], key="sets.initial")
+    print(f"NOT OK: {problem}" if code else "OK")
+    return code
+
+
+def _error_list(err: SymbarrierError) -> list[dict]:
+    """The errors of ``err`` as JSON objects: ``file``, ``line``, ``key``, ``message``."""
+    items = err.errors if isinstance(err, ModelFileErrors) else [err]
+    return [{"file": getattr(e, "file", None), "line": getattr(e, "line", None),
+             "key": getattr(e, "key", None), "message": getattr(e, "detail", str(e))}
+            for e in items]
+
+
+def _model_summary(path) -> dict:
+    """What check-model reports about a model file, as plain data (numbers as floats)."""
+    from dataclasses import asdict
+
     from .graph.instructions import read
     from .system.closed_loop import build_closed_loop
-    spec = _load_model(args.model)
     from .template.basis import build_template
+    spec = _load_model(path)
     loop = build_closed_loop(spec)
-    n_instr = len(read(loop.f).nodes)
     template = build_template(spec, loop)   # reads a template file, checks a custom basis
-    lines = [f"model       {spec.name}  ({spec.path})", f"description {spec.description}",
-             f"states      {', '.join(spec.states)}",
-             f"inputs      {', '.join(spec.inputs) or '(none: autonomous)'}",
-             "parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in spec.parameters) or "-")]
-    for s, text in zip(spec.states, spec.dynamics):
-        lines.append(f"  d{s}/dt = {text}")
     c = spec.controller
+    controller: dict = {"kind": c.kind}
     if c.network is not None:
         net = c.network
-        sizes = " -> ".join([str(len(net.inputs))] + [str(L.bias.size) for L in net.layers])
-        acts = ", ".join(L.activation for L in net.layers)
-        lines.append(f"controller  network {Path(net.source).name}: {sizes} "
-                     f"({net.hidden_neurons} hidden neurons, {net.parameter_count} parameters; "
-                     f"activations {acts})")
+        controller.update(file=str(net.source), sizes=[len(net.inputs)] + [
+            int(L.bias.size) for L in net.layers], activations=[L.activation for L in net.layers],
+            hidden_neurons=int(net.hidden_neurons), parameters=int(net.parameter_count))
     elif c.expressions:
-        lines.append("controller  " + "; ".join(f"{u} = {e}" for u, e in c.expressions))
+        controller["expressions"] = dict(c.expressions)
+    facts, problem, code = _set_facts(spec)
+    return {
+        "model": spec.name, "path": spec.path, "sha256": spec.sha256,
+        "description": spec.description.strip(), "states": list(spec.states),
+        "inputs": list(spec.inputs), "parameters": {k: float(v) for k, v in spec.parameters},
+        "dynamics": dict(zip(spec.states, spec.dynamics)), "outputs": list(spec.outputs),
+        "controller": controller,
+        "sets": {"initial": spec.initial.describe(spec.states),
+                 "unsafe": spec.unsafe.describe(spec.states),
+                 "domain": {s: [float(a), float(b)] for s, a, b in
+                            zip(spec.states, spec.domain.lo, spec.domain.hi)}},
+        "closed_loop_nodes": len(read(loop.f).nodes),
+        "synthesis": asdict(spec.synthesis),
+        "template": {"name": template.name, "size": int(template.size)},
+        "set_facts": facts, "exit_code": code, "problem": problem}
+
+
+def _summary_lines(m: dict) -> list[str]:
+    """The text form of :func:`_model_summary` (without the final OK line)."""
+    syn, c = m["synthesis"], m["controller"]
+    lines = [f"model       {m['model']}  ({m['path']})", f"description {m['description']}",
+             f"states      {', '.join(m['states'])}",
+             f"inputs      {', '.join(m['inputs']) or '(none: autonomous)'}",
+             "parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in m["parameters"].items())
+                               or "-")]
+    lines += [f"  d{s}/dt = {text}" for s, text in m["dynamics"].items()]
+    if c["kind"] == "network":
+        lines.append(f"controller  network {Path(c['file']).name}: "
+                     f"{' -> '.join(map(str, c['sizes']))} ({c['hidden_neurons']} hidden "
+                     f"neurons, {c['parameters']} parameters; activations "
+                     f"{', '.join(c['activations'])})")
+    elif c["kind"] == "expression":
+        lines.append("controller  " + "; ".join(f"{u} = {e}"
+                                                for u, e in c["expressions"].items()))
     else:
         lines.append("controller  none")
-    lines += [f"initial     {spec.initial.describe(spec.states)}",
-              f"unsafe      {spec.unsafe.describe(spec.states)}",
-              f"domain      {spec.domain.describe(spec.states)}",
-              f"closed loop {n_instr} SSA nodes in the expanded graph",
-              f"synthesis   template={spec.synthesis.template} verifier={spec.synthesis.verifier}"
-              f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
-              f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
-              f" max_iterations={spec.synthesis.max_iterations}",
-              f"template    {template.name}: {template.size} basis functions", "OK"]
-    facts, problem, code = _set_facts(spec)
-    lines[-1:-1] = facts
-    if code:
-        print("\n".join(lines[:-1]))
-        if code == 2:
-            raise ModelFileError(problem, file=spec.path, key="sets.initial")
-        print(f"NOT OK: {problem}")
-        return code
-    print("\n".join(lines))
-    return 0
+    domain = " x ".join(f"{s} in [{a:.6g}, {b:.6g}]" for s, (a, b) in m["sets"]["domain"].items())
+    lines += [f"initial     {m['sets']['initial']}", f"unsafe      {m['sets']['unsafe']}",
+              f"domain      box {domain}",
+              f"closed loop {m['closed_loop_nodes']} SSA nodes in the expanded graph",
+              f"synthesis   template={syn['template']} verifier={syn['verifier']}"
+              f" gamma={syn['gamma']:g} lie_region={syn['lie_region']}"
+              f" seed_traces={syn['seed_traces']} horizon={syn['horizon']:g}"
+              f" max_iterations={syn['max_iterations']}",
+              f"template    {m['template']['name']}: {m['template']['size']} basis functions"]
+    return lines + [f"{k}: {v}" for k, v in m["set_facts"].items()]
 
 
-def _set_facts(spec) -> tuple[list[str], str, int]:
-    """The two proved set facts for check-model: ``(lines, problem, exit code)``; code 2
+def _set_facts(spec) -> tuple[dict[str, str], str, int]:
+    """The two proved set facts for check-model: ``(facts, problem, exit code)``; code 2
     when ``X0`` pokes out of the domain or meets ``U`` (a real point is named), 1 when a
     proof is undecided (the model cannot be certified as it stands), 0 when both hold."""
     from .system.relations import VIOLATED, inside_domain, meets_unsafe
     inside = inside_domain(spec.initial, spec.domain)
-    lines = ["X0 inside domain: " + ("proved" if inside.proved else
-                                     f"{inside.status.upper()}: {inside.message}")]
+    facts = {"X0 inside domain": "proved" if inside.proved else
+             f"{inside.status.upper()}: {inside.message}"}
     if inside.status == VIOLATED:
-        return lines, inside.message + "; the initial set must lie inside the domain box", 2
+        return facts, inside.message + "; the initial set must lie inside the domain box", 2
     meet = meets_unsafe(spec.initial, spec.unsafe, spec.domain)
-    lines.append("X0 ∩ U: " + ("empty (proved)" if meet.proved else
-                               f"{meet.status.upper()}: {meet.message}"))
+    facts["X0 ∩ U"] = ("empty (proved)" if meet.proved else
+                       f"{meet.status.upper()}: {meet.message}")
     if meet.status == VIOLATED:
-        return lines, meet.message + "; the initial and unsafe sets must be disjoint", 2
+        return facts, meet.message + "; the initial and unsafe sets must be disjoint", 2
     if not (inside.proved and meet.proved):
-        return lines, "the set facts above could not be proved", 1
-    return lines, "", 0
+        return facts, "the set facts above could not be proved", 1
+    return facts, "", 0
 
 
 def cmd_simulate(args) -> int:

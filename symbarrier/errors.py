@@ -43,6 +43,23 @@ class ModelFileError(SymbarrierError, ValueError):
         super().__init__(prefix + message)
 
 
+class ModelFileErrors(ModelFileError):
+    """Several independent errors found in one file in one run (``errors``, in file order).
+
+    The message lists them numbered, each with its own file, line and key; ``truncated``
+    says the reader stopped at its limit and more errors may follow.
+    """
+
+    def __init__(self, errors: list[ModelFileError], *, file: str | None = None,
+                 truncated: bool = False) -> None:
+        self.errors, self.truncated = list(errors), truncated
+        head = f"{len(self.errors)} errors" + (
+            " (the first ones found; fix them and run again for the rest)" if truncated
+            else "") + ":"
+        items = [f"  {i}. {err}" for i, err in enumerate(self.errors, 1)]
+        super().__init__("\n".join([head, *items]), file=file)
+
+
 class UsageError(SymbarrierError, ValueError):
     """Bad input that does not come from a file: a keyword argument, a ``--set`` option.
 

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import logging
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ModelFileError
+from ..errors import ModelFileError, ModelFileErrors
 from ..options import InFile, validate_options
 from ..system.network import load_network
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
@@ -22,14 +25,122 @@ from .yamlio import KeyPath, YamlDoc
 TOP_KEYS = ("symbarrier", "name", "description", "states", "inputs", "parameters", "dynamics",
             "outputs", "controller", "sets", "synthesis")
 SET_KINDS = ("box", "outside_box", "ball", "inequalities", "union")
+#: independent errors one load reports at most (then it stops)
+MAX_ERRORS = 20
 logger = logging.getLogger(__name__)
+
+
+class _Errors:
+    """The independent errors of one model file, collected so that one run reports them all.
+
+    :meth:`attempt` runs one check and records its :class:`ModelFileError` instead of
+    stopping; :meth:`collected` raises what was recorded at the end (the error itself when
+    there is one, else a :class:`ModelFileErrors` listing them in file order).  An error
+    raised outside :meth:`attempt` (one that makes later checks meaningless: no states) ends
+    the load at once, together with those recorded before it.  At :data:`MAX_ERRORS` the
+    load stops too.
+    """
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.items: list[ModelFileError] = []
+
+    def add(self, err: ModelFileError) -> None:
+        if isinstance(err, ModelFileErrors):
+            raise err
+        if any(str(e) == str(err) for e in self.items):
+            return
+        self.items.append(err)
+        if len(self.items) >= MAX_ERRORS:
+            raise self._combined(truncated=True)
+
+    def attempt(self, check: Callable[..., Any], *args: Any, default: Any = None,
+                **kwargs: Any) -> Any:
+        """``check(*args, **kwargs)``, or ``default`` after recording its error."""
+        try:
+            return check(*args, **kwargs)
+        except ModelFileErrors:
+            raise
+        except ModelFileError as err:
+            self.add(err)
+            return default
+
+    @contextmanager
+    def collected(self) -> Iterator[None]:
+        try:
+            yield
+        except ModelFileErrors:
+            raise
+        except ModelFileError as err:
+            self.add(err)
+            raise self._combined() from err
+        if self.items:
+            raise self._combined()
+
+    def _combined(self, truncated: bool = False) -> ModelFileError:
+        if len(self.items) == 1 and not truncated:
+            return self.items[0]
+        order = sorted(self.items, key=lambda e: (e.file != self.file, e.line is None,
+                                                   e.line or 0))
+        return ModelFileErrors(order, file=self.file, truncated=truncated)
 
 
 class _Loader:
     def __init__(self, path: str | Path) -> None:
         self.doc = YamlDoc(path, "model file")
+        self.errors = _Errors(self.doc.file)
         self.doc.version("symbarrier", 1)
-        self.data = self.doc.mapping(self.doc.data, (), TOP_KEYS, ("states", "dynamics", "sets"))
+
+    def top(self) -> None:
+        """The top-level keys; without ``states`` nothing else can be checked."""
+        self.data = self._mapping(self.doc.data, (), TOP_KEYS, ("states", "dynamics", "sets"))
+        if "states" not in self.data:       # reported (or a typo of it was): stop
+            raise (self.errors.items[-1] if self.errors.items
+                   else self.doc.error("missing required key 'states'"))
+
+    def _mapping(self, value: Any, path: KeyPath, allowed: Iterable[str],
+                 required: Iterable[str] = ()) -> Mapping[str, Any]:
+        """:meth:`YamlDoc.mapping`, recording every unknown and missing key rather than the
+        first; returns the known keys (a missing key that an unknown one is a typo of is not
+        reported twice).  Not a mapping at all: raised."""
+        allowed, d = [str(a) for a in allowed], self.doc
+        if not isinstance(value, Mapping):
+            return d.mapping(value, path, allowed, required)
+        for key in value:
+            if key not in allowed:
+                self.errors.attempt(d.mapping, {key: None}, path, allowed)
+        typos = {m for k in value if k not in allowed
+                 for m in difflib.get_close_matches(str(k), allowed, n=1, cutoff=0.6)}
+        for key in required:
+            if key not in value and key not in typos:
+                self.errors.add(d.error(f"missing required key '{key}'", path))
+        return {k: v for k, v in value.items() if k in allowed}
+
+    def _name_keys(self, value: Any, path: KeyPath, allowed: Iterable[str] | None = None,
+                   required: Iterable[str] = ()) -> dict[str, Any]:
+        """:meth:`YamlDoc.name_keys`, recording every bad key rather than the first and going
+        on with the good ones.  Not a mapping at all: raised."""
+        d = self.doc
+        try:
+            return d.name_keys(value, path, allowed, required)
+        except ModelFileError:
+            if not isinstance(value, Mapping):
+                raise
+        out: dict[str, Any] = {}
+        original: dict[str, str] = {}
+        for key, item in value.items():
+            one = self.errors.attempt(d.name_keys, {key: item}, path, allowed)
+            if not one:
+                continue
+            norm = next(iter(one))
+            if norm in out:
+                self.errors.add(d.error(YamlDoc._collision(original[norm], key), (*path, key)))
+            else:
+                out[norm], original[norm] = item, key
+        for key in required:
+            if key not in out:
+                self.errors.add(d.error(f"missing required key '{key}'", path))
+        return out
 
     def names(self) -> None:
         """States, inputs and parameters, NFKC-normalised as the expression parser reads
@@ -40,21 +151,24 @@ class _Loader:
             raise d.error("declare at least one state", ("states",))
         self.inputs = d.name_list(self.data.get("inputs") or [], ("inputs",))
         raw = self.data.get("parameters")
-        raw = d.name_keys({} if raw is None else raw, ("parameters",))
-        self.parameters = tuple((k, to_number(v, **d.where(("parameters", k))))
-                                for k, v in raw.items())
+        raw = self._name_keys({} if raw is None else raw, ("parameters",))
+        values = {k: self.errors.attempt(to_number, v, **d.where(("parameters", k)))
+                  for k, v in raw.items()}
+        self.parameters = tuple((k, v) for k, v in values.items() if v is not None)
         where = {**{s: "states" for s in self.states}, **{s: "inputs" for s in self.inputs}}
-        for name in (*self.states, *self.inputs, *(p for p, _ in self.parameters)):
+        for name in (*self.states, *self.inputs, *values):
             if name in ("pi", "e"):
-                raise d.error(f"the name '{name}' is the constant {name}; choose another name",
-                              (where.get(name, "parameters"),))
-        self._distinct([("states", self.states), ("inputs", self.inputs),
-                        ("parameters", tuple(p for p, _ in self.parameters))])
+                self.errors.add(d.error(f"the name '{name}' is the constant {name}; choose "
+                                        "another name", (where.get(name, "parameters"),)))
+        self.errors.attempt(self._distinct, [("states", self.states), ("inputs", self.inputs),
+                                             ("parameters", tuple(values))])
         self.x = ca.SX.sym("x", len(self.states))
         self.u = ca.SX.sym("u", len(self.inputs))
         self.symbols = {s: self.x[i] for i, s in enumerate(self.states)}
         self.symbols.update({s: self.u[i] for i, s in enumerate(self.inputs)})
-        self.symbols.update({p: ca.SX(v) for p, v in self.parameters})
+        # a parameter whose value is bad stays a name (a symbol), so its uses are no errors
+        self.symbols.update({p: ca.SX(v) if v is not None else ca.SX.sym(p)
+                             for p, v in values.items()})
 
     def _distinct(self, groups: list[tuple[str, tuple[str, ...]]]) -> None:
         """No name in two groups; warn about declared names that only look alike."""
@@ -73,13 +187,16 @@ class _Loader:
 
     def dynamics(self) -> tuple[tuple[str, ...], ca.SX]:
         d = self.doc
-        raw = d.name_keys(self.data["dynamics"], ("dynamics",), self.states)
+        raw = self._name_keys(self.data.get("dynamics", {s: 0 for s in self.states}),
+                              ("dynamics",), self.states)
         missing = [s for s in self.states if s not in raw]
         if missing:
-            raise d.error(f"missing dynamics for state(s) {', '.join(missing)}: give dx/dt for "
-                          "every declared state", ("dynamics",))
-        texts = tuple(str(raw[s]) for s in self.states)
-        sx = [to_sx(raw[s], self.symbols, **d.where(("dynamics", s))) for s in self.states]
+            self.errors.add(d.error(f"missing dynamics for state(s) {', '.join(missing)}: give "
+                                    "dx/dt for every declared state", ("dynamics",)))
+        texts = tuple(str(raw.get(s, 0)) for s in self.states)
+        sx = [self.errors.attempt(to_sx, raw[s], self.symbols, **d.where(("dynamics", s)),
+                                  default=ca.SX(0)) if s in raw else ca.SX(0)
+              for s in self.states]
         return texts, ca.vertcat(*sx)
 
     def outputs(self) -> tuple[tuple[str, ...], ca.SX]:
@@ -88,7 +205,7 @@ class _Loader:
         d, raw = self.doc, self.data.get("outputs", list(self.states))
         state_syms = {k: v for k, v in self.symbols.items() if k not in self.inputs}
         if isinstance(raw, dict):
-            items = [(k, e, ("outputs", k)) for k, e in d.name_keys(raw, ("outputs",)).items()]
+            items = [(k, e, ("outputs", k)) for k, e in self._name_keys(raw, ("outputs",)).items()]
         elif isinstance(raw, list):
             items = [(normalize(e) if isinstance(e, str) and e.isidentifier() else f"y{i + 1}",
                       e, ("outputs", i)) for i, e in enumerate(raw)]
@@ -103,8 +220,13 @@ class _Loader:
             if name in names[:i]:
                 raise d.error(f"two outputs are named '{name}'; give distinct names with the "
                               "mapping form {name: expression}", items[i][2])
-        sx = [to_sx(e, state_syms, **d.where(path)) for _, e, path in items]
+        sx = [self.errors.attempt(to_sx, e, state_syms, **d.where(path), default=ca.SX(0))
+              for _, e, path in items]
         return tuple(names), ca.vertcat(*sx)
+
+    def attempt_outputs(self) -> tuple[tuple[str, ...], ca.SX]:
+        """:meth:`outputs`; when they cannot be read, the states stand in for them."""
+        return self.errors.attempt(self.outputs, default=(self.states, self.x))
 
     def controller(self, output_names, y_sx) -> tuple[ControllerSpec, ca.SX | None]:
         d, raw = self.doc, self.data.get("controller")
@@ -116,7 +238,7 @@ class _Loader:
         if raw is None:
             raise d.error(f"the model declares inputs {list(self.inputs)} but no controller; "
                           "add 'controller: {network: FILE}' or 'controller: {expression: ...}'")
-        d.mapping(raw, ("controller",), ("network", "expression"))
+        raw = self._mapping(raw, ("controller",), ("network", "expression"))
         if ("network" in raw) == ("expression" in raw):
             raise d.error("give exactly one of 'network' or 'expression'", ("controller",))
         if "network" in raw:
@@ -133,31 +255,36 @@ class _Loader:
                 raise d.error(f"the network outputs {list(net.outputs)} but the model inputs are "
                               f"{list(self.inputs)}", ("controller", "network"))
             return ControllerSpec(network=net), net.sx(y_sx)
-        exprs = d.name_keys(raw["expression"], ("controller", "expression"), self.inputs,
-                            self.inputs)
+        exprs = self._name_keys(raw["expression"], ("controller", "expression"), self.inputs,
+                                self.inputs)
         ysyms = ca.SX.sym("y", y_sx.numel())
         names = {n: ysyms[i] for i, n in enumerate(output_names)}
-        sx = [to_sx(exprs[u], names, **d.where(("controller", "expression", u)))
-              for u in self.inputs]
+        sx = [self.errors.attempt(to_sx, exprs[u], names,
+                                  **d.where(("controller", "expression", u)), default=ca.SX(0))
+              if u in exprs else ca.SX(0) for u in self.inputs]
         h = ca.Function("h", [ysyms], [ca.vertcat(*sx)])
-        return (ControllerSpec(expressions=tuple((u, str(exprs[u])) for u in self.inputs)),
+        return (ControllerSpec(expressions=tuple((u, str(exprs.get(u))) for u in self.inputs)),
                 h(y_sx))
 
     def bounds(self, raw: Any, path: KeyPath, need_all: bool) -> Box:
         d = self.doc
-        raw = d.name_keys(raw, path, self.states, self.states if need_all else ())
+        raw = self._name_keys(raw, path, self.states, self.states if need_all else ())
         lo, hi = np.full(len(self.states), -np.inf), np.full(len(self.states), np.inf)
         for i, s in enumerate(self.states):
-            if s not in raw:
-                continue
-            pair = raw[s]
-            if not isinstance(pair, list) or len(pair) != 2:
-                raise d.error("expected [lower, upper]", (*path, s))
-            lo[i], hi[i] = (to_number(v, **d.where((*path, s, j))) for j, v in enumerate(pair))
-            if not lo[i] < hi[i]:
-                raise d.error(f"empty or inverted bounds [{pair[0]}, {pair[1]}]: the lower bound "
-                              "must be smaller than the upper bound", (*path, s))
+            if s in raw:
+                self.errors.attempt(self._pair, raw[s], (*path, s), lo, hi, i)
         return Box(lo, hi)
+
+    def _pair(self, pair: Any, path: KeyPath, lo: np.ndarray, hi: np.ndarray, i: int) -> None:
+        """``[lower, upper]`` of state ``i`` into ``lo[i]``, ``hi[i]``."""
+        d = self.doc
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise d.error("expected [lower, upper]", path)
+        a, b = (to_number(v, **d.where((*path, j))) for j, v in enumerate(pair))
+        if not a < b:
+            raise d.error(f"empty or inverted bounds [{pair[0]}, {pair[1]}]: the lower bound "
+                          "must be smaller than the upper bound", path)
+        lo[i], hi[i] = a, b
 
     def set_spec(self, raw: Any, path: KeyPath) -> StateSet:
         d = self.doc
@@ -177,7 +304,8 @@ class _Loader:
             return self.inequalities(body, sub)
         if not isinstance(body, list) or not body:
             raise d.error("expected a non-empty list of sets", sub)
-        return Union(tuple(self.set_spec(m, (*sub, i)) for i, m in enumerate(body)))
+        members = [self.errors.attempt(self.set_spec, m, (*sub, i)) for i, m in enumerate(body)]
+        return Union(tuple(m for m in members if m is not None))
 
     def ball(self, body: Any, path: KeyPath) -> Ball:
         d = self.doc
@@ -203,16 +331,24 @@ class _Loader:
         return Inequalities(tuple(str(t) for t in body), g, tuple(r[1] for r in rel))
 
     def sets(self) -> tuple[StateSet, StateSet, Box]:
-        d, raw = self.doc, self.data["sets"]
-        d.mapping(raw, ("sets",), ("initial", "unsafe", "domain"), ("initial", "unsafe", "domain"))
-        dom = raw["domain"]
+        if "sets" not in self.data:
+            return None, None, None
+        names = ("initial", "unsafe", "domain")
+        raw = self._mapping(self.data["sets"], ("sets",), names, names)
+        one = self.errors.attempt
+        return (one(self.set_spec, raw["initial"], ("sets", "initial")) if "initial" in raw
+                else None,
+                one(self.set_spec, raw["unsafe"], ("sets", "unsafe")) if "unsafe" in raw
+                else None,
+                one(self._domain, raw["domain"]) if "domain" in raw else None)
+
+    def _domain(self, dom: Any) -> Box:
+        d = self.doc
         d.mapping(dom, ("sets", "domain"), SET_KINDS)
         if not isinstance(dom, dict) or list(dom) != ["box"]:
             raise d.error("the domain must be a bounded box: {box: {x1: [lo, hi], ...}} "
                           "giving bounds for every state", ("sets", "domain"))
-        domain = self.bounds(dom["box"], ("sets", "domain", "box"), need_all=True)
-        return (self.set_spec(raw["initial"], ("sets", "initial")),
-                self.set_spec(raw["unsafe"], ("sets", "unsafe")), domain)
+        return self.bounds(dom["box"], ("sets", "domain", "box"), need_all=True)
 
     def synthesis(self) -> SynthesisOptions:
         """The ``synthesis:`` block, checked by :func:`symbarrier.options.validate_options`."""
@@ -222,18 +358,25 @@ class _Loader:
 
 
 def load_model(path: str | Path) -> ModelSpec:
-    """Read and validate a model file; raises :class:`ModelFileError` on bad input."""
+    """Read and validate a model file; raises :class:`ModelFileError` on bad input.
+
+    Independent errors are all reported (up to :data:`MAX_ERRORS`): several of them raise one
+    :class:`~symbarrier.errors.ModelFileErrors` (a ``ModelFileError``) listing them."""
     ld = _Loader(path)
-    ld.names()
-    texts, f_sx = ld.dynamics()
-    out_names, y_sx = ld.outputs()
-    controller, h_sx = ld.controller(out_names, y_sx)
-    initial, unsafe, domain = ld.sets()
+    with ld.errors.collected():
+        ld.top()
+        ld.names()
+        texts, f_sx = ld.errors.attempt(ld.dynamics, default=((), ca.SX.zeros(len(ld.states))))
+        out_names, y_sx = ld.attempt_outputs()
+        controller, h_sx = ld.errors.attempt(ld.controller, out_names, y_sx,
+                                             default=(ControllerSpec(), None))
+        initial, unsafe, domain = ld.sets()
+        synthesis = ld.errors.attempt(ld.synthesis)
     raw_name = ld.data.get("name", Path(path).stem)
     return ModelSpec(
         path=str(path), sha256=hashlib.sha256(ld.doc.text.encode()).hexdigest(),
         name=str(raw_name), description=str(ld.data.get("description", "")),
         states=ld.states, inputs=ld.inputs, parameters=ld.parameters, dynamics=texts,
         outputs=out_names, controller=controller, initial=initial, unsafe=unsafe,
-        domain=domain, synthesis=ld.synthesis(), x=ld.x, u=ld.u, dynamics_sx=f_sx,
+        domain=domain, synthesis=synthesis, x=ld.x, u=ld.u, dynamics_sx=f_sx,
         outputs_sx=y_sx, controller_sx=h_sx)

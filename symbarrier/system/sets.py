@@ -254,7 +254,8 @@ class Ball(StateSet):
         return _ball_box(np.asarray(self.center, float), float(self.radius))
 
     def describe(self, states):
-        return f"ball center {list(np.round(self.center, 6))} radius {self.radius:.6g}"
+        center = ", ".join(f"{float(c):.6g}" for c in self.center)
+        return f"ball center [{center}] radius {float(self.radius):.6g}"
 
 
 @dataclass(frozen=True, eq=False)
