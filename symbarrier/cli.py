@@ -300,7 +300,72 @@ def _progress_hook(args):
     return ProgressLine()
 
 
-def print_certificate(cert) -> None:
+def jump_ops(spec) -> list[str]:
+    """The operations of the closed loop ``f`` that can jump (``smooth = "jump"`` in the op
+    table, :mod:`symbarrier.graph.ops`), sorted; ``[]``: ``f`` is continuous."""
+    from .graph.instructions import read
+    from .graph.ops import op_info
+    from .system.closed_loop import build_closed_loop
+    nodes = read(build_closed_loop(spec).f).nodes
+    return sorted({op_info(n.code).name for n in nodes
+                   if n.kind == "op" and not op_info(n.code).continuous})
+
+
+#: what each proved condition says, in words (keys of ``certificate.conditions``)
+CONDITION_WORDS = {
+    "initial": "W < l at every point of X0",
+    "unsafe": "W > l at every point of U inside the domain",
+    "faces": "W > l on the faces (the boundary) of the domain box",
+}
+
+
+def plain_words(cert, spec, jumps: list[str] | None = None) -> list[str]:
+    """What a certified run proved, in words, and what that rests on (lines to print).
+
+    The claim: every trajectory from ``X0`` stays in ``{W <= l} ∩ domain``, which does not
+    meet ``U``.  ``jumps`` are the closed loop's operations that can jump (:func:`jump_ops`).
+    """
+    where = ("on the level set {W = l} inside domain \\ (X0 ∪ U)"
+             if cert.lie_region == "level_set" else "on all of domain \\ (X0 ∪ U)")
+    said = dict(CONDITION_WORDS, lie=f"dW/dt = grad W · f < -gamma {where}")
+    if "faces" not in cert.conditions:
+        said["unsafe"] += " (here: on the faces of the domain box, which are in U)"
+    sets = [("X0", spec.initial), ("U", spec.unsafe), ("domain", spec.domain)]
+    lines = ["In words: every trajectory that starts in X0 stays in {W <= l} ∩ domain,",
+             "  which does not meet U: no trajectory from X0 ever reaches U, for all t >= 0.",
+             *(f"  {name:<7s} {s.describe(spec.states)}" for name, s in sets),
+             f"  W(x) = {cert.generator.expression}",
+             f"  l = {cert.level!r}, and B(x) = W(x) - l is the barrier: B < 0 on X0, B > 0 on "
+             "U ∩ domain,",
+             "  and every trajectory from X0 keeps B(x) <= 0 (B <= 0 is the safe side).",
+             "Proved, each at every point (not only at samples):"]
+    lines += [f"  {name:<8s} {said.get(name, name)}" for name in cert.conditions]
+    lines += ["Assumptions:",
+              f"  - the system is the model {Path(spec.path).name} as written: dx/dt = f(x) = "
+              "f_p(x, h(g(x)))",
+              "    with its dynamics, parameters and controller (the certificate records the "
+              "file's sha256);"]
+    if jumps:
+        lines += [f"  - NOT CHECKED: the closed loop uses operations that can jump "
+                  f"({', '.join(jumps)}); the",
+                  "    argument assumes trajectories are ordinary solutions of dx/dt = f(x), "
+                  "which a jump can break;"]
+    elif jumps is not None:
+        lines += ["  - continuous feedback: no operation of f can jump (checked against the op "
+                  "table), so",
+                  "    trajectories are the ordinary solutions of dx/dt = f(x);"]
+    lines += ["  - the domain box: every proof covers the box only; trajectories from X0 are "
+              "shown never",
+              "    to leave it, so the part of U outside the box is never reached either;",
+              f"  - gamma = {cert.gamma:g}: the Lie condition is proved with this margin; with "
+              f"lie region {cert.lie_region}",
+              f"    it is checked {where}."]
+    return lines
+
+
+def print_certificate(cert, spec=None) -> None:
+    """The text summary of ``verify``; with ``spec``, a certified run also gets the
+    plain-words block (:func:`plain_words`)."""
     t = cert.timings
     verdict = "SAFE: barrier certificate proved" if cert.safe else \
         f"NOT CERTIFIED ({cert.reason})"
@@ -319,6 +384,8 @@ def print_certificate(cert) -> None:
     it = max(cert.iterations, 1)
     print(f"  time (s): LP/iter {t['lp_s'] / it:.4f}  query/iter {t['query_s'] / it:.4f}  "
           f"generator {t['generator_s']:.3f}  other {t['other_s']:.3f}  total {t['total_s']:.3f}")
+    if cert.safe and spec is not None and cert.generator is not None:
+        print("\n".join("  " + line for line in plain_words(cert, spec, jump_ops(spec))))
 
 
 def cmd_verify(args) -> int:
@@ -332,7 +399,7 @@ def cmd_verify(args) -> int:
     if args.json:
         print(json.dumps(cert.to_dict()))
     else:
-        print_certificate(cert)
+        print_certificate(cert, spec)
         if args.certificate:
             print(f"  certificate written to {args.certificate}")
         if args.smt2_dir and cert.safe:
@@ -382,59 +449,133 @@ def cmd_recheck(args) -> int:
     return 0 if report.ok else 1
 
 
+DESCRIPTION = """\
+Prove that a closed-loop control system (a plant with a controller, for example a neural
+network) never reaches an unsafe set: symbarrier finds a barrier certificate from
+simulations with a linear program and proves it with a sound interval verifier.
+
+A typical session:
+  symbarrier check-model MODEL.yaml                     check the model file
+  symbarrier verify MODEL.yaml --certificate CERT.json  find and prove a certificate
+  symbarrier recheck MODEL.yaml CERT.json               re-prove it independently
+"""
+
+EPILOG = """\
+exit codes: 0 certified / success, 1 ran but not certified, 2 bad input or usage,
+3 backend unavailable, 4 falsified (a trajectory from X0 reaches U), 70 internal error
+(a bug), 130 interrupted.  Run 'symbarrier COMMAND --help' for a command's options.
+The README explains the terms used in the output (its Glossary) and the file formats
+(docs/formats.md).
+"""
+
+#: help text of the MODEL argument of every command
+MODEL_HELP = "the model file (YAML, 'symbarrier: 1'; see docs/formats.md)"
+
+
+def _command(sub, name: str, help: str, description: str) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=help, description=description)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="symbarrier", description=__doc__.splitlines()[0])
-    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    p = argparse.ArgumentParser(prog="symbarrier", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more log output on stderr (-v: info, -vv: debug; default: warnings "
+                        "only)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    s = sub.add_parser("check-model", help="validate a model file and print a summary")
-    s.add_argument("model")
+    s = _command(sub, "check-model", "validate a model file and print a summary",
+                 "Read a model file, report every error found in it (up to 20, each with "
+                 "file:line, key and fix; exit 2), build its closed loop and template, and "
+                 "prove that X0 lies inside the domain and does not meet U.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--json", action="store_true",
+                   help="print one JSON object: the model summary, or 'errors' (a list of "
+                        "file, line, key, message) with exit code 2")
     s.set_defaults(func=cmd_check_model)
-    s = sub.add_parser("simulate", help="simulate random initial states of the closed loop")
-    s.add_argument("model")
-    s.add_argument("--traces", type=int, default=20)
-    s.add_argument("--horizon", type=float, default=10.0)
-    s.add_argument("--time-step", type=float, default=0.1)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
-    s.add_argument("--plot", metavar="PNG")
-    s.add_argument("--out", metavar="NPZ")
+    s = _command(sub, "simulate", "simulate random initial states of the closed loop",
+                 "Simulate the closed loop from random initial states of the domain outside "
+                 "X0 and U (the seed traces of verify), print a summary, and optionally save "
+                 "the traces and a phase-portrait plot.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--traces", type=int, default=20, metavar="N",
+                   help="number of random initial states (default: %(default)s)")
+    s.add_argument("--horizon", type=float, default=10.0, metavar="T",
+                   help="simulated time in seconds (default: %(default)s)")
+    s.add_argument("--time-step", type=float, default=0.1, metavar="DT",
+                   help="spacing of the saved time points in seconds (default: %(default)s)")
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random initial states (default: %(default)s)")
+    s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+                   help="integrator: cvodes (adaptive, CasADi's CVODES) or rk4 (fixed step) "
+                        "(default: %(default)s)")
+    s.add_argument("--plot", metavar="PNG",
+                   help="also draw the traces with X0, U and the domain into this image "
+                        "(default: no plot)")
+    s.add_argument("--out", metavar="NPZ",
+                   help="also save the traces (times and states) as a numpy .npz file "
+                        "(default: not saved)")
     s.set_defaults(func=cmd_simulate)
-    s = sub.add_parser("verify", help="synthesize and prove a barrier certificate")
-    s.add_argument("model")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--verifier", default=None)
-    s.add_argument("--certificate", metavar="OUT.json")
-    s.add_argument("--plot", metavar="PNG")
-    s.add_argument("--json", action="store_true", help="print the certificate JSON")
-    s.add_argument("--smt2-dir", metavar="DIR", help="also export the dReal queries there")
+    s = _command(sub, "verify", "synthesize and prove a barrier certificate",
+                 "Search for a barrier certificate B(x) = W(x) - l of the model and prove it "
+                 "(exit 0 certified, 1 not certified).  The synthesis options come from the "
+                 "model file's 'synthesis:' block, changed with --set.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random simulations (default: %(default)s)")
+    s.add_argument("--verifier", default=None, metavar="NAME",
+                   help="verifier of the proofs: interval, dreal or cvc5 (see 'symbarrier "
+                        "backends') (default: the model's synthesis.verifier, else interval)")
+    s.add_argument("--certificate", metavar="OUT.json",
+                   help="write the certificate (JSON, also when not certified) to this file "
+                        "(default: not written)")
+    s.add_argument("--plot", metavar="PNG",
+                   help="also draw a phase portrait with the certified level set "
+                        "(default: no plot)")
+    s.add_argument("--json", action="store_true",
+                   help="print the certificate JSON instead of the text summary")
+    s.add_argument("--smt2-dir", metavar="DIR",
+                   help="when certified, also export the proof obligations as dReal .smt2 "
+                        "files into DIR (default: not exported)")
     s.add_argument("--cover", metavar="NPZ",
-                   help="save the proofs' box covers with a bound per box")
+                   help="when certified, save the proofs' box covers with a bound per box "
+                        "(default: not saved)")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a synthesis option, e.g. --set max_iterations=5")
+                   help="override a synthesis option, e.g. --set max_iterations=5 or --set "
+                        "verifier_budget.seconds=30; repeat for several (default: the model "
+                        "file's values)")
     s.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="split each interval query over N processes (synthesis.workers; "
-                        "default 1; with --dask: the cores)")
+                   help="split each interval query over N processes (synthesis.workers) "
+                        "(default: 1; with --dask: the number of cores)")
     s.add_argument("--dask", action="store_true",
                    help="run the split queries on a Dask LocalCluster of --workers processes")
     s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="run the split queries on this Dask distributed scheduler")
+                   help="run the split queries on the workers of this Dask scheduler "
+                        "(default: none)")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress of long queries on stderr (default: on a terminal and "
-                        "not with --json)")
+                   help="progress of long queries on stderr (default: on when stderr is a "
+                        "terminal and --json is not given)")
     s.set_defaults(func=cmd_verify)
-    s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals")
-    s.add_argument("model")
-    s.add_argument("certificate")
-    s.add_argument("--max-boxes", type=int, default=200000)
-    s.add_argument("--seconds", type=float, default=None,
-                   help="time limit of the whole re-check (default: 100x the seconds of the "
-                        "certificate's own proofs, at least 60)")
+    s = _command(sub, "recheck", "re-prove a certificate with rigorous arb intervals",
+                 "Check a certificate file against its model and prove its conditions again "
+                 "from scratch with 128-bit arb ball arithmetic (exit 0 re-proved).")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("certificate", metavar="CERT.json",
+                   help="the certificate file written by verify --certificate")
+    s.add_argument("--max-boxes", type=int, default=200000, metavar="N",
+                   help="box budget of the whole re-check (default: %(default)s)")
+    s.add_argument("--seconds", type=float, default=None, metavar="S",
+                   help="time limit of the whole re-check in seconds (default: 100x the "
+                        "seconds of the certificate's own proofs, at least 60)")
     s.set_defaults(func=cmd_recheck)
-    s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
-    s.add_argument("model")
-    s.add_argument("certificate")
-    s.add_argument("--out", required=True, metavar="PNG")
-    s.add_argument("--seed", type=int, default=0)
+    s = _command(sub, "plot", "phase portrait with X0, U, traces and the level set",
+                 "Draw the phase portrait of a certificate: the domain, X0, U, simulated "
+                 "traces and the certified level set {W <= l}.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("certificate", metavar="CERT.json",
+                   help="the certificate file written by verify --certificate")
+    s.add_argument("--out", required=True, metavar="PNG", help="the image file to write")
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random traces drawn (default: %(default)s)")
     s.set_defaults(func=cmd_plot)
     for name in PLUGIN_COMMANDS:
         try:

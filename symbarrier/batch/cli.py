@@ -26,7 +26,7 @@ from typing import TextIO
 
 from ..exitcodes import run_command
 
-__all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor"]
+__all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor", "seeds_text"]
 
 RESUME_RULE = (
     "Which jobs run again: a job whose record is a verdict (safe, unknown) is done and never "
@@ -44,15 +44,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "batch", help="run a batch of verifications (models x seeds x options) in parallel",
         description="Run every job of a `symbarrier-batch: 1` file (models x seeds x option "
                     "overrides) on local worker processes or a Dask cluster, one JSON line "
-                    "per finished job in --out, certificates in <out>.certs/.",
+                    "per finished job in --out, certificates in <out>.certs/.  Seeds given "
+                    "as 'seeds: {range: [a, b]}' are half-open, as Python's range: a, a+1, "
+                    "..., b-1 ({range: [0, 3]} is the seeds 0, 1, 2).",
         epilog=RESUME_RULE)
     p.add_argument("batch", metavar="BATCH.yaml", help="the batch file")
     p.add_argument("--out", required=True, metavar="RESULTS.jsonl",
-                   help="results file (JSON lines, appended atomically)")
+                   help="results file (JSON lines, appended atomically); an existing one "
+                        "is continued only with --resume or a --retry flag")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes (default: the number of cores)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="submit the jobs to this Dask distributed scheduler")
+                   help="submit the jobs to this Dask distributed scheduler (default: "
+                        "none; local processes)")
     p.add_argument("--dask", action="store_true",
                    help="run on a Dask LocalCluster of --workers processes")
     p.add_argument("--resume", action="store_true",
@@ -199,6 +203,17 @@ def run(args: argparse.Namespace) -> int:
     return 1 if result.failed else 0
 
 
+def seeds_text(seeds: Sequence[int]) -> str:
+    """The seeds a batch ran, in words: ``{range: [0, 3]}`` is ``3 seeds (0, 1, 2)``; a
+    range's stop is excluded, so the last seed is written out."""
+    seeds = list(seeds)
+    if len(seeds) > 4 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        listed = f"{seeds[0]} to {seeds[-1]}, both included"
+    else:
+        listed = ", ".join(map(str, seeds[:8])) + (", ..." if len(seeds) > 8 else "")
+    return f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''} ({listed})"
+
+
 def _report(batch, result, out: str) -> None:
     """The warning about malformed lines (stderr), the summary line and table (stdout)."""
     from .results import certs_dir
@@ -213,6 +228,8 @@ def _report(batch, result, out: str) -> None:
           f"{result.executor}{retried}, {result.skipped} already in {out}) in "
           f"{result.wall_s:.1f} s: {c['safe']} safe, {c['unknown']} unknown, "
           f"{c['error']} error, {c['timeout']} timeout")
+    print(f"jobs: {len(batch.models)} model(s) x {len(batch.options)} option set(s) x "
+          f"{seeds_text(batch.seeds)}")
     print(f"results: {out}   certificates: {certs_dir(out)}/")
     if result.records:
         print(summary_table(result.records))

@@ -23,23 +23,28 @@ def register(subparsers) -> None:
         description="Rebuild the queries of a certificate from its model and write "
                     "lie.smt2, initial.smt2, unsafe.smt2 (and faces.smt2) into DIR; each is "
                     "expected to be unsat.")
-    s.add_argument("model", help="model file (symbarrier: 1)")
-    s.add_argument("certificate", metavar="CERT.json")
-    s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("model", help="the model file (YAML, 'symbarrier: 1')")
+    s.add_argument("certificate", metavar="CERT.json",
+                   help="the certificate file written by verify --certificate")
+    s.add_argument("--out", required=True, metavar="DIR",
+                   help="directory to write the .smt2 files into (created if needed)")
     s.add_argument("--dialect", choices=("dreal", "cvc5"), default="dreal",
-                   help="SMT-LIB dialect (default dreal; cvc5 uses its transcendental logic)")
+                   help="SMT-LIB dialect; cvc5 uses its transcendental logic "
+                        "(default: %(default)s)")
     s.set_defaults(func=run_export_smt2)
 
     s = subparsers.add_parser(
         "solve-smt2", help="answer an .smt2 file (unsat / delta-sat / unknown)",
         description="Read an SMT-LIB2 file (the exported dialect or plain dReal benchmarks) "
                     "and answer it in dReal's format with a verifier.")
-    s.add_argument("file", metavar="FILE.smt2")
+    s.add_argument("file", metavar="FILE.smt2", help="the SMT-LIB2 file to answer")
     s.add_argument("--delta", type=float, default=1e-3,
-                   help="precision: the narrowest undecided box (default 0.001, as dReal)")
+                   help="precision: the narrowest box left undecided, as dReal's --precision "
+                        "(default: %(default)s)")
     s.add_argument("--verifier", default="interval",
-                   help="interval (default), dreal or cvc5")
-    s.add_argument("--seconds", type=float, default=120.0, help="time budget per query")
+                   help="interval (built in), dreal or cvc5 (default: %(default)s)")
+    s.add_argument("--seconds", type=float, default=120.0,
+                   help="time budget per query in seconds (default: %(default)s)")
     s.set_defaults(func=run_solve_smt2)
 
     s = subparsers.add_parser("backends", help="list the verifier backends and their status")

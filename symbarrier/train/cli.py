@@ -33,23 +33,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "history next to it (<out>.history.json) and, with --model-out, a verification model."
         ),
     )
-    p.add_argument("--neurons", type=int, required=True, metavar="N", help="hidden neurons N_h")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--iterations", type=int, default=50, help="CMA-ES generations (default 50)")
-    p.add_argument("--population", type=int, default=152, help="CMA-ES population (default 152)")
+    p.add_argument("--neurons", type=int, required=True, metavar="N",
+                   help="number of hidden neurons of the 2-N-1 network")
+    p.add_argument("--seed", type=int, default=0, help="random seed of CMA-ES (default: %(default)s)")
+    p.add_argument("--iterations", type=int, default=50, help="CMA-ES generations (default: %(default)s)")
+    p.add_argument("--population", type=int, default=152, help="CMA-ES population size (default: %(default)s)")
     p.add_argument("--sigma0", type=float, default=DEFAULT_SIGMA0,
-                   help=f"CMA-ES initial step size (default {DEFAULT_SIGMA0})")
+                   help="CMA-ES initial step size (default: %(default)s)")
     p.add_argument("--dt", type=float, default=DEFAULT_DT,
-                   help=f"simulation time step in seconds (default {DEFAULT_DT})")
+                   help="simulation time step in seconds (default: %(default)s)")
     p.add_argument("--path", default=None, metavar="X,Y;X,Y;...",
                    help="training path waypoints (default: the built-in five-segment path)")
     p.add_argument("--domain-weight", type=float, default=None, metavar="W",
-                   help="weight of the domain-edge error-dynamics rollouts (default 3; "
-                        "0 = the paper's cost only)")
+                   help="weight of the domain-edge error-dynamics rollouts; 0: the paper's "
+                        "cost only (default: 3)")
     p.add_argument("--out", default=None, metavar="NETWORK.yaml",
-                   help="network file to write (default dubins_tansig_<N>.yaml)")
+                   help="network file to write (default: dubins_tansig_<N>.yaml)")
     p.add_argument("--model-out", default=None, metavar="MODEL.yaml",
-                   help="also write a verification model file that uses the network")
+                   help="also write a verification model file that uses the network "
+                        "(default: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
 
