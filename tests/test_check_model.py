@@ -78,7 +78,8 @@ def test_errors_that_stop_the_load(write_yaml):
     with pytest.raises(ModelFileErrors) as info:
         load_model(write_yaml(no_states))
     keys = [e.key for e in info.value.errors]
-    assert sorted(map(str, keys)) == ["None", "nmae"] and "missing required key 'states'" in str(info.value)
+    assert sorted(map(str, keys)) == ["None", "nmae"]
+    assert "missing required key 'states'" in str(info.value)
 
 
 def test_a_typo_of_a_required_key_is_one_error(write_yaml):
@@ -124,7 +125,7 @@ def test_check_model_json_errors(write_yaml, capsys):
     assert main(["check-model", str(path), "--json"]) == 2
     captured = capsys.readouterr()
     data = json.loads(captured.out)
-    assert data["ok"] is False and captured.err == ""
+    assert data["ok"] is False and "symbarrier check-model: error: " in captured.err
     assert [e["key"] for e in data["errors"]] == [key for _, _, key in FIVE]
     assert all(e["file"] == str(path) and isinstance(e["line"], int) for e in data["errors"])
     assert "undeclared name 'c'" in data["errors"][1]["message"]

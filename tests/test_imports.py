@@ -42,7 +42,7 @@ LAYERS: dict[str, int] = {
     # the synthesis loops
     "synth": 8,
     # front ends
-    "api": 9, "plot": 9, "train": 9, "batch": 9, "cli": 9, "exitcodes": 9,
+    "api": 9, "plot": 9, "train": 9, "batch": 9, "cli": 9, "cli_report": 9, "exitcodes": 9,
 }
 
 

@@ -224,9 +224,9 @@ class _Loader:
               for _, e, path in items]
         return tuple(names), ca.vertcat(*sx)
 
-    def attempt_outputs(self) -> tuple[tuple[str, ...], ca.SX]:
-        """:meth:`outputs`; when they cannot be read, the states stand in for them."""
-        return self.errors.attempt(self.outputs, default=(self.states, self.x))
+    def attempt_outputs(self) -> tuple[tuple[str, ...] | None, ca.SX | None]:
+        """:meth:`outputs`, or ``(None, None)`` after recording why they cannot be read."""
+        return self.errors.attempt(self.outputs, default=(None, None))
 
     def controller(self, output_names, y_sx) -> tuple[ControllerSpec, ca.SX | None]:
         d, raw = self.doc, self.data.get("controller")
@@ -368,8 +368,8 @@ def load_model(path: str | Path) -> ModelSpec:
         ld.names()
         texts, f_sx = ld.errors.attempt(ld.dynamics, default=((), ca.SX.zeros(len(ld.states))))
         out_names, y_sx = ld.attempt_outputs()
-        controller, h_sx = ld.errors.attempt(ld.controller, out_names, y_sx,
-                                             default=(ControllerSpec(), None))
+        controller, h_sx = (ControllerSpec(), None) if out_names is None else \
+            ld.errors.attempt(ld.controller, out_names, y_sx, default=(ControllerSpec(), None))
         initial, unsafe, domain = ld.sets()
         synthesis = ld.errors.attempt(ld.synthesis)
     raw_name = ld.data.get("name", Path(path).stem)

@@ -35,9 +35,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--neurons", type=int, required=True, metavar="N",
                    help="number of hidden neurons of the 2-N-1 network")
-    p.add_argument("--seed", type=int, default=0, help="random seed of CMA-ES (default: %(default)s)")
-    p.add_argument("--iterations", type=int, default=50, help="CMA-ES generations (default: %(default)s)")
-    p.add_argument("--population", type=int, default=152, help="CMA-ES population size (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed of CMA-ES (default: %(default)s)")
+    p.add_argument("--iterations", type=int, default=50,
+                   help="CMA-ES generations (default: %(default)s)")
+    p.add_argument("--population", type=int, default=152,
+                   help="CMA-ES population size (default: %(default)s)")
     p.add_argument("--sigma0", type=float, default=DEFAULT_SIGMA0,
                    help="CMA-ES initial step size (default: %(default)s)")
     p.add_argument("--dt", type=float, default=DEFAULT_DT,
