@@ -148,3 +148,20 @@ def test_verify_prints_the_plain_words(capsys):
     assert main(["verify", str(MODELS / "dubins" / "dubins_tanh_expr.yaml")]) == 0
     out = capsys.readouterr().out
     assert "In words: every trajectory that starts in X0" in out and "Assumptions:" in out
+
+
+def test_readme_glossary_defines_the_output_terms():
+    """The words of the verify / check-model output are defined in the README's Glossary."""
+    from .conftest import ROOT
+    text = (ROOT / "README.md").read_text()
+    glossary = text.split("## Glossary", 1)[1].split("\n## ", 1)[0]
+    entries = " ".join(re.findall(r"^- \*\*(.+?)\*\*", glossary, flags=re.M)
+                       + re.findall(r"`([^`]+)` \(", glossary)).lower()
+    for term in ("lie region", "level set", "query", "iteration", "generator", "boxes",
+                 "delta-sat", "gamma", "template", "ssa nodes", "b(x) = w(x) - l",
+                 "continuous feedback", "time (s)", "verdicts"):
+        assert term in entries, term
+    assert "`level_set`" in glossary and "`domain`" in glossary
+    for doc in ("docs/method.md", "docs/soundness.md", "docs/formats.md"):
+        assert f"]({doc})" in text and (ROOT / doc).is_file()
+    assert "../shared" not in text and "DESIGN.md" not in text
