@@ -16,7 +16,8 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import ModelFileError, UsageError
+from .cli_report import error_list, jump_ops, model_summary, plain_words, summary_lines
+from .errors import ModelFileError, SymbarrierError, UsageError
 from .exitcodes import run_command
 
 #: modules that add their own subcommands with ``register(subparsers)``
@@ -29,70 +30,30 @@ def _load_model(path):
 
 
 def cmd_check_model(args) -> int:
-    from .graph.instructions import read
-    from .system.closed_loop import build_closed_loop
-    spec = _load_model(args.model)
-    from .template.basis import build_template
-    loop = build_closed_loop(spec)
-    n_instr = len(read(loop.f).nodes)
-    template = build_template(spec, loop)   # reads a template file, checks a custom basis
-    lines = [f"model       {spec.name}  ({spec.path})", f"description {spec.description}",
-             f"states      {', '.join(spec.states)}",
-             f"inputs      {', '.join(spec.inputs) or '(none: autonomous)'}",
-             "parameters  " + (", ".join(f"{k}={v:.6g}" for k, v in spec.parameters) or "-")]
-    for s, text in zip(spec.states, spec.dynamics):
-        lines.append(f"  d{s}/dt = {text}")
-    c = spec.controller
-    if c.network is not None:
-        net = c.network
-        sizes = " -> ".join([str(len(net.inputs))] + [str(L.bias.size) for L in net.layers])
-        acts = ", ".join(L.activation for L in net.layers)
-        lines.append(f"controller  network {Path(net.source).name}: {sizes} "
-                     f"({net.hidden_neurons} hidden neurons, {net.parameter_count} parameters; "
-                     f"activations {acts})")
-    elif c.expressions:
-        lines.append("controller  " + "; ".join(f"{u} = {e}" for u, e in c.expressions))
+    """Load a model, build its closed loop and template, prove the two set facts; print a
+    summary (text, or one JSON object with ``--json``: the summary, or ``errors``)."""
+    as_json = getattr(args, "json", False)
+    try:
+        summary = model_summary(args.model)
+    except SymbarrierError as err:
+        if as_json:              # the errors as JSON on stdout; the message and code as always
+            print(json.dumps({"model": str(args.model), "ok": False,
+                              "errors": error_list(err)}))
+        raise
+    code, problem = summary.pop("exit_code"), summary.pop("problem")
+    bad = ModelFileError(problem, file=summary["path"], key="sets.initial") if code == 2 else None
+    if as_json:
+        summary.update(ok=code == 0, errors=error_list(bad) if bad else [])
+        if code == 1:
+            summary["problem"] = problem
+        print(json.dumps(summary))
     else:
-        lines.append("controller  none")
-    lines += [f"initial     {spec.initial.describe(spec.states)}",
-              f"unsafe      {spec.unsafe.describe(spec.states)}",
-              f"domain      {spec.domain.describe(spec.states)}",
-              f"closed loop {n_instr} SSA nodes in the expanded graph",
-              f"synthesis   template={spec.synthesis.template} verifier={spec.synthesis.verifier}"
-              f" gamma={spec.synthesis.gamma:g} lie_region={spec.synthesis.lie_region}"
-              f" seed_traces={spec.synthesis.seed_traces} horizon={spec.synthesis.horizon:g}"
-              f" max_iterations={spec.synthesis.max_iterations}",
-              f"template    {template.name}: {template.size} basis functions", "OK"]
-    facts, problem, code = _set_facts(spec)
-    lines[-1:-1] = facts
-    if code:
-        print("\n".join(lines[:-1]))
-        if code == 2:
-            raise ModelFileError(problem, file=spec.path, key="sets.initial")
-        print(f"NOT OK: {problem}")
-        return code
-    print("\n".join(lines))
-    return 0
-
-
-def _set_facts(spec) -> tuple[list[str], str, int]:
-    """The two proved set facts for check-model: ``(lines, problem, exit code)``; code 2
-    when ``X0`` pokes out of the domain or meets ``U`` (a real point is named), 1 when a
-    proof is undecided (the model cannot be certified as it stands), 0 when both hold."""
-    from .system.relations import VIOLATED, inside_domain, meets_unsafe
-    inside = inside_domain(spec.initial, spec.domain)
-    lines = ["X0 inside domain: " + ("proved" if inside.proved else
-                                     f"{inside.status.upper()}: {inside.message}")]
-    if inside.status == VIOLATED:
-        return lines, inside.message + "; the initial set must lie inside the domain box", 2
-    meet = meets_unsafe(spec.initial, spec.unsafe, spec.domain)
-    lines.append("X0 ∩ U: " + ("empty (proved)" if meet.proved else
-                               f"{meet.status.upper()}: {meet.message}"))
-    if meet.status == VIOLATED:
-        return lines, meet.message + "; the initial and unsafe sets must be disjoint", 2
-    if not (inside.proved and meet.proved):
-        return lines, "the set facts above could not be proved", 1
-    return lines, "", 0
+        print("\n".join(summary_lines(summary)))
+    if bad is not None:
+        raise bad
+    if not as_json:
+        print(f"NOT OK: {problem}" if code else "OK")
+    return code
 
 
 def cmd_simulate(args) -> int:
@@ -243,7 +204,9 @@ def _progress_hook(args):
     return ProgressLine()
 
 
-def print_certificate(cert) -> None:
+def print_certificate(cert, spec=None) -> None:
+    """The text summary of ``verify``; with ``spec``, a certified run also gets the
+    plain-words block (:func:`plain_words`)."""
     t = cert.timings
     verdict = "SAFE: barrier certificate proved" if cert.safe else \
         f"NOT CERTIFIED ({cert.reason})"
@@ -262,6 +225,8 @@ def print_certificate(cert) -> None:
     it = max(cert.iterations, 1)
     print(f"  time (s): LP/iter {t['lp_s'] / it:.4f}  query/iter {t['query_s'] / it:.4f}  "
           f"generator {t['generator_s']:.3f}  other {t['other_s']:.3f}  total {t['total_s']:.3f}")
+    if cert.safe and spec is not None and cert.generator is not None:
+        print("\n".join("  " + line for line in plain_words(cert, spec, jump_ops(spec))))
 
 
 def cmd_verify(args) -> int:
@@ -275,7 +240,7 @@ def cmd_verify(args) -> int:
     if args.json:
         print(json.dumps(cert.to_dict()))
     else:
-        print_certificate(cert)
+        print_certificate(cert, spec)
         if args.certificate:
             print(f"  certificate written to {args.certificate}")
         if args.smt2_dir and cert.safe:
@@ -325,59 +290,133 @@ def cmd_recheck(args) -> int:
     return 0 if report.ok else 1
 
 
+DESCRIPTION = """\
+Prove that a closed-loop control system (a plant with a controller, for example a neural
+network) never reaches an unsafe set: symbarrier finds a barrier certificate from
+simulations with a linear program and proves it with a sound interval verifier.
+
+A typical session:
+  symbarrier check-model MODEL.yaml                     check the model file
+  symbarrier verify MODEL.yaml --certificate CERT.json  find and prove a certificate
+  symbarrier recheck MODEL.yaml CERT.json               re-prove it independently
+"""
+
+EPILOG = """\
+exit codes: 0 certified / success, 1 ran but not certified, 2 bad input or usage,
+3 backend unavailable, 4 falsified (a trajectory from X0 reaches U), 70 internal error
+(a bug), 130 interrupted.  Run 'symbarrier COMMAND --help' for a command's options.
+The README explains the terms used in the output (its Glossary) and the file formats
+(docs/formats.md).
+"""
+
+#: help text of the MODEL argument of every command
+MODEL_HELP = "the model file (YAML, 'symbarrier: 1'; see docs/formats.md)"
+
+
+def _command(sub, name: str, help: str, description: str) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=help, description=description)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="symbarrier", description=__doc__.splitlines()[0])
-    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    p = argparse.ArgumentParser(prog="symbarrier", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more log output on stderr (-v: info, -vv: debug; default: warnings "
+                        "only)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    s = sub.add_parser("check-model", help="validate a model file and print a summary")
-    s.add_argument("model")
+    s = _command(sub, "check-model", "validate a model file and print a summary",
+                 "Read a model file, report every error found in it (up to 20, each with "
+                 "file:line, key and fix; exit 2), build its closed loop and template, and "
+                 "prove that X0 lies inside the domain and does not meet U.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--json", action="store_true",
+                   help="print one JSON object: the model summary, or 'errors' (a list of "
+                        "file, line, key, message) with exit code 2")
     s.set_defaults(func=cmd_check_model)
-    s = sub.add_parser("simulate", help="simulate random initial states of the closed loop")
-    s.add_argument("model")
-    s.add_argument("--traces", type=int, default=20)
-    s.add_argument("--horizon", type=float, default=10.0)
-    s.add_argument("--time-step", type=float, default=0.1)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
-    s.add_argument("--plot", metavar="PNG")
-    s.add_argument("--out", metavar="NPZ")
+    s = _command(sub, "simulate", "simulate random initial states of the closed loop",
+                 "Simulate the closed loop from random initial states of the domain outside "
+                 "X0 and U (the seed traces of verify), print a summary, and optionally save "
+                 "the traces and a phase-portrait plot.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--traces", type=int, default=20, metavar="N",
+                   help="number of random initial states (default: %(default)s)")
+    s.add_argument("--horizon", type=float, default=10.0, metavar="T",
+                   help="simulated time in seconds (default: %(default)s)")
+    s.add_argument("--time-step", type=float, default=0.1, metavar="DT",
+                   help="spacing of the saved time points in seconds (default: %(default)s)")
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random initial states (default: %(default)s)")
+    s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+                   help="integrator: cvodes (adaptive, CasADi's CVODES) or rk4 (fixed step) "
+                        "(default: %(default)s)")
+    s.add_argument("--plot", metavar="PNG",
+                   help="also draw the traces with X0, U and the domain into this image "
+                        "(default: no plot)")
+    s.add_argument("--out", metavar="NPZ",
+                   help="also save the traces (times and states) as a numpy .npz file "
+                        "(default: not saved)")
     s.set_defaults(func=cmd_simulate)
-    s = sub.add_parser("verify", help="synthesize and prove a barrier certificate")
-    s.add_argument("model")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--verifier", default=None)
-    s.add_argument("--certificate", metavar="OUT.json")
-    s.add_argument("--plot", metavar="PNG")
-    s.add_argument("--json", action="store_true", help="print the certificate JSON")
-    s.add_argument("--smt2-dir", metavar="DIR", help="also export the dReal queries there")
+    s = _command(sub, "verify", "synthesize and prove a barrier certificate",
+                 "Search for a barrier certificate B(x) = W(x) - l of the model and prove it "
+                 "(exit 0 certified, 1 not certified).  The synthesis options come from the "
+                 "model file's 'synthesis:' block, changed with --set.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random simulations (default: %(default)s)")
+    s.add_argument("--verifier", default=None, metavar="NAME",
+                   help="verifier of the proofs: interval, dreal or cvc5 (see 'symbarrier "
+                        "backends') (default: the model's synthesis.verifier, else interval)")
+    s.add_argument("--certificate", metavar="OUT.json",
+                   help="write the certificate (JSON, also when not certified) to this file "
+                        "(default: not written)")
+    s.add_argument("--plot", metavar="PNG",
+                   help="also draw a phase portrait with the certified level set "
+                        "(default: no plot)")
+    s.add_argument("--json", action="store_true",
+                   help="print the certificate JSON instead of the text summary")
+    s.add_argument("--smt2-dir", metavar="DIR",
+                   help="when certified, also export the proof obligations as dReal .smt2 "
+                        "files into DIR (default: not exported)")
     s.add_argument("--cover", metavar="NPZ",
-                   help="save the proofs' box covers with a bound per box")
+                   help="when certified, save the proofs' box covers with a bound per box "
+                        "(default: not saved)")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a synthesis option, e.g. --set max_iterations=5")
+                   help="override a synthesis option, e.g. --set max_iterations=5 or --set "
+                        "verifier_budget.seconds=30; repeat for several (default: the model "
+                        "file's values)")
     s.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="split each interval query over N processes (synthesis.workers; "
-                        "default 1; with --dask: the cores)")
+                   help="split each interval query over N processes (synthesis.workers) "
+                        "(default: 1; with --dask: the number of cores)")
     s.add_argument("--dask", action="store_true",
                    help="run the split queries on a Dask LocalCluster of --workers processes")
     s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="run the split queries on this Dask distributed scheduler")
+                   help="run the split queries on the workers of this Dask scheduler "
+                        "(default: none)")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress of long queries on stderr (default: on a terminal and "
-                        "not with --json)")
+                   help="progress of long queries on stderr (default: on when stderr is a "
+                        "terminal and --json is not given)")
     s.set_defaults(func=cmd_verify)
-    s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals")
-    s.add_argument("model")
-    s.add_argument("certificate")
-    s.add_argument("--max-boxes", type=int, default=200000)
-    s.add_argument("--seconds", type=float, default=None,
-                   help="time limit of the whole re-check (default: 100x the seconds of the "
-                        "certificate's own proofs, at least 60)")
+    s = _command(sub, "recheck", "re-prove a certificate with rigorous arb intervals",
+                 "Check a certificate file against its model and prove its conditions again "
+                 "from scratch with 128-bit arb ball arithmetic (exit 0 re-proved).")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("certificate", metavar="CERT.json",
+                   help="the certificate file written by verify --certificate")
+    s.add_argument("--max-boxes", type=int, default=200000, metavar="N",
+                   help="box budget of the whole re-check (default: %(default)s)")
+    s.add_argument("--seconds", type=float, default=None, metavar="S",
+                   help="time limit of the whole re-check in seconds (default: 100x the "
+                        "seconds of the certificate's own proofs, at least 60)")
     s.set_defaults(func=cmd_recheck)
-    s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
-    s.add_argument("model")
-    s.add_argument("certificate")
-    s.add_argument("--out", required=True, metavar="PNG")
-    s.add_argument("--seed", type=int, default=0)
+    s = _command(sub, "plot", "phase portrait with X0, U, traces and the level set",
+                 "Draw the phase portrait of a certificate: the domain, X0, U, simulated "
+                 "traces and the certified level set {W <= l}.")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("certificate", metavar="CERT.json",
+                   help="the certificate file written by verify --certificate")
+    s.add_argument("--out", required=True, metavar="PNG", help="the image file to write")
+    s.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the random traces drawn (default: %(default)s)")
     s.set_defaults(func=cmd_plot)
     for name in PLUGIN_COMMANDS:
         try:
