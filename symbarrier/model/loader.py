@@ -289,7 +289,6 @@ class _Loader:
                                  **self.doc.where(path)) from err
 
     def bounds(self, raw: Any, path: KeyPath, need_all: bool) -> Box:
-        d = self.doc
         raw = self._name_keys(raw, path, self.states, self.states if need_all else ())
         lo, hi = np.full(len(self.states), -np.inf), np.full(len(self.states), np.inf)
         for i, s in enumerate(self.states):
