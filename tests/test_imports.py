@@ -29,7 +29,7 @@ LAYERS: dict[str, int] = {
     "graph": 2, "interval": 2,
     # the pieces of a plant: activations, networks and their enclosures, sets
     "system.activations": 3, "system.network": 3, "system.enclosures": 3,
-    "system.enclosures_arb": 3, "system.sets": 3,
+    "system.enclosures_arb": 3, "system.sets": 3, "system.netfiles": 3,
     # the model file as a frozen spec (it holds networks and sets)
     "model": 4,
     # what is built from a spec: the closed loop, set relations, traces, templates; the

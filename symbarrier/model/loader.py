@@ -125,7 +125,7 @@ class _Loader:
                               ("controller", "network"))
             path = Path(self.doc.file).parent / raw["network"]
             try:
-                net = load_network(path, output_names)
+                net = load_network(path, output_names, self.inputs)
             except ModelFileError as err:
                 raise ModelFileError(f"{err} (referenced from controller.network)",
                                      **self.doc.where(("controller", "network"))) from err

@@ -1,18 +1,21 @@
-"""Feed-forward network controllers: the ``symbarrier-network: 1`` file format.
+"""Feed-forward network controllers: the ``symbarrier-network: 1`` mapping and its checks.
 
 ``u = output_gain * sigma_L(W_L ... sigma_1(W_1 y' + b_1) ... + b_L) + output_offset`` with
 ``y' = (y - input_offset) * input_gain`` (MATLAB ``mapminmax`` style).  Weights are
-``d_l x d_(l-1)`` as in the paper.  Files are YAML, JSON, or ``.npz`` with arrays
-``W1 b1 W2 b2 ...`` and a string array ``activations`` (plus optional ``inputs``, ``outputs``,
-``input_offset``, ``input_gain``, ``output_gain``, ``output_offset``).  Activation names are
-the spellings of :data:`symbarrier.system.activations.ACTIVATIONS`.
+``d_l x d_(l-1)`` (neurons x inputs) as in the paper.  :func:`load_network` reads a file in
+any format of :mod:`symbarrier.system.netfiles` (YAML, JSON, NPZ, ONNX, NNet, MAT, told apart
+by content); :func:`network_from_mapping` takes the mapping itself, numpy arrays allowed.
+Both check it the same way.  Activation names are the spellings of
+:data:`symbarrier.system.activations.ACTIVATIONS`.
+
+Names: ``inputs`` (the model outputs the network reads) and ``outputs`` (the model inputs
+it drives) may be left out when the model's lists have the sizes of the first layer's
+columns and the last layer's neurons; they are then the model's names, in order.
 """
 
 from __future__ import annotations
 
-import io
-import zipfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,10 +23,11 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from ..errors import ModelFileError, did_you_mean
-from ..fileio import MAX_BINARY_BYTES, MAX_NETWORK_TEXT_BYTES, read_file_bytes
+from ..errors import did_you_mean
 from ..model.yamlio import YamlDoc
 from .activations import ACTIVATIONS
+from .netfiles import read_network_file
+from .netfiles.common import bare_doc, no_format
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,7 +138,9 @@ def _finite_array(doc: YamlDoc, value, path) -> np.ndarray:
     return arr
 
 
-def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
+def _layers(doc: YamlDoc, raw, n_in: int | None, read: str) -> tuple[Layer, ...]:
+    """The checked layers; ``n_in`` is the input size (``None``: the first layer's columns),
+    ``read`` says what the first layer's columns are, for messages."""
     if not isinstance(raw, list) or not raw:
         raise doc.error("expected a non-empty list of layers", ("layers",))
     layers, width = [], n_in
@@ -142,11 +148,17 @@ def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
         path = ("layers", i)
         doc.mapping(item, path, ("weights", "bias", "activation"), ("weights", "bias"))
         W = _finite_array(doc, item["weights"], (*path, "weights"))
+        if width is None and W.ndim == 2:
+            width = W.shape[1]
         if W.ndim != 2 or W.shape[1] != width or W.shape[0] < 1:
-            cols = "inputs" if i == 0 else "previous layer"
+            cols = read if i == 0 else "the previous layer's neurons"
+            flipped = (W.ndim == 2 and W.shape[0] == width and W.shape[1] >= 1)
             raise doc.error(f"layer {i + 1} weights must be a ? x {width} matrix "
-                            f"(rows = neurons, at least one; columns = {cols} size {width}), "
-                            f"got shape {W.shape}", (*path, "weights"))
+                            f"(rows = neurons, at least one; columns = {cols}, {width}), "
+                            f"got shape {W.shape}" +
+                            ("; did you store it transposed (Keras layout: inputs x neurons)? "
+                             "symbarrier reads neurons x inputs: write W.T" if flipped else ""),
+                            (*path, "weights"))
         b = _vector(doc, item["bias"], (*path, "bias"), W.shape[0], 0.0)
         act = item.get("activation", "purelin")
         if not isinstance(act, str) or act not in ACTIVATIONS:
@@ -159,104 +171,36 @@ def _layers(doc: YamlDoc, raw, n_in: int) -> tuple[Layer, ...]:
     return tuple(layers)
 
 
-def _npz_arrays(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of an ``.npz`` (a zip of ``.npy`` files), read with bounded memory."""
-    data = read_file_bytes(path, "network file", MAX_BINARY_BYTES)
-    try:
-        with zipfile.ZipFile(io.BytesIO(data)) as archive:
-            total = sum(info.file_size for info in archive.infolist())
-    except (zipfile.BadZipFile, ValueError, OSError) as err:
-        raise ModelFileError(f"not a valid .npz file (numpy.savez writes a zip archive of .npy "
-                             f"arrays): {err}", file=str(path)) from err
-    if total > MAX_BINARY_BYTES:
-        raise ModelFileError(f"the .npz arrays unpack to {total} bytes, more than the limit of "
-                             f"{MAX_BINARY_BYTES}", file=str(path))
-    arrays = {}
-    try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-            for key in npz.files:
-                arrays[key] = npz[key]
-    except Exception as err:    # numpy raises many types for a damaged member
-        raise ModelFileError(f"cannot read the .npz arrays ({type(err).__name__}: "
-                             f"{str(err)[:200]}); write them with numpy.savez",
-                             file=str(path)) from err
-    return arrays
+def _outputs(doc: YamlDoc, data: Mapping, expected: Sequence[str] | None,
+             n_layers: int, size: int) -> tuple[str, ...]:
+    """The file's ``outputs``, else the model's inputs ``expected`` when ``size`` (the last
+    layer's neurons) fits, else ``u1 u2 ...``."""
+    if "outputs" in data:
+        return doc.name_list(data["outputs"], ("outputs",))
+    if expected is None:
+        return tuple(f"u{i + 1}" for i in range(size))
+    if len(expected) != size:
+        raise doc.error(f"the network has {size} outputs (the last layer's neurons) but the "
+                        f"model has {len(expected)} inputs {list(expected)}; make the sizes "
+                        "equal", ("layers", n_layers - 1))
+    return tuple(expected)
 
 
-def _strings(doc: YamlDoc, arr: np.ndarray, key: str) -> list[str]:
-    if arr.dtype.kind not in "US" or arr.ndim > 1:
-        raise doc.error(f"'{key}' must be a 1-D array of strings, got dtype {arr.dtype} "
-                        f"shape {arr.shape}", (key,))
-    return [str(v) for v in np.atleast_1d(arr)]
-
-
-def _from_npz(doc: YamlDoc, path: Path) -> dict:
-    data = _npz_arrays(path)
-    known = {"activations", "inputs", "outputs", "input_offset", "input_gain", "output_gain",
-             "output_offset"}
-    for key in data:
-        if key not in known and not (key[:1] in "Wb" and key[1:].isdigit()):
-            raise doc.error(f"unknown array '{key}' in the .npz; expected W1 b1 W2 b2 ... and "
-                            f"optionally {', '.join(sorted(known))}", (key,))
-    acts = _strings(doc, data["activations"], "activations") if "activations" in data else None
-    layers, k = [], 1
-    while f"W{k}" in data or f"b{k}" in data:
-        for name in (f"W{k}", f"b{k}"):
-            if name not in data:
-                raise doc.error(f"layer {k} needs both W{k} and b{k}; {name} is missing", (name,))
-        layers.append({"weights": data[f"W{k}"], "bias": data[f"b{k}"],
-                       "activation": acts[k - 1] if acts and k <= len(acts) else "purelin"})
-        k += 1
-    extra = [key for key in data if key[:1] in "Wb" and key[1:].isdigit() and int(key[1:]) >= k]
-    if extra:
-        raise doc.error(f"arrays {', '.join(sorted(extra))} do not follow W1 b1 ... W{k - 1} "
-                        f"b{k - 1} without a gap", (extra[0],))
-    if acts is not None and len(acts) != len(layers):
-        raise doc.error(f"'activations' lists {len(acts)} names for {len(layers)} layers",
-                        ("activations",))
-    out = {"symbarrier-network": 1, "layers": layers}
-    for key in ("inputs", "outputs"):
-        if key in data:
-            out[key] = _strings(doc, data[key], key)
-    for key in ("input_offset", "input_gain", "output_gain", "output_offset"):
-        if key in data:
-            out[key] = data[key]
-    return out
-
-
-def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None) -> Network:
-    """Read a network file (YAML, JSON or NPZ) and check its shapes.
-
-    Parameters
-    ----------
-    path : path
-        The network file.
-    expected_inputs : sequence of str, optional
-        The model outputs the controller reads; used as ``inputs`` when the file has none,
-        and checked against the file's ``inputs`` otherwise.
-    """
-    path = Path(path)
-    hint = " (the path is relative to the model file)"
-    if path.suffix == ".npz":
-        doc = YamlDoc.__new__(YamlDoc)
-        doc.path, doc.file, doc.what, doc.lines = path, str(path), "network file", {}
-        doc.data = _from_npz(doc, path)
-    else:
-        doc = YamlDoc(path, "network file", MAX_NETWORK_TEXT_BYTES, hint)
-    doc.version("symbarrier-network", 1)
+def _build(doc: YamlDoc, expected_inputs: Sequence[str] | None,
+           expected_outputs: Sequence[str] | None, source: str) -> Network:
     data = doc.mapping(doc.data, (), _KEYS, ("layers",))
-    inputs = data.get("inputs", list(expected_inputs) if expected_inputs else None)
-    if inputs is None:
-        raise doc.error("missing 'inputs' (the model outputs the network reads, in order)")
-    inputs = doc.name_list(inputs, ("inputs",))
-    if expected_inputs is not None and tuple(expected_inputs) != inputs:
+    inputs = doc.name_list(data["inputs"], ("inputs",)) if "inputs" in data else \
+        (tuple(expected_inputs) if expected_inputs is not None else None)
+    if "inputs" in data and expected_inputs is not None and tuple(expected_inputs) != inputs:
         raise doc.error(f"the network reads {list(inputs)} but the model's outputs are "
                         f"{list(expected_inputs)}; make them the same, in the same order",
                         ("inputs",))
-    layers = _layers(doc, data["layers"], len(inputs))
+    read = (f"the inputs {list(inputs)}" if inputs is not None else "the inputs")
+    layers = _layers(doc, data["layers"], len(inputs) if inputs is not None else None, read)
+    if inputs is None:
+        inputs = tuple(f"y{i + 1}" for i in range(layers[0].weights.shape[1]))
     n_out = layers[-1].bias.size
-    outputs = doc.name_list(data.get("outputs", [f"u{i + 1}" for i in range(n_out)]),
-                            ("outputs",))
+    outputs = _outputs(doc, data, expected_outputs, len(layers), n_out)
     if len(outputs) != n_out:
         raise doc.error(f"'outputs' lists {len(outputs)} names but the last layer has "
                         f"{n_out} neurons", ("outputs",))
@@ -265,4 +209,51 @@ def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None)
                    _vector(doc, data.get("input_gain"), ("input_gain",), len(inputs), 1.0),
                    _vector(doc, data.get("output_gain"), ("output_gain",), n_out, 1.0),
                    _vector(doc, data.get("output_offset"), ("output_offset",), n_out, 0.0),
-                   source=str(path))
+                   source=source)
+
+
+def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None,
+                 expected_outputs: Sequence[str] | None = None) -> Network:
+    """Read a network file (YAML, JSON, NPZ, ONNX, NNet or MAT, told apart by content) and
+    check its shapes.
+
+    Parameters
+    ----------
+    path : path
+        The network file.
+    expected_inputs : sequence of str, optional
+        The model outputs the controller reads; used as ``inputs`` when the file has none
+        (and the first layer has that many columns), and checked against the file's
+        ``inputs`` otherwise.
+    expected_outputs : sequence of str, optional
+        The model inputs the controller drives; used as ``outputs`` when the file has none
+        (and the last layer has that many neurons).
+    """
+    doc, _ = read_network_file(path)
+    if not isinstance(doc.data, Mapping):
+        raise no_format(path, f"its content is a YAML {type(doc.data).__name__}, not a "
+                        "mapping starting with 'symbarrier-network: 1'")
+    doc.version("symbarrier-network", 1)
+    return _build(doc, expected_inputs, expected_outputs, str(path))
+
+
+def network_from_mapping(mapping: Mapping, source: str = "<network mapping>",
+                         expected_inputs: Sequence[str] | None = None,
+                         expected_outputs: Sequence[str] | None = None) -> Network:
+    """A :class:`Network` from a ``symbarrier-network: 1`` mapping held in memory, checked as
+    a file is (errors name ``source`` and the key).  Arrays may be numpy arrays, name lists
+    tuples or numpy string arrays; the ``symbarrier-network`` key may be left out."""
+    doc = bare_doc(source, mapping)
+    if not isinstance(mapping, Mapping):
+        raise doc.error(f"expected a mapping with keys {', '.join(_KEYS)}, got "
+                        f"{type(mapping).__name__}")
+    data = dict(mapping)
+    data.setdefault("symbarrier-network", 1)
+    for key in ("inputs", "outputs"):
+        if isinstance(data.get(key), (tuple, np.ndarray)):
+            data[key] = [str(v) if isinstance(v, np.str_) else v for v in data[key]]
+    if isinstance(data.get("layers"), tuple):
+        data["layers"] = list(data["layers"])
+    doc.data = data
+    doc.version("symbarrier-network", 1)
+    return _build(doc, expected_inputs, expected_outputs, source)
