@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 import scipy.io
 
+from symbarrier import load_model
 from symbarrier.cli import main
 from symbarrier.errors import ModelFileError
-from symbarrier import load_model
+from symbarrier.system.activations import ACTIVATIONS
 from symbarrier.system.network import Layer, Network, load_network, network_from_mapping
 
 ACTS = ("tanh", "sigmoid", "relu", "softplus", "linear")
@@ -89,8 +90,8 @@ def onnx_model(layers, dtype=np.float64, variant="gemm", mean=None, std=None, ga
         else:
             node("MatMul", [const(f"W{i}", W.T)])
             node("Add", [const(f"b{i}", b)])
-        if act != "linear":
-            node(ONNX_ACT[act], [])
+        if ACTIVATIONS[act].name != "linear":
+            node(ONNX_ACT[ACTIVATIONS[act].name], [])
     if gain is not None:
         node("Mul", [const("gain", gain)])
     if offset is not None:
@@ -220,7 +221,7 @@ def _graph(nodes, inits, inputs, outputs):
 
 
 def _bad_onnx_cases():
-    onnx = pytest.importorskip("onnx")
+    pytest.importorskip("onnx")
     from onnx import TensorProto, helper, numpy_helper
     W = numpy_helper.from_array(np.ones((2, 2)), "W")
     c = numpy_helper.from_array(np.ones(2), "c")
@@ -467,3 +468,17 @@ def test_native_and_mapping_twins_are_equal():
     back = network_from_mapping(net.to_dict())
     Y = rng.uniform(-1, 1, (10, 2))
     assert np.array_equal(back.forward(Y), net.forward(Y))
+
+
+def test_the_readme_network_example_loads(tmp_path, write_yaml):
+    """The complete YAML example of README "Network files" is a valid network file."""
+    from .conftest import MODELS
+    readme = (MODELS.parent / "README.md").read_text()
+    section = readme[readme.index("### Network files"):]
+    block = section[section.index("```yaml\n") + 8:]
+    path = tmp_path / "net.yaml"
+    path.write_text(block[:block.index("```")])
+    net = load_network(path)
+    assert net.inputs == ("d_err", "theta_err") and net.outputs == ("u",)
+    assert [L.weights.shape for L in net.layers] == [(3, 2), (1, 3)]
+    assert net.input_gain.tolist() == [0.2, 0.6366] and net.output_gain.tolist() == [1.5]
