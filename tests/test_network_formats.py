@@ -228,6 +228,8 @@ def _bad_onnx_cases():
     x = helper.make_tensor_value_info("x", TensorProto.DOUBLE, ["N", 2])
     y = helper.make_tensor_value_info("y", TensorProto.DOUBLE, ["N", 2])
     gemm = helper.make_node("Gemm", ["x", "W"], ["h"], name="dense")
+    bad = TensorProto(name="T", data_type=TensorProto.DOUBLE, dims=[2, 2],
+                      double_data=[1.0, 2.0, 3.0])            # 3 values for 4 entries
     return {
         "unsupported op": ([gemm, helper.make_node("LeakyRelu", ["h"], ["y"], name="lrelu")],
                            [W], [x], [y], "node 1 'lrelu' (LeakyRelu): the op type LeakyRelu"),
@@ -244,6 +246,11 @@ def _bad_onnx_cases():
                       "a constant divided by the vector"),
         "transA": ([helper.make_node("Gemm", ["x", "W"], ["y"], name="g", transA=1)], [W],
                    [x], [y], "transA = 0"),
+        "gemm arity": ([helper.make_node("Gemm", ["x"], ["y"], name="g1")], [], [x], [y],
+                       "expected 2 to 3 inputs"),
+        "bad tensor": ([helper.make_node("MatMul", ["x", "T"], ["y"], name="mm")],
+                       [bad],
+                       [x], [y], "initializer 'T' cannot be read"),
         "dead node": ([gemm, helper.make_node("Tanh", ["h"], ["y"]),
                        helper.make_node("Relu", ["W"], ["dead"], name="stray")], [W], [x],
                       [y], "'stray' (Relu) not on the chain"),
@@ -251,7 +258,8 @@ def _bad_onnx_cases():
 
 
 @pytest.mark.parametrize("case", ["unsupported op", "branch", "two inputs", "dynamic width",
-                                  "const / x", "transA", "dead node"])
+                                  "const / x", "transA", "gemm arity", "bad tensor",
+                                  "dead node"])
 def test_onnx_refusals_are_exit_2(tmp_path, write_yaml, case, capsys):
     """Each graph symbarrier cannot read exactly is a ModelFileError naming the problem (the
     node and its op type for an unsupported op), and exit 2 from check-model."""
@@ -482,3 +490,20 @@ def test_the_readme_network_example_loads(tmp_path, write_yaml):
     assert net.inputs == ("d_err", "theta_err") and net.outputs == ("u",)
     assert [L.weights.shape for L in net.layers] == [(3, 2), (1, 3)]
     assert net.input_gain.tolist() == [0.2, 0.6366] and net.output_gain.tolist() == [1.5]
+
+
+def test_a_mat_file_that_decompresses_without_bound_is_refused(tmp_path, monkeypatch):
+    """-v7 MAT-files compress each variable: the expanded size is counted before loadmat
+    (here against a 1 MiB limit, with a 16 MiB zero matrix that compresses to ~16 KiB)."""
+    from symbarrier.system.netfiles import matlab
+    layers = [(np.zeros((2048, 1024)), np.zeros(2048), "relu"), (np.zeros((1, 2048)),
+                                                                  np.zeros(1), "linear")]
+    path = write_mat(tmp_path / "big.mat", layers)
+    scipy.io.savemat(path, {"W": cells([w for w, _, _ in layers]),
+                            "b": cells([b for _, b, _ in layers]),
+                            "act_fcns": cells(["relu", "linear"])}, do_compression=True)
+    assert path.stat().st_size < 1 << 20
+    assert load_network(path).layers[0].weights.shape == (2048, 1024)     # within 1 GiB
+    monkeypatch.setattr(matlab, "MAX_BINARY_BYTES", 1 << 20)
+    with pytest.raises(ModelFileError, match="decompress to more than 1 MiB"):
+        load_network(path)

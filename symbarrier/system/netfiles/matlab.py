@@ -18,10 +18,13 @@ There is no default for the activations: a file without them is an error saying 
 from __future__ import annotations
 
 import io
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
 
+from ...fileio import MAX_BINARY_BYTES
 from ...model.yamlio import YamlDoc
 from .common import bare_doc
 
@@ -93,6 +96,32 @@ def _first(fields: dict, keys: tuple[str, ...]) -> tuple[str | None, object]:
     return None, None
 
 
+def _expanded_size(raw: bytes, budget: int) -> int:
+    """The bytes the v5 file's variables take once decompressed, counted up to ``budget``
+    (``-v7`` compresses each variable with zlib: a small file may expand without bound)."""
+    endian = "<" if raw[126:128] == b"IM" else ">"
+    pos, total = 128, 0
+    while pos + 8 <= len(raw) and total <= budget:
+        kind, size = struct.unpack(endian + "II", raw[pos:pos + 8])
+        body = raw[pos + 8:pos + 8 + size]
+        if kind == 15:                             # miCOMPRESSED: one zlib stream
+            inflate, data = zlib.decompressobj(), body
+            while total <= budget:
+                try:
+                    out = inflate.decompress(data, 1 << 20)
+                except zlib.error:
+                    break                          # damaged: loadmat says so
+                total += len(out)
+                data = inflate.unconsumed_tail
+                if not data and len(out) < 1 << 20:
+                    break
+            pos += 8 + size
+        else:
+            total += size
+            pos += 8 + size + (-size % 8)          # uncompressed elements are 8-byte aligned
+    return total
+
+
 def read_mat(path: Path, raw: bytes) -> YamlDoc:
     """The MAT-file ``raw`` as a ``symbarrier-network: 1`` mapping."""
     doc = bare_doc(path, None)
@@ -100,6 +129,9 @@ def read_mat(path: Path, raw: bytes) -> YamlDoc:
         raise doc.error("this is an HDF5 file (MATLAB -v7.3, or Keras .h5), which is not read; "
                         "in MATLAB save it with save(FILE, ..., '-v7'); convert a Keras model "
                         "to ONNX with tf2onnx")
+    if _expanded_size(raw, MAX_BINARY_BYTES) > MAX_BINARY_BYTES:
+        raise doc.error(f"the MAT-file's variables decompress to more than "
+                        f"{MAX_BINARY_BYTES >> 20} MiB, the limit for network files")
     from scipy.io import loadmat
     try:
         top = loadmat(io.BytesIO(raw), squeeze_me=False, chars_as_strings=True)

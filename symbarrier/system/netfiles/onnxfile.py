@@ -40,43 +40,56 @@ def _onnx(path: Path):
 
 
 class _Chain:
-    """The layers read so far and the pending affine map ``A v + b`` (``None``: identity)."""
+    """The layers read so far and the pending affine map: ``None`` (the identity), a diagonal
+    one ``d * v + b`` (elementwise ops only), or a full one ``A v + b``.  Two full maps in a
+    row are kept as two layers (a linear one first), never multiplied out."""
 
     def __init__(self, doc: YamlDoc, width: int) -> None:
         self.doc, self.width = doc, width
         self.layers: list[dict] = []
-        self.A: np.ndarray | None = None
+        self.kind: str | None = None          # None, "diag" or "full"
+        self.A: np.ndarray = np.ones(width)   # d for "diag", the matrix for "full"
         self.b = np.zeros(width)
-        self.diagonal = True      # the pending map is elementwise only (no Gemm / MatMul)
 
-    def _pending(self) -> np.ndarray:
-        return np.eye(self.width) if self.A is None else self.A
+    def _diag(self) -> None:
+        if self.kind is None:
+            self.kind, self.A = "diag", np.ones(self.width)
 
     def affine(self, M: np.ndarray, c: np.ndarray) -> None:
         """``v -> M v + c`` after the pending map."""
-        self.b = M @ self.b + c
-        self.A = M if self.A is None else M @ self.A
-        self.width, self.diagonal = M.shape[0], False
+        if self.kind == "full":
+            self.layers.append({"weights": self.A, "bias": self.b, "activation": "linear"})
+        elif self.kind == "diag":
+            M, c = M * self.A[None, :], M @ self.b + c     # M (d v + b) + c
+        self.kind, self.A, self.b, self.width = "full", M, c, M.shape[0]
 
     def scale(self, s: np.ndarray, divide: bool = False) -> None:
         """``v -> v * s`` (or ``v / s``) elementwise."""
-        A = self._pending()
-        self.A = A / s[:, None] if divide else A * s[:, None]
+        self._diag()
+        A = self.A if self.kind == "diag" else self.A.T
+        A = A / s if divide else A * s
+        self.A = A if self.kind == "diag" else A.T
         self.b = self.b / s if divide else self.b * s
 
     def shift(self, c: np.ndarray) -> None:
-        self.A, self.b = self._pending(), self.b + c
+        self._diag()
+        self.b = self.b + c
+
+    def _weights(self) -> np.ndarray:
+        return np.eye(self.width) if self.kind is None else \
+            np.diag(self.A) if self.kind == "diag" else self.A
 
     def activation(self, name: str) -> None:
-        self.layers.append({"weights": self._pending(), "bias": self.b, "activation": name})
-        self.A, self.b, self.diagonal = None, np.zeros(self.width), True
+        self.layers.append({"weights": self._weights(), "bias": self.b, "activation": name})
+        self.kind, self.A, self.b = None, np.ones(self.width), np.zeros(self.width)
 
     def finish(self) -> dict:
         out: dict = {"symbarrier-network": 1}
-        if self.A is not None and self.layers and self.diagonal:
-            out["output_gain"], out["output_offset"] = np.diag(self.A).copy(), self.b
-        elif self.A is not None:
-            self.layers.append({"weights": self.A, "bias": self.b, "activation": "linear"})
+        if self.kind == "diag" and self.layers:
+            out["output_gain"], out["output_offset"] = self.A, self.b
+        elif self.kind is not None:
+            self.layers.append({"weights": self._weights(), "bias": self.b,
+                                "activation": "linear"})
         if not self.layers:
             raise self.doc.error("the ONNX graph has no Gemm, MatMul or activation: it is not a "
                                  "network")
@@ -98,7 +111,11 @@ def _tensor(doc: YamlDoc, onnx, numpy_helper, tensor, what: str) -> np.ndarray:
         raise doc.error(f"{what} '{tensor.name}' is stored in an external data file, which is "
                         "not read; save the model with its weights inside "
                         "(onnx.save_model(..., save_as_external_data=False))")
-    arr = numpy_helper.to_array(tensor)
+    try:
+        arr = numpy_helper.to_array(tensor)
+    except Exception as err:      # inconsistent dims and data, unknown types
+        raise doc.error(f"{what} '{tensor.name}' cannot be read ({type(err).__name__}: "
+                        f"{str(err)[:200]})") from err
     if arr.dtype.kind == "f" and arr.dtype not in (np.float32, np.float64):
         raise doc.error(f"{what} '{tensor.name}' is {arr.dtype}; export float32 or float64")
     if arr.dtype.kind not in "fiu":
@@ -183,8 +200,17 @@ def _reshape_keeps(doc, node, consts, width: int, where: str) -> None:
                         "reshapes that keep it ([n], [1, n], [-1, n]) are read")
 
 
+#: ops whose second input is a constant operand: (fewest, most) inputs
+_ARITY = {"Gemm": (2, 3), "MatMul": (2, 2), "Add": (2, 2), "Sub": (2, 2), "Mul": (2, 2),
+          "Div": (2, 2), "Reshape": (2, 2)}
+
+
 def _apply(doc, onnx, chain: _Chain, node, where: str, x_pos: int, consts) -> None:
     op, attrs = node.op_type, _attrs(onnx, node)
+    lo, hi = _ARITY.get(op, (1, 1))
+    if op in SUPPORTED and not (lo <= len(node.input) <= hi and all(node.input[:lo])):
+        raise doc.error(f"{where}: expected {lo}{'' if lo == hi else f' to {hi}'} inputs, "
+                        f"found {list(node.input)}")
     if op in ACTIVATION_OPS:
         chain.activation(ACTIVATION_OPS[op])
     elif op == "Gemm":
@@ -244,9 +270,13 @@ def read_onnx(path: Path, raw: bytes) -> YamlDoc:
     for i, node in nodes:
         if node.domain not in ("", "ai.onnx"):
             raise doc.error(f"{_name(node, i)}: op domain '{node.domain}' is not supported")
+    readers: dict[str, list] = {}
+    for i, node in nodes:
+        for v in dict.fromkeys(node.input):
+            readers.setdefault(v, []).append((i, node))
     current, target, used = inputs[0].name, graph.output[0].name, set()
     while current != target:
-        users = [(i, n) for i, n in nodes if current in n.input]
+        users = readers.get(current, [])
         if len(users) != 1:
             raise doc.error(
                 f"the value '{current}' is read by {len(users)} nodes"
