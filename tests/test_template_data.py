@@ -50,7 +50,9 @@ def test_pyproject_ships_every_template_file():
     for name in files:
         assert any(fnmatch.fnmatch(f"data/{name}", g) for g in globs), name
     assert "dreal" not in config["project"]["optional-dependencies"]
-    assert "onnx" not in config["project"]["optional-dependencies"]
+    extras = config["project"]["optional-dependencies"]
+    assert any(d.startswith("onnx") for d in extras["onnx"])     # a real extra, not empty
+    assert {"onnx", "onnxruntime"} <= {d.split(">")[0] for d in extras["test"]}
 
 
 @pytest.mark.parametrize("name, degree", [("quartic", 4), ("sextic", 6)])

@@ -231,8 +231,9 @@ def load_network(path: str | Path, expected_inputs: Sequence[str] | None = None,
     """
     doc, _ = read_network_file(path)
     if not isinstance(doc.data, Mapping):
-        raise no_format(path, f"its content is a YAML {type(doc.data).__name__}, not a "
-                        "mapping starting with 'symbarrier-network: 1'")
+        raise no_format(path, "it is empty" if doc.data is None else
+                        f"its content is a YAML {type(doc.data).__name__}, not a mapping "
+                        "starting with 'symbarrier-network: 1'")
     doc.version("symbarrier-network", 1)
     return _build(doc, expected_inputs, expected_outputs, str(path))
 
