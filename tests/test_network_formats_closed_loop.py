@@ -96,7 +96,7 @@ def test_every_format_gives_the_same_closed_loop(tmp_path, capsys):
     for fmt in ("npz", "mat", "onnx64"):
         np.testing.assert_allclose(tr[fmt], tr["yaml"], rtol=0, atol=1e-12, err_msg=fmt)
     assert np.array_equal(tr["onnx32"], tr["yaml32"])          # float32 -> float64 is exact
-    np.testing.assert_allclose(tr["onnx32"], tr["yaml"], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(tr["onnx32"], tr["yaml"], rtol=0, atol=1e-6)   # 5e-8 measured
     assert np.abs(tr["onnx32"] - tr["yaml"]).max() > 0          # the float32 rounding shows
     np.testing.assert_allclose(tr["nnet"], tr["relu_yaml"], rtol=0, atol=1e-12)
 
@@ -112,8 +112,9 @@ def _certificate(model, tmp_path, fmt) -> dict:
 
 def test_every_format_certifies_the_same_way(tmp_path):
     """verify on every format: certified, and the float64 formats with the same certificate
-    (the same coefficients and level, bit for bit); float32 ONNX and NNet certified with a
-    certificate close to their float64 / YAML twins'."""
+    (the same coefficients and level, bit for bit), float32 ONNX with the certificate of the
+    YAML file of its float32-rounded weights; float32 ONNX and NNet with a certificate close
+    to their float64 / YAML twins'."""
     pytest.importorskip("onnx")
     models = _write_all(tmp_path)
     certs = {fmt: _certificate(m, tmp_path, fmt) for fmt, m in models.items()}
@@ -123,4 +124,4 @@ def test_every_format_certifies_the_same_way(tmp_path):
     for fmt, twin in (("onnx32", "yaml"), ("nnet", "relu_yaml")):
         assert certs[fmt]["verdicts"] == certs[twin]["verdicts"]
         np.testing.assert_allclose(certs[fmt]["coefficients"], certs[twin]["coefficients"],
-                                   rtol=1e-3, atol=1e-6)
+                                   rtol=1e-6, atol=1e-9)    # measured: 1.3e-9 and 4e-16
