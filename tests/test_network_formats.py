@@ -251,6 +251,9 @@ def _bad_onnx_cases():
         "bad tensor": ([helper.make_node("MatMul", ["x", "T"], ["y"], name="mm")],
                        [bad],
                        [x], [y], "initializer 'T' cannot be read"),
+        "reshape": ([helper.make_node("Reshape", ["x", "s"], ["y"], name="rs")],
+                    [numpy_helper.from_array(np.array([2, 1], dtype=np.int64), "s")], [x], [y],
+                    "Reshape to [2, 1] changes the vector"),
         "dead node": ([gemm, helper.make_node("Tanh", ["h"], ["y"]),
                        helper.make_node("Relu", ["W"], ["dead"], name="stray")], [W], [x],
                       [y], "'stray' (Relu) not on the chain"),
@@ -259,7 +262,7 @@ def _bad_onnx_cases():
 
 @pytest.mark.parametrize("case", ["unsupported op", "branch", "two inputs", "dynamic width",
                                   "const / x", "transA", "gemm arity", "bad tensor",
-                                  "dead node"])
+                                  "reshape", "dead node"])
 def test_onnx_refusals_are_exit_2(tmp_path, write_yaml, case, capsys):
     """Each graph symbarrier cannot read exactly is a ModelFileError naming the problem (the
     node and its op type for an unsupported op), and exit 2 from check-model."""
@@ -507,3 +510,36 @@ def test_a_mat_file_that_decompresses_without_bound_is_refused(tmp_path, monkeyp
     monkeypatch.setattr(matlab, "MAX_BINARY_BYTES", 1 << 20)
     with pytest.raises(ModelFileError, match="decompress to more than 1 MiB"):
         load_network(path)
+
+
+def test_onnx_noop_ops_and_constant_nodes(tmp_path):
+    """Flatten, Reshape to [-1, n], Identity, weights in Constant nodes, Sub(c, x), Mul and
+    a 1-D Relu-then-Gemm tail: the same values as onnxruntime."""
+    pytest.importorskip("onnx")
+    from onnx import TensorProto, helper, numpy_helper
+    rng = np.random.default_rng(21)
+    W1, b1, W2 = rng.normal(size=(4, 3)), rng.normal(size=4), rng.normal(size=(2, 4))
+    c, g = rng.normal(size=3), np.array([0.5, -2.0, 1.5])
+    const = [helper.make_node("Constant", [], [name], value=numpy_helper.from_array(v, name))
+             for name, v in (("W1", W1), ("b1", b1), ("W2t", W2.T.copy()), ("c", c), ("g", g),
+                             ("shape", np.array([-1, 3], dtype=np.int64)))]
+    nodes = const + [
+        helper.make_node("Flatten", ["x"], ["f"], axis=1),
+        helper.make_node("Reshape", ["f", "shape"], ["r"]),
+        helper.make_node("Sub", ["c", "r"], ["s"]),          # c - x
+        helper.make_node("Mul", ["s", "g"], ["m"]),
+        helper.make_node("Gemm", ["m", "W1", "b1"], ["h"], transB=1),
+        helper.make_node("Identity", ["h"], ["i"]),
+        helper.make_node("Relu", ["i"], ["a"]),
+        helper.make_node("MatMul", ["a", "W2t"], ["y"]),
+    ]
+    graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info(
+        "x", TensorProto.DOUBLE, [1, 3])], [helper.make_tensor_value_info(
+            "y", TensorProto.DOUBLE, [1, 2])])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    net = load_network(save_onnx(model, tmp_path / "n.onnx"))
+    assert [L.activation for L in net.layers] == ["relu", "linear"]
+    Y = rng.uniform(-2, 2, (30, 3))
+    theirs = np.vstack([onnxruntime_forward(model, y[None, :], np.float64) for y in Y])
+    np.testing.assert_allclose(net.forward(Y), theirs, rtol=1e-12, atol=1e-12)
