@@ -278,12 +278,12 @@ class _Loader:
         path = ("controller", "network")
         if isinstance(raw, dict):
             return network_from_doc(self.doc.sub(raw, path, "network mapping"), output_names,
-                                    f"{self.doc.file} (controller.network)")
+                                    f"{self.doc.file} (controller.network)", self.inputs)
         if not isinstance(raw, str) or not raw:
             raise self.doc.error("expected the network file's path (relative to this model "
                                  "file) or a network mapping {layers: [...], ...}", path)
         try:
-            return load_network(Path(self.doc.file).parent / raw, output_names)
+            return load_network(Path(self.doc.file).parent / raw, output_names, self.inputs)
         except ModelFileError as err:
             raise ModelFileError(f"{err} (referenced from controller.network)",
                                  **self.doc.where(path)) from err
