@@ -104,28 +104,53 @@ def cmd_simulate(args) -> int:
     spec = _load_model(args.model)
     if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
         raise UsageError("--traces must be >= 1, --horizon and --time-step > 0")
+    dims = _plot_request(spec, args.plot, "--plot", args.axes)
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
     tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
-    D = spec.domain
-    left, escaped, failed = tr.left_box(D.lo, D.hi), tr.escaped(), tr.failures
-    final = tr.states[~escaped, :, -1]
-    print(f"simulated {len(x0)} traces of {spec.name} for {args.horizon:g} s "
+    print(f"simulated {len(x0)} trajectories of {spec.name} for {args.horizon:g} s "
           f"({len(tr.timepts)} time points, {tr.method})")
+    final = tr.states[~tr.escaped(), :, -1]
     if len(final):
         norm = np.linalg.norm(final, axis=1)
-        print(f"Euclidean norm of the final state over the {len(final)} traces that stayed "
-              f"finite: median {np.median(norm):.4g}, max {np.max(norm):.4g}")
-    print(f"{int(left.sum())} of {len(x0)} traces left the domain; {int(escaped.sum())} "
-          f"escaped (non-finite, |state| > 1e12 or integration failed: {int(failed.sum())}), "
-          "kept up to the escape, NaN after")
+        print(f"Euclidean norm of the final state over the {len(final)} trajectories that "
+              f"stayed finite: median {np.median(norm):.4g}, max {np.max(norm):.4g}")
+    print(escape_summary(tr, spec.domain))
     if args.out:
         tr.save(args.out)
-        print(f"traces written to {args.out}")
+        print(f"trajectories written to {args.out}")
     if args.plot:
         from .plot import plot_phase
-        print(f"plot written to {plot_phase(spec, tr, args.plot)}")
+        print(f"plot written to {plot_phase(spec, tr, args.plot, dims=dims)}")
     return 0
+
+
+def escape_summary(tr, domain) -> str:
+    """How many trajectories left the domain box, and how many of them escaped to infinity
+    (see :meth:`~symbarrier.simulate.Traces.escaped`), in words."""
+    n = len(tr.states)
+    left, escaped = int(tr.left_box(domain.lo, domain.hi).sum()), int(tr.escaped().sum())
+    text = f"{left} of {n} trajectories left the domain box"
+    if not escaped:
+        return text + "; none escaped to infinity"
+    return (f"{text}; {escaped} of them escaped to infinity before t = {tr.timepts[-1]:g} "
+            "(a state grew beyond 1e12 in magnitude or the integrator could not follow it) "
+            "and are kept up to that point")
+
+
+def _plot_request(spec, path, option: str, axes: str | None) -> tuple[int, int] | None:
+    """The checked ``--axes`` of a plot to ``path`` (``None`` when no plot is asked for),
+    before any work: a bad file suffix or state name is exit 2."""
+    if path is None:
+        if axes is not None:
+            raise UsageError(f"--axes is only used with {option}", key="axes")
+        return None
+    from .plot import check_output, parse_axes
+    check_output(path, option)
+    if len(spec.states) < 2:
+        raise UsageError(f"{option}: a phase portrait needs two states; {spec.name} has one "
+                         f"({spec.states[0]})", key=option.lstrip("-"))
+    return parse_axes(spec.states, axes)
 
 
 def _overrides(pairs: list[str] | None) -> dict:
@@ -267,6 +292,7 @@ def print_certificate(cert) -> None:
 def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
+    dims = _plot_request(spec, args.plot, "--plot", args.axes)
     options = _verify_options(spec, args)
     scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,
@@ -281,13 +307,15 @@ def cmd_verify(args) -> int:
         if args.smt2_dir and cert.safe:
             print(f"  dReal queries written to {args.smt2_dir}/")
     if args.plot:
-        _plot_certificate(spec, cert, args.plot, args.seed)
+        _plot_certificate(spec, cert, args.plot, args.seed, args.method, dims)
         if not args.json:
             print(f"  plot written to {args.plot}")
     return 0 if cert.safe else 1
 
 
-def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
+def _plot_certificate(spec, cert, out, seed, method="cvodes", dims=(0, 1), traces=40) -> None:
+    """The certificate's phase portrait: ``traces`` seed trajectories (``method``), the sets,
+    ``{W <= l}`` and, for a falsified run, the witness trajectory."""
     import numpy as np
 
     from .conditions.barrier import w_function
@@ -298,21 +326,55 @@ def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
     from .system.closed_loop import build_closed_loop
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, traces, np.random.default_rng(seed))
-    tr = simulate(loop, x0, spec.synthesis.horizon, spec.synthesis.time_step)
+    tr = simulate(loop, x0, spec.synthesis.horizon, spec.synthesis.time_step, method)
     W = None
     if cert.generator is not None:
         W = w_function(template_for_certificate(spec, loop, cert),
                        np.array(cert.generator.coefficients))
-    title = f"{spec.name}: {'safe' if cert.safe else 'not certified'}"
-    plot_phase(spec, tr, out, w_function=W, level=cert.level, title=title)
+    status = getattr(cert, "status", None)
+    verdict = "safe" if cert.safe else "UNSAFE" if status == "unsafe" else "not certified"
+    plot_phase(spec, tr, out, w_function=W, level=cert.level, dims=dims,
+               title=f"{spec.name}: {verdict}", witness=_witness_pair(cert))
+
+
+def _witness_pair(cert):
+    """``(times, states (T, n))`` of the certificate's witness trajectory, or ``None``.
+
+    The hook for falsified runs: a ``witness`` attribute with ``times`` and ``states``
+    (or ``trajectory``) fields, as an object or a mapping."""
+    import numpy as np
+    w = getattr(cert, "witness", None)
+    if w is None:
+        return None
+    get = w.get if isinstance(w, dict) else lambda k, d=None: getattr(w, k, d)
+    times, states = get("times"), get("states", get("trajectory"))
+    if times is None or states is None:
+        return None
+    return np.asarray(times, float), np.atleast_2d(np.asarray(states, float))
 
 
 def cmd_plot(args) -> int:
     from .certificate import Certificate
     spec = _load_model(args.model)
-    _plot_certificate(spec, Certificate.load(args.certificate), args.out, args.seed)
+    dims = _plot_request(spec, args.out, "--out", args.axes)
+    _plot_certificate(spec, Certificate.load(args.certificate), args.out, args.seed,
+                      args.method, dims)
     print(f"plot written to {args.out}")
     return 0
+
+
+def _plot_arguments(commands: dict) -> None:
+    """``--axes`` of the commands that draw a phase portrait, and ``--method`` of those that
+    lack it (``simulate`` has its own)."""
+    for name in ("simulate", "verify", "plot"):
+        s = commands[name]
+        s.add_argument("--axes", metavar="A,B", default=None,
+                       help="the two states the plot shows, by name or 0-based index "
+                            "(default: the first two); the other states are sliced at the "
+                            "centre of X0")
+        if name != "simulate":
+            s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+                           help="integrator of the plotted trajectories (default: cvodes)")
 
 
 def cmd_recheck(args) -> int:
@@ -379,6 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, metavar="PNG")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=cmd_plot)
+    _plot_arguments(sub.choices)
     for name in PLUGIN_COMMANDS:
         try:
             module = importlib.import_module(name)

@@ -76,7 +76,8 @@ class Traces:
         return np.asarray(self.failed, bool)
 
     def escaped(self) -> np.ndarray:
-        """``(traces,)`` bool: the trace has a NaN point (blew up or failed)."""
+        """``(traces,)`` bool: the trace escaped to infinity before the horizon: it has a NaN
+        point (a state grew beyond ``1e12`` in magnitude, or the integrator stopped)."""
         return ~np.all(np.isfinite(self.states), axis=(1, 2))
 
     def left_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -139,7 +140,7 @@ def simulate(loop: ClosedLoop, x0: np.ndarray, horizon: float, time_step: float 
     scipy Radau at rtol 1e-10 on a nonlinear stiff loop (tests/test_simulate.py).
     ``stiff``: ``None`` decides by :func:`stiffness` at a few of the ``x0``; ``True``/``False``
     force BDF/Newton or Adams/functional.
-    A trajectory that blows up (integrator failure or non-finite state) is padded with NaN
+    A trajectory that escapes (integrator failure or a state beyond 1e12) is padded with NaN
     from that time on; callers use :meth:`Traces.points` to keep the finite points.
     """
     if method not in METHODS:
@@ -185,22 +186,33 @@ def stiffness(loop: ClosedLoop, x0: np.ndarray, horizon: float,
     return horizon * worst
 
 
-def _options(rtol: float, atol: float, stiff: bool) -> dict:
+def _options(rtol: float, atol: float, stiff: bool, max_steps: int = 20000) -> dict:
     """CVODES options: Adams/functional (no Jacobian) or BDF/Newton; quiet in both."""
     method, iteration = ("bdf", "newton") if stiff else ("adams", "functional")
-    return {"abstol": atol, "reltol": rtol, "max_num_steps": 20000,
+    return {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps,
             "linear_multistep_method": method, "nonlinear_solver_iteration": iteration,
             "disable_internal_warnings": True, "show_eval_warnings": False,
             "print_stats": False, "verbose": False}
 
 
+#: CVODES step budget of one trace's retry and of one grid step of the stepwise retry.  A
+#: failing call spends its whole budget (a finite escape: 45 ms at 20000 steps, 5 ms at 2000,
+#: on the Duffing test model), and a trace that needs more than this over the horizon is
+#: still integrated in full by the stepwise retry, which has this budget per grid step.
+RETRY_STEPS = 2000
+
+
 def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
             atol: float, clip=None, stiff: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """``(X, failed)``: states ``(n, N, T-1)`` at ``timepts[1:]`` and a bool per trace."""
+    """``(X, failed)``: states ``(n, N, T-1)`` at ``timepts[1:]`` and a bool per trace (the
+    integrator stopped before the horizon; the points before are kept, NaN after).
+
+    One batched call first; if any trace fails, each trace again alone, and a trace that
+    fails alone again one grid step at a time."""
     x, xdot = loop.ode(clip)
     dae = {"x": x, "ode": xdot}
-    opts = _options(rtol, atol, stiff)
-    integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:], opts)
+    integ = ca.integrator("closed_loop_sim", "cvodes", dae, 0.0, timepts[1:],
+                          _options(rtol, atol, stiff))
     T = len(timepts) - 1
     failed = np.zeros(len(x0), bool)
     try:
@@ -209,19 +221,22 @@ def _cvodes(loop: ClosedLoop, x0: np.ndarray, timepts: np.ndarray, rtol: float,
         return np.asarray(res).reshape(loop.n, len(x0), T), failed
     except RuntimeError:
         log.debug("batched cvodes failed; simulating traces one by one")
+    opts = _options(rtol, atol, stiff, RETRY_STEPS)
+    alone = ca.integrator("closed_loop_trace", "cvodes", dae, 0.0, timepts[1:], opts)
     out = np.full((loop.n, len(x0), T), np.nan)
     step = None
     for k, row in enumerate(x0):
         try:
             with _quiet(f"cvodes trace {k}"):
-                out[:, k, :] = np.asarray(integ(x0=row)["xf"])
+                out[:, k, :] = np.asarray(alone(x0=row)["xf"])
             continue
         except RuntimeError:
-            failed[k] = True
+            pass
         if step is None:  # the loop is autonomous: one grid interval, restarted per step
             step = ca.integrator("closed_loop_step", "cvodes", dae, 0.0,
                                  float(timepts[1] - timepts[0]), opts)
         out[:, k, :] = _stepwise(step, row, T)
+        failed[k] = not np.all(np.isfinite(out[:, k, -1]))
     if failed.any():
         log.info("%d of %d traces failed to integrate; kept up to the failure, NaN after",
                  int(failed.sum()), len(x0))
