@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from symbarrier.cli import main
 from symbarrier.model.loader import load_model
 from symbarrier.simulate import STIFF_LIMIT, Traces, simulate, stiffness
 from symbarrier.synth.samplers import seed_states
@@ -21,6 +23,8 @@ from symbarrier.system.closed_loop import build_closed_loop
 from .conftest import DATA, MODELS, ROOT
 
 ESCAPE = DATA / "finite_escape.yaml"   # x' = x^2: x(t) = c / (1 - c t), escapes at t = 1/c
+DUFFING = DATA / "duffing_escape.yaml"  # Duffing with a destabilising controller: escapes
+QUIET = 2000                           # bytes of stderr a run on an escaping model may write
 NON_STIFF = sorted((MODELS / "dubins").glob("*.yaml")) \
     + sorted((MODELS / "examples").glob("*.yaml"))
 
@@ -126,8 +130,9 @@ def test_simulate_cli_is_quiet_and_saves_escaping_prefixes(tmp_path):
     _escape_check(tr, c)
     n_esc = int(np.sum(c * tr.timepts[-1] >= 1))
     assert 0 < n_esc < 20 and int(tr.failures.sum()) == n_esc
-    assert f"{int(tr.left_box([-2], [2]).sum())} of 20 traces left the domain; {n_esc} " \
-        "escaped" in run.stdout
+    assert f"{int(tr.left_box([-2], [2]).sum())} of 20 trajectories left the domain box; " \
+        f"{n_esc} of them escaped to infinity before t = 10" in run.stdout
+    assert "blew up" not in run.stdout and "|x|" not in run.stdout
 
 
 def test_concat_and_save_keep_failed_flags(tmp_path):
@@ -140,3 +145,59 @@ def test_concat_and_save_keep_failed_flags(tmp_path):
     j.save(str(tmp_path / "j.npz"))
     with np.load(tmp_path / "j.npz") as d:
         assert d["failed"].tolist() == [False, False, True]
+
+
+def test_duffing_simulate_is_quiet_fast_and_keeps_prefixes(tmp_path, capfd):
+    """40 Duffing trajectories, most escaping in finite time, through the CLI in this
+    process: fd 2 gets less than QUIET bytes, the run takes well under the 9 s that the
+    unquiet CVODES (20000-step failing calls, a 30 MB dump) took for them, and the .npz keeps
+    every trace up to its escape: a finite prefix, NaN after, the same escapes as rk4."""
+    out = {m: tmp_path / f"{m}.npz" for m in ("cvodes", "rk4")}
+    t0 = time.perf_counter()
+    assert main(["simulate", str(DUFFING), "--traces", "40", "--out", str(out["cvodes"])]) == 0
+    seconds = time.perf_counter() - t0
+    cap = capfd.readouterr()
+    assert len(cap.err.encode()) < QUIET, cap.err[:2000]
+    assert seconds < 4.0
+    assert main(["simulate", str(DUFFING), "--traces", "40", "--method", "rk4",
+                 "--out", str(out["rk4"])]) == 0
+    assert len(capfd.readouterr().err.encode()) < QUIET
+    tr = {}
+    for m, path in out.items():
+        with np.load(path) as d:
+            tr[m] = Traces(d["timepts"], d["states"], tuple(d["labels"]), d["failed"])
+    finite = {m: np.all(np.isfinite(t.states), axis=1) for m, t in tr.items()}   # (N, T)
+    for m, f in finite.items():
+        kept = f.sum(axis=1)
+        assert (f == (np.arange(f.shape[1])[None, :] < kept[:, None])).all()   # a prefix
+    esc = tr["cvodes"].escaped()
+    assert 10 <= esc.sum() < 40 and (esc == tr["rk4"].escaped()).all()
+    assert (finite["cvodes"].sum(axis=1)[esc] > 1).sum() >= 5       # more than the start
+    assert np.abs(finite["cvodes"].sum(axis=1) - finite["rk4"].sum(axis=1)).max() <= 1
+    assert f"{int(esc.sum())} of them escaped to infinity" in cap.out
+
+
+def test_verify_plot_and_plot_are_quiet_on_escaping_model(tmp_path, capfd):
+    """The synthesis' trace sampling (domain points that escape), verify --plot and plot
+    (40 unclipped seed trajectories, cvodes) write less than QUIET bytes to fd 2."""
+    cert, png = tmp_path / "c.json", tmp_path / "v.png"
+    assert main(["verify", str(DUFFING), "--certificate", str(cert), "--plot", str(png)]) \
+        in (0, 1)
+    assert len(capfd.readouterr().err.encode()) < QUIET
+    assert main(["plot", str(DUFFING), str(cert), "--out", str(tmp_path / "p.pdf")]) == 0
+    assert len(capfd.readouterr().err.encode()) < QUIET
+    assert png.stat().st_size > 10_000
+
+
+def test_batch_on_escaping_model_is_quiet(tmp_path):
+    """A batch job (a worker process verifying the Duffing model): the whole run's stderr is
+    the progress line and the summary, far below QUIET bytes.  (Synthesis clips the vector
+    field outside the domain, so its traces do not escape; this guards that path.)"""
+    batch = tmp_path / "b.yaml"
+    batch.write_text(f"symbarrier-batch: 1\nname: quiet\nmodels: [{DUFFING}]\nseeds: [0]\n")
+    run = subprocess.run([sys.executable, "-m", "symbarrier.cli", "batch", str(batch),
+                          "--out", str(tmp_path / "r.jsonl"), "--workers", "1"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert run.returncode in (0, 1), run.stderr[-2000:]
+    assert (tmp_path / "r.jsonl").read_text().count("\n") == 1
+    assert len(run.stderr.encode()) < QUIET, run.stderr[:2000]
