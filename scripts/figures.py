@@ -4,8 +4,8 @@
 
 Fig. 3 is drawn by ``scripts/figures_training.py`` from the 10-neuron training history.
 Fig. 4 verifies ``models/dubins/dubins_tansig_<size>.yaml`` with the paper's query (4)
-(``lie_region: domain``) and draws the domain, X0 (green), U (red), 40 traces (blue, ``*``
-start, ``o`` end) and the certified level set ``{W = l}``.
+(``lie_region: domain``) and draws the domain, X0 (green), U (red), 40 traces (blue, a dot
+at the start) and the certified ``{W <= l}`` (shaded, its edge ``{W = l}`` black).
 """
 
 from __future__ import annotations

@@ -167,7 +167,7 @@ def test_duffing_simulate_is_quiet_fast_and_keeps_prefixes(tmp_path, capfd):
         with np.load(path) as d:
             tr[m] = Traces(d["timepts"], d["states"], tuple(d["labels"]), d["failed"])
     finite = {m: np.all(np.isfinite(t.states), axis=1) for m, t in tr.items()}   # (N, T)
-    for m, f in finite.items():
+    for f in finite.values():
         kept = f.sum(axis=1)
         assert (f == (np.arange(f.shape[1])[None, :] < kept[:, None])).all()   # a prefix
     esc = tr["cvodes"].escaped()

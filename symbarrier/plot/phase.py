@@ -138,7 +138,7 @@ def _level_set(ax, w_function, level, A, B, X) -> list:
     Wv = np.asarray(w_function(X.T), float).reshape(A.shape)
     low = np.nanmin(Wv) if np.isfinite(Wv).any() else np.inf
     if low < level:
-        ax.contourf(A, B, Wv, levels=[low, level], colors=[SHADE], alpha=0.5)
+        ax.contourf(A, B, Wv, levels=[low, level], colors=[SHADE], alpha=0.5, zorder=0.8)
         ax.contour(A, B, Wv, levels=[level], colors=["k"], linewidths=1.8)
     return [Patch(fc=SHADE, alpha=0.5, ec="k", label=f"$\\{{W \\leq l\\}}$, l = {level:.4g}")]
 
