@@ -138,12 +138,15 @@ def escape_summary(tr, domain) -> str:
             "and are kept up to that point")
 
 
-def _plot_request(spec, path, option: str, axes: str | None) -> tuple[int, int] | None:
+def _plot_request(spec, path, option: str, axes: str | None,
+                  method: str | None = None) -> tuple[int, int] | None:
     """The checked ``--axes`` of a plot to ``path`` (``None`` when no plot is asked for),
-    before any work: a bad file suffix or state name is exit 2."""
+    before any work: a bad file suffix or state name is exit 2, and so are ``--axes`` or
+    ``--method`` (verify's, which only draws) without a plot."""
     if path is None:
-        if axes is not None:
-            raise UsageError(f"--axes is only used with {option}", key="axes")
+        for flag, value in (("--axes", axes), ("--method", method)):
+            if value is not None:
+                raise UsageError(f"{flag} is only used with {option}", key=flag.lstrip("-"))
         return None
     from .plot import check_output, parse_axes
     check_output(path, option)
@@ -292,7 +295,7 @@ def print_certificate(cert) -> None:
 def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
-    dims = _plot_request(spec, args.plot, "--plot", args.axes)
+    dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
     options = _verify_options(spec, args)
     scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,
@@ -307,7 +310,7 @@ def cmd_verify(args) -> int:
         if args.smt2_dir and cert.safe:
             print(f"  dReal queries written to {args.smt2_dir}/")
     if args.plot:
-        _plot_certificate(spec, cert, args.plot, args.seed, args.method, dims)
+        _plot_certificate(spec, cert, args.plot, args.seed, args.method or "cvodes", dims)
         if not args.json:
             print(f"  plot written to {args.plot}")
     return 0 if cert.safe else 1
@@ -358,7 +361,7 @@ def cmd_plot(args) -> int:
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.out, "--out", args.axes)
     _plot_certificate(spec, Certificate.load(args.certificate), args.out, args.seed,
-                      args.method, dims)
+                      args.method or "cvodes", dims)
     print(f"plot written to {args.out}")
     return 0
 
@@ -373,7 +376,7 @@ def _plot_arguments(commands: dict) -> None:
                             "(default: the first two); the other states are sliced at the "
                             "centre of X0")
         if name != "simulate":
-            s.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+            s.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                            help="integrator of the plotted trajectories (default: cvodes)")
 
 

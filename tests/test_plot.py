@@ -118,6 +118,8 @@ def test_cli_bad_axes_and_bad_suffix_exit_2_before_simulating(tmp_path, capsys, 
     assert "--axes is only used with --plot" in capsys.readouterr().err
     assert main(["simulate", str(DATA / "finite_escape.yaml"), "--plot", png]) == 2
     assert "needs two states" in capsys.readouterr().err
+    assert main(["verify", str(CARTPOLE), "--method", "rk4"]) == 2   # verify draws only
+    assert "--method is only used with --plot" in capsys.readouterr().err
     assert not (tmp_path / "p.png").exists()
 
 
@@ -199,3 +201,18 @@ def test_plot_and_verify_plot_use_the_method_and_axes(balls_certificate, tmp_pat
                  *common]) == 0
     assert seen == [(used, (1, 0))] * 3
     assert (tmp_path / "p.svg").stat().st_size > 10_000
+
+
+def test_witness_hook_reads_times_and_states_of_a_certificate_witness():
+    """The falsified runs' hook (cli._witness_pair): ``cert.witness`` with ``times`` and
+    ``states`` (``states[k] = x(times[k])``), as an object or a mapping; none without."""
+    from types import SimpleNamespace
+
+    from symbarrier.cli import _witness_pair
+    times, states = (0.0, 0.5, 1.0), ((0.2, 0.1), (1.0, 1.0), (2.1, 2.2))
+    for w in (SimpleNamespace(times=times, states=states), {"times": times, "states": states},
+              {"times": times, "trajectory": states}):
+        t, S = _witness_pair(SimpleNamespace(witness=w))
+        assert t.tolist() == list(times) and S.shape == (3, 2) and S[-1].tolist() == [2.1, 2.2]
+    assert _witness_pair(SimpleNamespace(witness=None)) is None
+    assert _witness_pair(SimpleNamespace()) is None

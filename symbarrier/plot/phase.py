@@ -86,7 +86,8 @@ def caption(spec: ModelSpec, dims: tuple[int, int], point: np.ndarray,
     others = [k for k in range(len(names)) if k not in dims]
     if others:
         values = ", ".join(f"{names[k]} = {point[k]:.4g}" for k in others)
-        parts.append(f"Slice at {values} (the centre of X0): the sets"
+        where = "X0" if spec.initial.enclosure(len(names)) is not None else "the domain"
+        parts.append(f"Slice at {values} (the centre of {where}): the sets"
                      + (" and {W ≤ l}" if level is not None else "")
                      + f" are cut there; the trajectories move in all {len(names)} states "
                      f"and are projected onto ({names[dims[0]]}, {names[dims[1]]}).")
