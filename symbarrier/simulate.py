@@ -13,10 +13,12 @@ Two integrators, both driven by the closed loop's own CasADi Function:
 
 Every CVODES call is quiet: SUNDIALS' and CasADi's warnings (``disable_internal_warnings``,
 ``show_eval_warnings``) are off and whatever is still written to stderr (CasADi's Function
-dump on a failed mapped call) is captured and logged at DEBUG.  A trace whose integration
-fails (finite escape, ``CV_TOO_MUCH_WORK``) is integrated again one grid step at a time, so
-it keeps every grid point before the failure; it is NaN after it and flagged in
-:attr:`Traces.failed`.
+dump on a failed mapped call) is captured and logged at DEBUG.  When the batched call fails
+(a finite escape, ``CV_TOO_MUCH_WORK``), each trace is integrated again alone, and a trace
+that fails alone is integrated one grid step at a time, so it keeps every grid point before
+the failure; it is NaN after it and flagged in :attr:`Traces.failed`.  The retries have a
+budget of :data:`RETRY_STEPS` CVODES steps per call, because a failing call spends its whole
+budget (40 Duffing traces that escape: 5 s with 20000 steps per call, 0.4 s with 2000).
 """
 
 from __future__ import annotations
