@@ -107,7 +107,8 @@ def test_parse_axes_errors_name_the_option_and_the_states(text, fragment):
 def test_cli_bad_axes_and_bad_suffix_exit_2_before_simulating(tmp_path, capsys, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("simulated before the options were checked")
-    monkeypatch.setattr("symbarrier.simulate.simulate", boom)
+    import symbarrier.api  # noqa: F401  (loaded first: no module binds the patched name)
+    monkeypatch.setattr("symbarrier.simulate.simulate", boom)   # cmd_simulate looks it up
     png = str(tmp_path / "p.png")
     assert main(["simulate", str(CARTPOLE), "--plot", png, "--axes", "theta,foo"]) == 2
     err = capsys.readouterr().err
@@ -118,6 +119,7 @@ def test_cli_bad_axes_and_bad_suffix_exit_2_before_simulating(tmp_path, capsys, 
     assert "--axes is only used with --plot" in capsys.readouterr().err
     assert main(["simulate", str(DATA / "finite_escape.yaml"), "--plot", png]) == 2
     assert "needs two states" in capsys.readouterr().err
+    monkeypatch.undo()
     assert main(["verify", str(CARTPOLE), "--method", "rk4"]) == 2   # verify draws only
     assert "--method is only used with --plot" in capsys.readouterr().err
     assert not (tmp_path / "p.png").exists()
