@@ -149,16 +149,17 @@ def test_concat_and_save_keep_failed_flags(tmp_path):
 
 def test_duffing_simulate_is_quiet_fast_and_keeps_prefixes(tmp_path, capfd):
     """40 Duffing trajectories, most escaping in finite time, through the CLI in this
-    process: fd 2 gets less than QUIET bytes, the run takes well under the 9 s that the
+    process (simulate --out --plot): fd 2 gets less than QUIET bytes, the run takes well under the 9 s that the
     unquiet CVODES (20000-step failing calls, a 30 MB dump) took for them, and the .npz keeps
     every trace up to its escape: a finite prefix, NaN after, the same escapes as rk4."""
     out = {m: tmp_path / f"{m}.npz" for m in ("cvodes", "rk4")}
     t0 = time.perf_counter()
-    assert main(["simulate", str(DUFFING), "--traces", "40", "--out", str(out["cvodes"])]) == 0
+    assert main(["simulate", str(DUFFING), "--traces", "40", "--out", str(out["cvodes"]),
+                 "--plot", str(tmp_path / "s.svg")]) == 0
     seconds = time.perf_counter() - t0
     cap = capfd.readouterr()
     assert len(cap.err.encode()) < QUIET, cap.err[:2000]
-    assert seconds < 4.0
+    assert seconds < 4.0, seconds
     assert main(["simulate", str(DUFFING), "--traces", "40", "--method", "rk4",
                  "--out", str(out["rk4"])]) == 0
     assert len(capfd.readouterr().err.encode()) < QUIET
