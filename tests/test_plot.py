@@ -218,3 +218,25 @@ def test_witness_hook_reads_times_and_states_of_a_certificate_witness():
         assert t.tolist() == list(times) and S.shape == (3, 2) and S[-1].tolist() == [2.1, 2.2]
     assert _witness_pair(SimpleNamespace(witness=None)) is None
     assert _witness_pair(SimpleNamespace()) is None
+
+
+def test_inequality_set_is_contoured_with_interpolated_edges(write_yaml):
+    """A set without an exact slice (inequalities) is filled by contouring its margin
+    max_k g_k at 0: the edge of the disc x1^2 + x2^2 <= 0.25 is within 0.002 of radius 0.5
+    (measured 1.4e-4; the grid step is 0.023, and the membership mask's edge is off by 0.011)."""
+    path = write_yaml("""\
+symbarrier: 1
+states: [x1, x2]
+dynamics: {x1: -x1, x2: -x2}
+sets:
+  initial: {box: {x1: [1, 2], x2: [1, 2]}}
+  unsafe: {inequalities: ["x1^2 + x2^2 <= 0.25"]}
+  domain: {box: {x1: [-3, 3], x2: [-3, 3]}}
+""")
+    spec = load_model(path)
+    ax = _drawn(phase_figure(spec, None))
+    red = [c for c in ax.collections if len(c.get_facecolor())
+           and np.allclose(c.get_facecolor()[0][:3], to_rgba("#d62728")[:3])]
+    (verts,) = [p.vertices for c in red for p in c.get_paths() if len(p.vertices)]
+    r = np.linalg.norm(verts, axis=1)
+    assert np.abs(r - 0.5).max() < 0.002

@@ -18,7 +18,7 @@ from matplotlib.patches import Patch, PathPatch, Rectangle
 from ..model.spec import ModelSpec
 from ..simulate import Traces
 from .axes import check_output, equal_aspect, slice_point, view
-from .shapes import slice_path
+from .shapes import margin, slice_path
 
 GREEN, RED, BLUE, ORANGE, SHADE = "#2ca02c", "#d62728", "#1f77b4", "#ff7f0e", "#9ecae1"
 #: a trace is drawn until it leaves the view widened by this many view spans on each side
@@ -121,8 +121,7 @@ def _sets(ax, spec, dims, point, lims, A, B, X) -> list:
                             (spec.initial, GREEN, "initial set $X_0$")):
         path = slice_path(s, dims, point, lims)
         if path is None:
-            mask = s.contains(X).reshape(A.shape).astype(float)
-            ax.contourf(A, B, mask, levels=[0.5, 1.5], colors=[color], alpha=0.4)
+            _contour_set(ax, s, A, B, X, color)
         elif len(path.vertices):
             ax.add_patch(PathPatch(path, fc=color, ec=color, alpha=0.4, lw=1.0))
         handles.append(Patch(fc=color, ec=color, alpha=0.4, label=label))
@@ -132,6 +131,18 @@ def _sets(ax, spec, dims, point, lims, A, B, X) -> list:
                            fill=False, ls="--", lw=1.2, ec="k"))
     handles.append(Patch(fill=False, ls="--", ec="k", label="domain"))
     return handles
+
+
+def _contour_set(ax, s, A, B, X, color) -> None:
+    """A set without an exact slice: its :func:`~symbarrier.plot.shapes.margin` contoured at
+    0 (interpolated edges), else its membership mask."""
+    m = margin(s, X)
+    if m is None or not np.isfinite(m).any():
+        m = np.where(s.contains(X), -1.0, 1.0)
+    m = np.where(np.isfinite(m), m, 1.0).reshape(A.shape)
+    if m.min() <= 0:
+        ax.contourf(A, B, m, levels=[min(m.min(), -1e-300), 0.0], colors=[color], alpha=0.4)
+        ax.contour(A, B, m, levels=[0.0], colors=[color], linewidths=1.0)
 
 
 def _level_set(ax, w_function, level, A, B, X) -> list:

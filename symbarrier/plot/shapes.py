@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.path import Path as MplPath
 
-from ..system.sets import Ball, Box, OutsideBox, StateSet, Union
+from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
 
 
 def slice_path(s: StateSet, dims: tuple[int, int], point: np.ndarray,
@@ -69,3 +69,23 @@ def _reverse(p: MplPath) -> MplPath:
 
 def _empty() -> MplPath:
     return MplPath(np.zeros((0, 2)))
+
+
+def margin(s: StateSet, X: np.ndarray) -> np.ndarray | None:
+    """A continuous function of the points ``X (N, n)`` that is ``<= 0`` on ``s`` and ``> 0``
+    off it (up to the set's boundary), for contouring sets without an exact slice with
+    interpolated, smooth edges; ``None`` for set kinds without one (then the membership mask
+    is contoured)."""
+    if isinstance(s, Box):
+        return np.max(np.maximum(s.lo - X, X - s.hi), axis=1)
+    if isinstance(s, OutsideBox):
+        inner = margin(s.box, X)
+        return None if inner is None else -inner
+    if isinstance(s, Ball):
+        return np.linalg.norm(X - np.asarray(s.center, float), axis=1) - float(s.radius)
+    if isinstance(s, Inequalities):
+        return np.max(np.asarray(s.g(X.T), float).reshape(len(s.strict), -1), axis=0)
+    if isinstance(s, Union):
+        parts = [margin(m, X) for m in s.members]
+        return None if any(p is None for p in parts) else np.min(parts, axis=0)
+    return None
