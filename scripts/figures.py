@@ -25,8 +25,8 @@ def figure4(size: int, seed: int, out: Path) -> Path:
     import symbarrier
     from symbarrier.conditions.barrier import w_function
     from symbarrier.conditions.from_certificate import template_for_certificate
-    from symbarrier.plot import plot_phase
-    from symbarrier.simulate import simulate
+    from symbarrier.plotting import plot_phase
+    from symbarrier.simulation import simulate
     from symbarrier.synth.samplers import seed_states
     from symbarrier.system.closed_loop import build_closed_loop
     model = ROOT / f"models/dubins/dubins_tansig_{size}.yaml"

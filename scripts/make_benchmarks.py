@@ -610,7 +610,7 @@ def simulation_check(path: Path, count: int = 200, horizon: float = 20.0) -> str
     symbarrier's own integrator (CVODES) and count the traces that reach U or leave the
     domain; also the largest final ``|x|``."""
     import symbarrier
-    from symbarrier.simulate import simulate
+    from symbarrier.simulation import simulate
     from symbarrier.system.closed_loop import build_closed_loop
     from symbarrier.system.sets import Box
     spec = symbarrier.load_model(path)

@@ -9,14 +9,13 @@ queries to dReal's SMT-LIB2 dialect.  See README.md.
 
 ``verify``, ``recheck`` and ``load_model`` are the plain functions of :mod:`symbarrier.api`,
 ``simulate`` and ``plot`` those of :mod:`symbarrier.api_sim` (full signatures for ``help()``
-and IDEs); they are imported on first use (PEP 562), so that ``import symbarrier`` and the
+and IDEs; the modules behind them are :mod:`symbarrier.simulation` and
+:mod:`symbarrier.plotting`); they are imported on first use (PEP 562), so that ``import symbarrier`` and the
 command line's start do not pay for CasADi.
 """
 
 from __future__ import annotations
 
-import sys
-import types
 from typing import TYPE_CHECKING
 
 from .errors import (
@@ -38,21 +37,6 @@ _API_SIM = ("simulate", "plot")
 
 __all__ = [*_API, *_API_SIM, "ModelFileError", "CertificateError", "UsageError",
            "BackendUnavailableError", "SymbarrierError", "__version__"]
-
-
-class _Package(types.ModuleType):
-    """``symbarrier.simulate`` and ``symbarrier.plot`` stay the API functions: importing the
-    submodules of the same names (``symbarrier/simulate.py``, ``symbarrier/plot.py``) would
-    otherwise rebind the package attributes to the modules.  Those modules are still
-    imported by their full names (``from symbarrier.simulate import Traces``)."""
-
-    def __setattr__(self, name: str, value) -> None:
-        if name in _API_SIM and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name: str):

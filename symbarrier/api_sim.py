@@ -24,7 +24,7 @@ from .api import Model, check_seed, model_spec
 from .certificate import Certificate
 from .errors import UsageError, did_you_mean
 from .options import validate_options
-from .simulate import Traces
+from .simulation import Traces
 
 log = logging.getLogger(__name__)
 __all__ = ["simulate", "plot"]
@@ -82,7 +82,7 @@ def simulate(model: Model, *, seed: int = 0, x0: Any = None, method: str = "cvod
     Traces
         ``states[trace, state, time]``, NaN after a trace escapes.
     """
-    from .simulate import simulate as integrate
+    from .simulation import simulate as integrate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     _unknown("simulate", {k: v for k, v in options.items() if k not in SIM_OPTIONS},
@@ -124,7 +124,7 @@ def plot(model: Model, certificate: Certificate | str | Path | None = None, *,
     """
     from .conditions.barrier import w_function
     from .conditions.from_certificate import check_pairing, template_for_certificate
-    from .plot import plot_phase
+    from .plotting import plot_phase
     from .system.closed_loop import build_closed_loop
     _unknown("plot", unknown, ("certificate", "out", "seed", "traces", "title"))
     check_seed(seed)

@@ -59,7 +59,7 @@ def cmd_check_model(args) -> int:
 def cmd_simulate(args) -> int:
     import numpy as np
 
-    from .simulate import simulate
+    from .simulation import simulate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     spec = _load_model(args.model)
@@ -81,14 +81,14 @@ def cmd_simulate(args) -> int:
         tr.save(args.out)
         print(f"trajectories written to {args.out}")
     if args.plot:
-        from .plot import plot_phase
+        from .plotting import plot_phase
         print(f"plot written to {plot_phase(spec, tr, args.plot, dims=dims)}")
     return 0
 
 
 def escape_summary(tr, domain) -> str:
     """How many trajectories left the domain box, and how many of them escaped to infinity
-    (see :meth:`~symbarrier.simulate.Traces.escaped`), in words."""
+    (see :meth:`~symbarrier.simulation.Traces.escaped`), in words."""
     n = len(tr.states)
     left, escaped = int(tr.left_box(domain.lo, domain.hi).sum()), int(tr.escaped().sum())
     text = f"{left} of {n} trajectories left the domain box"
@@ -109,7 +109,7 @@ def _plot_request(spec, path, option: str, axes: str | None,
             if value is not None:
                 raise UsageError(f"{flag} is only used with {option}", key=flag.lstrip("-"))
         return None
-    from .plot import check_output, parse_axes
+    from .plotting import check_output, parse_axes
     check_output(path, option)
     if len(spec.states) < 2:
         raise UsageError(f"{option}: a phase portrait needs two states; {spec.name} has one "
@@ -288,8 +288,8 @@ def _plot_certificate(spec, cert, out, seed, method="cvodes", dims=(0, 1), trace
 
     from .conditions.barrier import w_function
     from .conditions.from_certificate import template_for_certificate
-    from .plot import plot_phase
-    from .simulate import simulate
+    from .plotting import plot_phase
+    from .simulation import simulate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
     loop = build_closed_loop(spec)

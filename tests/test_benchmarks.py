@@ -12,7 +12,7 @@ import pytest
 
 import symbarrier
 from symbarrier.cli import main as cli_main
-from symbarrier.simulate import simulate
+from symbarrier.simulation import simulate
 from symbarrier.system.closed_loop import build_closed_loop
 
 from .conftest import MODELS

@@ -34,7 +34,7 @@ LAYERS: dict[str, int] = {
     "model": 4,
     # what is built from a spec: the closed loop, set relations, traces, templates; the
     # certificate document
-    "system": 5, "simulate": 5, "template": 5, "certificate": 5,
+    "system": 5, "simulation": 5, "template": 5, "certificate": 5,
     # the barrier conditions and their queries
     "conditions": 6,
     # the verifiers and the SMT-LIB layer
@@ -42,7 +42,7 @@ LAYERS: dict[str, int] = {
     # the synthesis loops
     "synth": 8,
     # front ends
-    "api": 9, "api_sim": 9, "plot": 9, "train": 9, "batch": 9, "cli": 9, "cli_report": 9,
+    "api": 9, "api_sim": 9, "plotting": 9, "train": 9, "batch": 9, "cli": 9, "cli_report": 9,
     "exitcodes": 9,
 }
 

@@ -181,7 +181,7 @@ def spiral(write_yaml, horizon=10.0, template="quadratic"):
 
 
 def test_spiral_really_enters_the_unsafe_set(write_yaml):
-    from symbarrier.simulate import simulate
+    from symbarrier.simulation import simulate
     spec = symbarrier.load_model(spiral(write_yaml))
     tr = simulate(build_closed_loop(spec), np.array([[2.6, 0.0]]), 5.0, 0.01)
     assert spec.unsafe.contains(tr.states[0].T).any()

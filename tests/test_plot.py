@@ -12,13 +12,13 @@ from matplotlib.colors import to_rgba
 from matplotlib.patches import PathPatch
 
 import symbarrier
-import symbarrier.plot as plot_pkg
+import symbarrier.plotting as plot_pkg
 from symbarrier.cli import build_parser, main
 from symbarrier.errors import UsageError
 from symbarrier.model.loader import load_model
-from symbarrier.plot import parse_axes, phase_figure, plot_phase
-from symbarrier.plot.phase import FAR, GREEN, ORANGE, SHADE, _cut_far
-from symbarrier.simulate import simulate
+from symbarrier.plotting import parse_axes, phase_figure, plot_phase
+from symbarrier.plotting.phase import FAR, GREEN, ORANGE, SHADE, _cut_far
+from symbarrier.simulation import simulate
 from symbarrier.synth.samplers import seed_states
 from symbarrier.system.closed_loop import build_closed_loop
 
@@ -108,7 +108,7 @@ def test_cli_bad_axes_and_bad_suffix_exit_2_before_simulating(tmp_path, capsys, 
     def boom(*a, **k):
         raise AssertionError("simulated before the options were checked")
     import symbarrier.api  # noqa: F401  (loaded first: no module binds the patched name)
-    monkeypatch.setattr("symbarrier.simulate.simulate", boom)   # cmd_simulate looks it up
+    monkeypatch.setattr("symbarrier.simulation.simulate", boom)   # cmd_simulate looks it up
     png = str(tmp_path / "p.png")
     assert main(["simulate", str(CARTPOLE), "--plot", png, "--axes", "theta,foo"]) == 2
     err = capsys.readouterr().err

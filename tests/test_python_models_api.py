@@ -12,8 +12,8 @@ import pytest
 import symbarrier
 from symbarrier.errors import CertificateError, UsageError
 from symbarrier.model.loader import load_model
-from symbarrier.simulate import Traces
-from symbarrier.simulate import simulate as integrate
+from symbarrier.simulation import Traces
+from symbarrier.simulation import simulate as integrate
 from symbarrier.system.closed_loop import build_closed_loop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,8 +22,8 @@ NET = ROOT / "models" / "dubins" / "dubins_small_net.yaml"
 
 
 def test_names_stay_the_functions_after_the_modules_are_imported():
-    importlib.import_module("symbarrier.simulate")
-    importlib.import_module("symbarrier.plot")
+    importlib.import_module("symbarrier.simulation")
+    importlib.import_module("symbarrier.plotting")
     from symbarrier import plot, simulate
     assert callable(symbarrier.simulate) and symbarrier.simulate is simulate
     assert symbarrier.simulate.__module__ == "symbarrier.api_sim"

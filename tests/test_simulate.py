@@ -16,7 +16,7 @@ from scipy.linalg import expm
 
 from symbarrier.cli import main
 from symbarrier.model.loader import load_model
-from symbarrier.simulate import STIFF_LIMIT, Traces, simulate, stiffness
+from symbarrier.simulation import STIFF_LIMIT, Traces, simulate, stiffness
 from symbarrier.synth.samplers import seed_states
 from symbarrier.system.closed_loop import build_closed_loop
 

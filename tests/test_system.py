@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import expm
 
 from symbarrier.model.loader import load_model
-from symbarrier.simulate import simulate
+from symbarrier.simulation import simulate
 from symbarrier.system.activations import ACTIVATIONS
 from symbarrier.system.closed_loop import build_closed_loop
 from symbarrier.system.network import Layer, Network, load_network

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..model.spec import ModelSpec, SynthesisOptions, VerifierBudget
-from ..simulate import Traces, simulate
+from ..simulation import Traces, simulate
 from ..system.closed_loop import ClosedLoop
 from ..template.basis import Template
 from ..verdicts import Reason, Verdict

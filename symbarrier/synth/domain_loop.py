@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from ..conditions.barrier import lie_condition
-from ..simulate import Traces
+from ..simulation import Traces
 from ..verdicts import Reason, Verdict
 from .context import LoopContext, LoopOutcome
 from .levelset import choose_level

@@ -16,7 +16,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle
 
 from ..model.spec import ModelSpec
-from ..simulate import Traces
+from ..simulation import Traces
 from .axes import check_output, equal_aspect, slice_point, view
 from .shapes import margin, slice_path
 
@@ -47,7 +47,7 @@ def phase_figure(spec: ModelSpec, traces: Traces | None, *,
     """The phase portrait of the states ``dims`` as a matplotlib ``Figure``.
 
     With more than two states the sets and ``{W <= l}`` are the slice through
-    :func:`~symbarrier.plot.axes.slice_point` (its values are written in the caption) and
+    :func:`~symbarrier.plotting.axes.slice_point` (its values are written in the caption) and
     the trajectories are projected.  ``w_function`` maps points ``(n, N)`` to ``W``.
     ``witness`` is ``(times (T,), states (T, n))`` of a trajectory from ``X0`` into ``U``.
     """
@@ -134,7 +134,7 @@ def _sets(ax, spec, dims, point, lims, A, B, X) -> list:
 
 
 def _contour_set(ax, s, A, B, X, color) -> None:
-    """A set without an exact slice: its :func:`~symbarrier.plot.shapes.margin` contoured at
+    """A set without an exact slice: its :func:`~symbarrier.plotting.shapes.margin` contoured at
     0 (interpolated edges), else its membership mask."""
     m = margin(s, X)
     if m is None or not np.isfinite(m).any():
