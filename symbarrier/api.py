@@ -75,7 +75,8 @@ def _certificate(spec: ModelSpec, out: LoopOutcome, opts: SynthesisOptions, seed
         states=spec.states, generator=generator, level=level, gamma=opts.gamma,
         lie_region=opts.lie_region, verifier=verifier, seed=seed, iterations=rec.iterations,
         conditions=conditions, timings={k: round(v, 6) for k, v in timings.items()},
-        versions=_versions(), template=out.template.name, message=out.message or None)
+        versions=_versions(), template=out.template.name, message=out.message or None,
+        witness=out.witness)
 
 
 def _save_cover(out: LoopOutcome, path: str | Path) -> None:
@@ -155,7 +156,9 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
     Returns
     -------
     Certificate
-        ``status == "safe"`` only when every condition was proved.
+        ``status == "safe"`` only when every condition was proved; ``"unsafe"`` when a
+        trajectory from ``X0`` reaches ``U`` and the re-integration confirmed it (the
+        certificate's ``witness``, see :mod:`symbarrier.witness`); else ``"unknown"``.
     """
     t0 = time.perf_counter()
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
@@ -194,14 +197,20 @@ def verify(model: ModelSpec | str | Path, *, seed: int = 0,
 
 
 def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
-            max_boxes: int = 200_000, seconds: float | None = None):
-    """Re-prove every condition of ``cert`` with rigorous arb interval arithmetic.
+            max_boxes: int | None = None, seconds: float | None = None,
+            progress: ProgressHook | None = None):
+    """Re-check ``cert``: re-prove every condition of a safe certificate with rigorous arb
+    interval arithmetic, or integrate an unsafe certificate's witness again.
 
     ``cert`` is checked as a document first (:meth:`Certificate.load`) and against the model
-    (states, sha256, ``generator.expression``; a certificate of another model raises
-    :class:`~symbarrier.errors.CertificateError`).  ``seconds`` bounds the whole re-check
-    (default: 100 times the seconds of the certificate's own proofs, at least 60 s); when it
-    runs out the report is not ok and says "undecided".
+    (states, sha256, ``generator.expression``; a certificate of another model, or of this
+    model file edited since, raises :class:`~symbarrier.errors.CertificateError`).
+    ``max_boxes`` is the box budget of each condition (default: derived from the boxes the
+    certificate's own proofs used, :func:`~symbarrier.verifiers.recheck.default_boxes`);
+    ``seconds`` bounds the whole re-check (default:
+    :func:`~symbarrier.verifiers.recheck.default_seconds`).  The report's ``outcome`` is
+    ``proved``, ``counterexample`` or ``undecided`` (a budget ran out: not a
+    counterexample).  ``progress`` gets reports of long conditions, as in :func:`verify`.
     """
     from .verifiers.recheck import recheck_certificate
     spec = model if isinstance(model, ModelSpec) else load_model(model)
@@ -210,8 +219,9 @@ def recheck(model: ModelSpec | str | Path, cert: Certificate | str | Path, *,
             seconds, int | float) or not 0 < seconds < math.inf):
         raise UsageError(f"keyword argument 'seconds': expected a positive number, got "
                          f"{seconds!r}", key="seconds")
-    if isinstance(max_boxes, bool) or not isinstance(max_boxes, numbers.Integral) or \
-            max_boxes < 1:
+    if max_boxes is not None and (isinstance(max_boxes, bool) or not isinstance(
+            max_boxes, numbers.Integral) or max_boxes < 1):
         raise UsageError(f"keyword argument 'max_boxes': expected an integer >= 1, got "
                          f"{max_boxes!r}", key="max_boxes")
-    return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds)
+    return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds,
+                               progress=progress)

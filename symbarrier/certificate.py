@@ -20,8 +20,16 @@ and where each is checked:
 ``level``                a finite number (``null`` only when not safe)
 ``gamma``                a finite number > 0 (the Lie margin ``grad W · f < -gamma``)
 ``lie_region``           ``domain`` or ``level_set`` (which Lie condition is re-proved)
-``status``               ``safe``, ``unknown`` or ``unsafe``; only ``safe`` is re-proved, and a
-                         safe certificate must have a generator and a level, and no reason
+``status``               ``safe``, ``unknown`` or ``unsafe``; a safe certificate must have a
+                         generator and a level, and no reason; an unsafe one a ``witness``,
+                         no generator and no level, and the reason
+                         ``trajectory_reaches_unsafe`` or ``initial_set_meets_unsafe``
+``witness``              only with ``unsafe``: ``initial``, ``point`` (``len(states)`` finite
+                         numbers), ``time`` (finite, >= 0), ``times`` (finite, strictly
+                         increasing from 0 to ``time``), ``states`` (one row of
+                         ``len(states)`` finite numbers per time, the first equal to
+                         ``initial``, the last to ``point``), ``integrator`` (a string);
+                         ``recheck`` integrates it again (:mod:`symbarrier.witness`)
 ``model_sha256``, ``model``  64 hex digits / a path; ``recheck``: a different model (other
                          states or file name) is exit 2, the same model edited is exit 1
 =======================  =====================================================================
@@ -60,12 +68,26 @@ class Generator:
 
 
 @dataclass(frozen=True)
+class Witness:
+    """A trajectory from ``X0`` into ``U``: ``x(0) = initial`` in ``X0``, ``x(time) = point``
+    in ``U``, and the trajectory ``states[k] = x(times[k])`` up to and including the entry
+    (re-checked by :mod:`symbarrier.witness`; ``integrator`` names how it was integrated)."""
+
+    initial: tuple[float, ...]
+    time: float
+    point: tuple[float, ...]
+    times: tuple[float, ...]
+    states: tuple[tuple[float, ...], ...]
+    integrator: str = ""
+
+
+@dataclass(frozen=True)
 class Certificate:
     """The outcome of ``symbarrier verify``: a certificate when ``status == "safe"``."""
 
     model: str
     model_sha256: str
-    status: str                       # "safe" or "unknown"
+    status: str                       # "safe", "unknown" or "unsafe" (then: a witness)
     reason: str | None
     states: tuple[str, ...]
     generator: Generator | None
@@ -80,6 +102,7 @@ class Certificate:
     versions: dict[str, str] = field(default_factory=dict)
     template: str = "quadratic"
     message: str | None = None        # why not certified, in words (format 1 extension)
+    witness: Witness | None = None    # a trajectory from X0 into U (status "unsafe" only)
     #: the file it was read from (not written; used to name it in error messages)
     source: str | None = field(default=None, compare=False, repr=False)
 
@@ -93,6 +116,8 @@ class Certificate:
         gen = d.pop("generator")
         if gen is not None:
             gen = {k: v for k, v in gen.items() if v is not None}
+        if d["witness"] is None:
+            d.pop("witness")
         return {FORMAT_KEY: FORMAT_VERSION, **{k: d[k] for k in
                 ("model", "model_sha256", "status", "reason", "states")},
                 "generator": gen, **{k: d[k] for k in d if k not in
@@ -130,6 +155,8 @@ class Certificate:
 
 HEX64 = re.compile(r"^[0-9a-fA-F]{64}$")
 STATUSES = ("safe", "unknown", "unsafe")
+#: the reasons of an unsafe certificate (its witness starts in X0 and reaches U)
+UNSAFE_REASONS = ("trajectory_reaches_unsafe", "initial_set_meets_unsafe")
 LIE_REGIONS = ("domain", "level_set")
 REQUIRED = ("model", "model_sha256", "status", "states", "generator", "level", "gamma",
             "lie_region")
@@ -272,7 +299,55 @@ class _Reader:
         if d["status"] == "safe" and (gen is None or d["level"] is None or d["reason"]):
             raise self.fail("status", "a safe certificate needs a generator and a level, "
                             "and no reason")
+        d["witness"] = self.witness(d.get("witness"), len(d["states"]))
+        if (d["status"] == "unsafe") != (d["witness"] is not None):
+            raise self.fail("witness", "an unsafe certificate needs a witness, and only an "
+                            "unsafe certificate has one")
+        if d["status"] == "unsafe" and (gen is not None or d["level"] is not None
+                                        or d["reason"] not in UNSAFE_REASONS):
+            raise self.fail("status", "an unsafe certificate has no generator and no level, "
+                            f"and its reason is one of {', '.join(UNSAFE_REASONS)}")
         return cls(**d, source=self.source)
+
+    def vector(self, key: str, v: Any, n: int) -> tuple[float, ...]:
+        row = self.listing(key, v)
+        if len(row) != n:
+            raise self.fail(key, f"expected {n} numbers (one per state), got {len(row)}")
+        return tuple(self.number(f"{key}.{i}", x) for i, x in enumerate(row))
+
+    def witness(self, v: Any, n: int) -> Witness | None:
+        """A trajectory from X0 into U: shapes, finiteness, and the times consistent."""
+        if v is None:
+            return None
+        w = self.mapping("witness", v)
+        keys = ("initial", "time", "point", "times", "states", "integrator")
+        extra = set(w) - set(keys)
+        if extra:
+            raise self.fail("witness", f"unknown key(s) {sorted(extra)}; allowed: "
+                            f"{', '.join(keys)}")
+        for k in keys[:5]:
+            if k not in w:
+                raise self.fail(f"witness.{k}", "missing")
+        initial = self.vector("witness.initial", w["initial"], n)
+        point = self.vector("witness.point", w["point"], n)
+        time = self.number("witness.time", w["time"])
+        times = tuple(self.number(f"witness.times.{i}", t) for i, t in
+                      enumerate(self.listing("witness.times", w["times"])))
+        rows = self.listing("witness.states", w["states"])
+        states = tuple(self.vector(f"witness.states.{i}", r, n) for i, r in enumerate(rows))
+        if not times or times[0] != 0 or any(b <= a for a, b in zip(times, times[1:])):
+            raise self.fail("witness.times", "expected times strictly increasing from 0")
+        if time < 0 or times[-1] != time:
+            raise self.fail("witness.time", f"expected the last of witness.times "
+                            f"({times[-1]!r}), got {time!r}")
+        if len(states) != len(times):
+            raise self.fail("witness.states", f"expected one state per time ({len(times)}), "
+                            f"got {len(states)}")
+        if states[0] != initial or states[-1] != point:
+            raise self.fail("witness.states", "the first state must equal witness.initial "
+                            "and the last witness.point")
+        integrator = self.string("witness.integrator", w.get("integrator", "-"))
+        return Witness(initial, time, point, times, states, integrator)
 
     def reports(self, d: dict) -> None:
         """The fields that do not change what is proved: types only."""

@@ -1,8 +1,9 @@
 """The ``symbarrier`` command.  The only module that configures logging.
 
 Exit codes (the one map is :mod:`symbarrier.exitcodes`): 0 success / certified safe, 1 ran
-but not certified (or a re-check failed), 2 bad input or usage, 3 requested backend
-unavailable, 70 internal error (a bug: the traceback is printed), 130 interrupted.  Commands
+but not certified (recheck: a real counterexample), 2 bad input or usage, 3 requested backend
+unavailable, 4 unsafe (verify: a confirmed witness), 5 undecided (recheck), 70 internal
+error (a bug: the traceback is printed), 130 interrupted.  Commands
 raise on bad input; only :func:`main` turns an exception into a code.
 """
 
@@ -245,11 +246,16 @@ def _progress_hook(args):
 
 def print_certificate(cert) -> None:
     t = cert.timings
-    verdict = "SAFE: barrier certificate proved" if cert.safe else \
-        f"NOT CERTIFIED ({cert.reason})"
+    verdict = ("SAFE: barrier certificate proved" if cert.safe else
+               f"UNSAFE ({cert.reason}): a trajectory from X0 reaches U" if
+               cert.status == "unsafe" else f"NOT CERTIFIED ({cert.reason})")
     print(f"{Path(cert.model).name}: {verdict}")
     if cert.message:
         print(f"  {cert.message}")
+    w = cert.witness
+    if w is not None:
+        print(f"  witness: x(0) = {list(w.initial)} in X0, x({w.time!r}) = {list(w.point)} "
+              f"in U ({len(w.times)} trajectory points, {w.integrator})")
     if cert.generator is not None:
         print(f"  W(x) = {cert.generator.expression}")
     if cert.level is not None:
@@ -262,6 +268,12 @@ def print_certificate(cert) -> None:
     it = max(cert.iterations, 1)
     print(f"  time (s): LP/iter {t['lp_s'] / it:.4f}  query/iter {t['query_s'] / it:.4f}  "
           f"generator {t['generator_s']:.3f}  other {t['other_s']:.3f}  total {t['total_s']:.3f}")
+
+
+def verify_exit_code(cert) -> int:
+    """0 safe, 4 unsafe (a confirmed witness), 1 otherwise (:mod:`symbarrier.exitcodes`)."""
+    from .exitcodes import FALSIFIED, NOT_CERTIFIED, SUCCESS
+    return SUCCESS if cert.safe else FALSIFIED if cert.status == "unsafe" else NOT_CERTIFIED
 
 
 def cmd_verify(args) -> int:
@@ -284,7 +296,7 @@ def cmd_verify(args) -> int:
         _plot_certificate(spec, cert, args.plot, args.seed)
         if not args.json:
             print(f"  plot written to {args.plot}")
-    return 0 if cert.safe else 1
+    return verify_exit_code(cert)
 
 
 def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
@@ -318,11 +330,30 @@ def cmd_plot(args) -> int:
 def cmd_recheck(args) -> int:
     from .api import recheck
     from .certificate import Certificate
+    from .exitcodes import NOT_CERTIFIED, SUCCESS, UNDECIDED
     spec = _load_model(args.model)
     cert = Certificate.load(args.certificate)
-    report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds)
-    print(report.text())
-    return 0 if report.ok else 1
+    report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds,
+                     progress=_progress_hook(args))
+    if args.json:
+        print(json.dumps({"model": spec.path, "certificate": args.certificate,
+                          **report.to_dict()}))
+    else:
+        print(report.text())
+    return {"proved": SUCCESS, "counterexample": NOT_CERTIFIED}.get(report.outcome, UNDECIDED)
+
+
+VERIFY_EPILOG = """\
+exit codes: 0 safe (a barrier certificate was proved), 1 not certified (a budget ran out or
+no certificate was found: nothing is claimed), 2 bad input, 3 backend unavailable,
+4 UNSAFE: a trajectory from X0 reaches U (confirmed by a re-integration at rtol 1e-10; the
+certificate has "status": "unsafe" and a "witness" with the trajectory); also with --json."""
+
+RECHECK_EPILOG = """\
+exit codes: 0 every condition re-proved, 1 a real counterexample (a point that violates a
+condition; for an unsafe certificate: its witness re-integrated and confirmed), 2 bad input
+(another model's certificate, or this model file edited since), 5 undecided within the
+budget (not a counterexample: raise --max-boxes or --seconds)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -342,7 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="PNG")
     s.add_argument("--out", metavar="NPZ")
     s.set_defaults(func=cmd_simulate)
-    s = sub.add_parser("verify", help="synthesize and prove a barrier certificate")
+    s = sub.add_parser("verify", help="synthesize and prove a barrier certificate",
+                       epilog=VERIFY_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("model")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--verifier", default=None)
@@ -365,13 +398,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress of long queries on stderr (default: on a terminal and "
                         "not with --json)")
     s.set_defaults(func=cmd_verify)
-    s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals")
+    s = sub.add_parser("recheck", help="re-prove a certificate with rigorous arb intervals",
+                       epilog=RECHECK_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("model")
     s.add_argument("certificate")
-    s.add_argument("--max-boxes", type=int, default=200000)
+    s.add_argument("--max-boxes", type=int, default=None, metavar="N",
+                   help="box budget of each condition (default: 20x the boxes verify used "
+                        "for it, at least 200000; 2000000 when the certificate does not "
+                        "record them)")
     s.add_argument("--seconds", type=float, default=None,
-                   help="time limit of the whole re-check (default: 100x the seconds of the "
+                   help="time limit of the whole re-check (default: 300x the seconds of the "
                         "certificate's own proofs, at least 60)")
+    s.add_argument("--json", action="store_true",
+                   help="print the report as one JSON object (default: text)")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress of long conditions on stderr (default: on a terminal and "
+                        "not with --json)")
     s.set_defaults(func=cmd_recheck)
     s = sub.add_parser("plot", help="phase portrait with X0, U, traces and the level set")
     s.add_argument("model")

@@ -7,13 +7,18 @@ plug-in command modules) turns an exception into a code and a message on stderr.
 =====  ==============================================================================
 code   meaning
 =====  ==============================================================================
-0      success / certified safe
-1      ran but not certified (or a re-check found a violation, or a batch job failed)
+0      success / certified safe (``recheck``: every condition re-proved)
+1      ran but not certified, or a batch job failed; ``recheck``: a real counterexample
+       (a point that violates a condition, or an unsafe certificate's witness confirmed)
 2      bad input or usage: every :class:`~symbarrier.errors.SymbarrierError` not listed
        below (ModelFileError, CertificateError, ExpressionError, UsageError,
        SamplingError, ...) and ``OSError`` (a file that cannot be read or written)
 3      the requested backend is unavailable (:class:`BackendUnavailableError`)
-4      falsified: a trajectory from X0 reaches U (reserved; no command returns it yet)
+4      falsified: a trajectory from X0 reaches U, confirmed by a tight re-integration
+       (``verify``, also with ``--json``; the certificate has ``"status": "unsafe"`` and a
+       ``witness``); ``batch``: every job ran and some job is unsafe
+5      undecided within the budget (``recheck``): neither re-proved nor a counterexample;
+       the message names the flag to raise (``--max-boxes``, ``--seconds``)
 70     internal error: any other exception is a bug in symbarrier.  It is never passed
        off as bad input: the traceback is printed, with a line asking to report it
        (70 is ``EX_SOFTWARE`` of BSD ``sysexits.h``)
@@ -37,7 +42,8 @@ SUCCESS = 0
 NOT_CERTIFIED = 1
 BAD_INPUT = 2
 BACKEND_UNAVAILABLE = 3
-FALSIFIED = 4            # reserved: the falsifier that finds X0 -> U trajectories is not built
+FALSIFIED = 4            # a trajectory from X0 reaches U (confirmed witness)
+UNDECIDED = 5            # recheck: undecided within its budget
 INTERNAL_ERROR = 70
 INTERRUPTED = 130
 

@@ -35,6 +35,8 @@ LAYERS: dict[str, int] = {
     # what is built from a spec: the closed loop, set relations, traces, templates; the
     # certificate document
     "system": 5, "simulate": 5, "template": 5, "certificate": 5,
+    # the re-check of a falsification witness (integrates the closed loop)
+    "witness": 5,
     # the barrier conditions and their queries
     "conditions": 6,
     # the verifiers and the SMT-LIB layer

@@ -52,6 +52,7 @@ class Synthesizer:
         self.stages = ([replace(self.opts, **kw) for kw in AUTO_STAGES]
                        if self.opts.template == "auto" else [self.opts])
         self.template = build_template(spec, self.loop, self.stages[0])
+        self.falsifier: tuple[np.ndarray, float] | None = None    # set by precheck()
 
     def precheck(self, samples: int = 20000) -> tuple[Reason, str] | None:
         """``(reason, message)`` when this model cannot be certified because of its sets.
@@ -79,10 +80,13 @@ class Synthesizer:
             X = np.zeros((0, D.lo.size))
         bad = X[spec.unsafe.contains(X)]
         if len(bad):
+            self.falsifier = (bad[0].copy(), 0.0)
             return (Reason.INITIAL_SET_MEETS_UNSAFE,
                     f"the initial state {bad[0].tolist()} is in the unsafe set")
         meet = meets_unsafe(spec.initial, spec.unsafe, D)
         if meet.status == VIOLATED:
+            if meet.point is not None:
+                self.falsifier = (np.array(meet.point, float), 0.0)
             return Reason.INITIAL_SET_MEETS_UNSAFE, meet.message
         if not meet.proved:
             return (Reason.INITIAL_SET_UNDECIDED, "could not prove that the initial set and "
@@ -110,12 +114,33 @@ class Synthesizer:
                               verifier=clock, rng=self.rng, method=self.method,
                               record=LoopRecord(), t0=t0)
             if problem is not None:
-                return ctx.finish(None, problem[0], None, None, problem[1])
+                ctx.record.falsifier = self.falsifier
+                return self.falsify(ctx.finish(None, problem[0], None, None, problem[1]))
             run = level_loop.run if opts.lie_region == "level_set" else domain_loop.run
-            out = run(ctx)
-            if out.status == "safe" or out.reason is Reason.TIME_BUDGET:
+            out = self.falsify(run(ctx))
+            if out.status in ("safe", "unsafe") or out.reason is Reason.TIME_BUDGET:
                 break
             if len(self.stages) > 1:
                 log.info("template %s: not certified (%s); next template", template.name,
                          out.reason and out.reason.value)
         return out
+
+    def falsify(self, out: LoopOutcome) -> LoopOutcome:
+        """An outcome whose loop suggested a witness (``record.falsifier``, reasons
+        ``trajectory_reaches_unsafe`` / ``initial_set_meets_unsafe``) becomes ``unsafe``
+        when :func:`symbarrier.witness.confirm` confirms it (tight re-integration, the
+        margin rule); otherwise it stays ``unknown`` and the message says why."""
+        found = out.record.falsifier
+        if found is None or out.reason not in (Reason.TRAJECTORY_REACHES_UNSAFE,
+                                               Reason.INITIAL_SET_MEETS_UNSAFE):
+            return out
+        from ..witness import confirm
+        check = confirm(self.spec, self.loop, found[0], found[1], self.opts.time_step)
+        if not check.confirmed:
+            log.info("witness not confirmed: %s", check.message)
+            return replace(out, message=f"{out.message}; not reported as unsafe: the "
+                           f"re-check of this witness did not confirm it ({check.message})")
+        log.info("witness confirmed: %s", check.message)
+        return replace(out, status="unsafe", witness=check.witness,
+                       message=f"FALSIFIED: {out.message.split(': no barrier')[0]}; "
+                       f"confirmed: {check.message}")

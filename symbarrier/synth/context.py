@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..certificate import Witness
 from ..model.spec import ModelSpec, SynthesisOptions, VerifierBudget
 from ..simulate import Traces, simulate
 from ..system.closed_loop import ClosedLoop
@@ -38,11 +39,14 @@ class LoopRecord:
     lp: list[LPResult] = field(default_factory=list)
     lie: list[QueryResult] = field(default_factory=list)
     traces: Traces | None = None
+    #: a suggested falsification ``(x0, t)``: the cheap simulation from ``x0`` in ``X0`` was
+    #: in ``U`` at ``t`` (0: ``x0`` is in ``X0 ∩ U``); confirmed or not by the synthesizer
+    falsifier: tuple[np.ndarray, float] | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class LoopOutcome:
-    status: str                      # "safe" or "unknown"
+    status: str                      # "safe", "unknown" or "unsafe" (a confirmed witness)
     reason: Reason | None
     template: Template
     coefficients: np.ndarray | None
@@ -51,6 +55,7 @@ class LoopOutcome:
     record: LoopRecord
     loop: ClosedLoop
     message: str = ""
+    witness: Witness | None = None   # with status "unsafe": the re-checked trajectory
 
 
 class RunClock(Verifier):

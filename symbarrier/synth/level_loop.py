@@ -286,9 +286,12 @@ class _LevelLoop:
         unsafe = bool(np.all(np.isfinite(xk)) and self.spec.unsafe.contains(xk[None, :])[0])
         what = "enters the unsafe set" if unsafe else "leaves the domain"
         reason = Reason.TRAJECTORY_REACHES_UNSAFE if unsafe else Reason.TRAJECTORY_LEAVES_DOMAIN
+        t_hit = float(tr.timepts[min(k, len(tr.timepts) - 1)])
+        if unsafe:          # a suggested witness; the synthesizer re-checks it
+            self.rec.falsifier = (np.array(x0, float), t_hit)
         return reason, (f"the trajectory from the initial state {np.round(x0, 6).tolist()} "
-                        f"{what} at t = {tr.timepts[min(k, len(tr.timepts) - 1)]:.3g}: no "
-                        "barrier certificate exists on this domain")
+                        f"{what} at t = {t_hit:.3g}: no barrier certificate exists on this "
+                        "domain")
 
     # -- the run ----------------------------------------------------------------------------
     def start(self) -> tuple[_Points, tuple[Reason, str] | None]:

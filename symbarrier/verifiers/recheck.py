@@ -9,6 +9,15 @@ proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
 :mod:`symbarrier.graph.continuity`).  It is slower than
 the float verifier, and that is fine.
+
+Three outcomes, per condition and for the whole re-check (``symbarrier recheck`` exit
+codes 0, 1 and 5, :mod:`symbarrier.exitcodes`): ``proved``; ``counterexample``, a real point
+of the region that violates the condition (the centre of a box that is not proved,
+evaluated in floats, and in arb when that is conclusive: ``rigorous``), or for an unsafe
+certificate its witness confirmed by a new integration; ``undecided``, a budget ran out
+(``--max-boxes`` per condition, ``--seconds`` for the whole re-check), which says nothing
+against the certificate.  The default box budget is derived from the proof being
+re-checked (:func:`default_boxes`).
 """
 
 from __future__ import annotations
@@ -19,38 +28,104 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..certificate import Certificate
+from ..conditions.band import band_and_gradient, project_to_band
 from ..conditions.from_certificate import certificate_queries, check_pairing
 from ..conditions.query import Query
+from ..errors import CertificateError
 from ..graph.program import compile_function
 from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
 from ..system.enclosures_arb import NetworkArb
 from ..system.relations import inside_domain
+from .progress import ProgressHook, Ticker
+
+
+#: the three outcomes of a re-check, and of each of its conditions
+PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
+#: default box budget of one condition: ``BOX_FACTOR`` times the boxes verify used for it,
+#: at least ``BOX_FLOOR`` (see :func:`default_boxes`); ``BOX_FALLBACK`` when not recorded
+BOX_FACTOR = 20
+BOX_FLOOR = 200_000
+BOX_FALLBACK = 2_000_000
+#: the centre of every POINT_EVERY-th box that is not proved is tested as a counterexample
+#: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
+#: re-check when every box is tested; a violating region keeps being split, so it is found)
+POINT_EVERY = 4
 
 
 @dataclass(frozen=True)
 class RecheckResult:
+    """One condition re-checked: ``outcome`` is ``proved``, ``counterexample`` (``point``
+    is in the region and violates the goal: ``value = goal(point) >= 0`` in floating point;
+    ``rigorous`` says whether arb confirms ``goal(point) >= 0`` too) or ``undecided``
+    (``message`` says which budget ran out)."""
+
     query: str
-    ok: bool
+    outcome: str
     boxes: int
     seconds: float
     message: str = ""
+    point: tuple[float, ...] | None = None
+    value: float | None = None
+    rigorous: bool = False
+    max_boxes: int | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == PROVED
+
+    def to_dict(self) -> dict:
+        return {"query": self.query, "outcome": self.outcome, "boxes": self.boxes,
+                "max_boxes": self.max_boxes, "seconds": round(self.seconds, 6),
+                "message": self.message, "point": None if self.point is None else
+                list(self.point), "value": self.value, "rigorous": self.rigorous}
 
 
 @dataclass(frozen=True)
 class RecheckReport:
-    ok: bool
+    """The whole re-check: ``outcome`` is ``proved`` (every condition), ``counterexample``
+    (some condition has one; for an unsafe certificate: its witness is confirmed) or
+    ``undecided`` (a budget ran out, or a fact could not be established)."""
+
+    outcome: str
     results: tuple[RecheckResult, ...]
     message: str = ""
+    status: str = "safe"             # the status of the certificate re-checked
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == PROVED
+
+    def headline(self) -> str:
+        if self.status == "unsafe":
+            return ("the witness is confirmed: a real counterexample (a trajectory from X0 "
+                    "reaches U)" if self.outcome == COUNTEREXAMPLE else
+                    "the witness is NOT confirmed (undecided)")
+        return {PROVED: "all conditions re-proved",
+                COUNTEREXAMPLE: "a real counterexample: the certificate is wrong",
+                UNDECIDED: "undecided within the budget (not a counterexample)"}[self.outcome]
 
     def text(self) -> str:
-        lines = [f"recheck: {'all conditions re-proved' if self.ok else 'FAILED'}"
-                 + (f" ({self.message})" if self.message else "")]
+        lines = [f"recheck: {self.headline()}" + (f" ({self.message})" if self.message else "")]
         for r in self.results:
             note = f" {r.message}" if r.message else ""
-            lines.append(f"  {r.query:8s} {'proved' if r.ok else 'NOT proved'} "
-                         f"({r.boxes} boxes, {r.seconds:.2f} s){note}")
+            word = {PROVED: "proved", COUNTEREXAMPLE: "COUNTEREXAMPLE",
+                    UNDECIDED: "undecided"}[r.outcome]
+            budget = f" of {r.max_boxes}" if r.max_boxes is not None else ""
+            lines.append(f"  {r.query:8s} {word} ({r.boxes}{budget} boxes, {r.seconds:.2f} s)"
+                         f"{note}")
+            if r.point is not None and r.value is not None:
+                how = "in arb and in floats" if r.rigorous else "in floats"
+                lines.append(f"           at x = {list(r.point)}: goal = {r.value!r} >= 0 "
+                             f"({how})")
+        if self.outcome == UNDECIDED and any(r.outcome == UNDECIDED for r in self.results):
+            lines.append("  undecided is not a counterexample: raise --max-boxes (boxes per "
+                         "condition) or --seconds (the whole re-check) and run it again")
         return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {"outcome": self.outcome, "status": self.status, "message": self.message,
+                "conditions": [r.to_dict() for r in self.results]}
 
 
 def _box_arb(lo, hi):
@@ -119,36 +194,85 @@ class _Rigorous:
         return bool(acc < 0), sens
 
 
-def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12,
-                  seconds: float | None = None) -> RecheckResult:
-    """Fresh rigorous branch-and-prune of one query (see module docstring); ``seconds``
-    bounds its time (then: not proved, "undecided within the time limit")."""
+class _PointCheck:
+    """The float test of a box centre (projected onto the band, if any): in the region and
+    ``goal >= 0`` (or NaN) is a counterexample; arb then evaluates the goal at the point."""
+
+    def __init__(self, query: Query) -> None:
+        self.q = query
+        self.goal = query.goal()
+        band = query.band()
+        self.band_grad = (band_and_gradient(query.x, query.band_sx)
+                          if band is not None else None)
+
+    def violation(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float] | None:
+        c = (0.5 * (lo + hi))[None, :]
+        if self.band_grad is not None:
+            c, on = project_to_band(self.q, self.band_grad, c)
+            if not on[0] or not np.all((c[0] >= lo) & (c[0] <= hi)):
+                return None
+        if not (self.q.in_search(c)[0] and self.q.in_sets(c)[0]):
+            return None
+        with np.errstate(all="ignore"):
+            g = float(np.asarray(self.goal(c[0])).ravel()[0])
+        return (c[0], g) if not g < 0 else None
+
+
+def _undecided(name, boxes, t0, max_boxes, why) -> RecheckResult:
+    return RecheckResult(name, UNDECIDED, boxes, time.perf_counter() - t0, why,
+                         max_boxes=max_boxes)
+
+
+def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float = 1e-12,
+                  seconds: float | None = None,
+                  progress: ProgressHook | None = None) -> RecheckResult:
+    """Fresh rigorous branch-and-prune of one query (see module docstring).
+
+    Outcomes: ``proved``; ``counterexample`` when the centre of a box that is not proved
+    (every :data:`POINT_EVERY`-th such box, starting with the first; projected onto the band, if any) is in the region and violates the goal in floats
+    (:class:`_PointCheck`; the search stops there); ``undecided`` when ``max_boxes`` or
+    ``seconds`` run out, or a box narrower than ``min_width`` (relative) is not proved.
+    ``progress`` gets :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
     t0 = time.perf_counter()
     deadline = None if seconds is None else t0 + seconds
     rig = _Rigorous(query)
+    points = _PointCheck(query)
     stack = [(np.array(lo, float), np.array(hi, float)) for lo, hi in query.search]
     span = np.max([hi - lo for lo, hi in stack], axis=0)
     scale = np.where(span > 0, span, 1.0)
-    boxes = 0
-    while stack:
+    ticker = Ticker(progress, query.name, np.array([b[0] for b in stack]),
+                    np.array([b[1] for b in stack]), scale, t0)
+    boxes = unproved = 0
+    result = None
+    while stack and result is None:
         lo, hi = stack.pop()
         boxes += 1
+        if ticker.due():
+            ticker.tick(boxes, np.array([b[0] for b in stack] or np.zeros((0, lo.size))),
+                        np.array([b[1] for b in stack] or np.zeros((0, lo.size))))
         if boxes > max_boxes:
-            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
-                                 f"box budget {max_boxes} spent")
+            result = _undecided(query.name, boxes - 1, t0, max_boxes,
+                                f"box budget {max_boxes} spent (raise --max-boxes)")
+            break
         if deadline is not None and time.perf_counter() > deadline:
-            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
-                                 f"undecided: time limit {seconds:.3g} s reached (raise "
-                                 "--seconds)")
+            result = _undecided(query.name, boxes, t0, max_boxes, f"time limit {seconds:.3g}"
+                                " s reached (raise --seconds)")
+            break
         if rig.outside_region(lo, hi):
             continue
         ok, sens = rig.proves(lo, hi)
         if ok:
             continue
+        unproved += 1
+        bad = points.violation(lo, hi) if unproved % POINT_EVERY == 1 else None
+        if bad is not None:
+            result = _counterexample(query.name, rig, bad, boxes, t0, max_boxes)
+            break
         width = hi - lo
         if np.max(width / scale) < min_width:
-            return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
-                                 f"cannot prove the box {lo.tolist()}..{hi.tolist()}")
+            result = _undecided(query.name, boxes, t0, max_boxes, f"cannot prove the box "
+                                f"{lo.tolist()}..{hi.tolist()} (narrower than {min_width:g})")
+            break
         score = np.where(np.isfinite(sens) & (sens.max() > 0), sens, width / scale)
         score = np.where(width > 0, score, -1)
         d = int(np.argmax(score))
@@ -157,14 +281,32 @@ def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-
         left_hi[d], right_lo[d] = mid, mid
         stack.append((lo, left_hi))
         stack.append((right_lo, hi))
-    return RecheckResult(query.name, True, boxes, time.perf_counter() - t0)
+    if result is None:
+        result = RecheckResult(query.name, PROVED, boxes, time.perf_counter() - t0,
+                               max_boxes=max_boxes)
+    ticker.finish(result.boxes, 0.0 if result.ok else None)
+    return result
 
 
-def default_seconds(cert: Certificate, factor: float = 100.0, floor: float = 60.0) -> float:
+def _counterexample(name, rig: _Rigorous, bad, boxes, t0, max_boxes) -> RecheckResult:
+    """A point that violates the goal in floats; ``rigorous``: arb says ``goal >= 0`` too."""
+    p, g = bad
+    try:
+        ball = rig._goal(list(zip(p, p)))
+        sure = bool(ball >= 0)
+    except (ArithmeticError, ValueError):
+        sure = False
+    return RecheckResult(name, COUNTEREXAMPLE, boxes, time.perf_counter() - t0,
+                         "a point of the region violates the condition",
+                         tuple(float(v) for v in p), g, sure, max_boxes)
+
+
+def default_seconds(cert: Certificate, factor: float = 300.0, floor: float = 60.0) -> float:
     """The default time limit of a recheck: ``factor`` times the seconds the certificate's
     own proofs took (its ``conditions.*.seconds``), and at least ``floor``.  The arb
     re-check is much slower than the float proofs: measured 3.5x (dubins_tansig_10), 13x
-    (dubins_tansig_100) and 62x (vanderpol_roa, 25 s against 0.4 s)."""
+    (dubins_tansig_100), 62x-94x (vanderpol_roa), 78x (linear4_offset's Lie condition) and
+    101x (vanderpol_cycle's), so a factor of 100 could cut a re-check that would succeed."""
     recorded = sum(float(c.get("seconds", 0.0)) for c in cert.conditions.values()
                    if isinstance(c, dict) and isinstance(c.get("seconds"), int | float))
     return max(floor, factor * recorded)
@@ -185,34 +327,73 @@ def _overflow(spec: ModelSpec, queries: list[Query], points: int = 2000) -> str 
     return None
 
 
-def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int = 200_000,
-                        seconds: float | None = None) -> RecheckReport:
-    """Re-prove every condition of ``cert`` for ``spec`` (see module docstring).
+def default_boxes(cert: Certificate, query: str) -> int:
+    """The default box budget of one condition: ``BOX_FACTOR`` times the boxes the
+    certificate's own proof of it used (``conditions.<query>.boxes``), at least
+    ``BOX_FLOOR``; ``BOX_FALLBACK`` (verify's default) when the certificate does not record
+    it.  Measured ratio of recheck boxes to verify boxes: 1.0 on 19 of 22 conditions of
+    7 shipped runs, 1.1 and 3.3 on the others (README "recheck")."""
+    c = cert.conditions.get(query)
+    boxes = c.get("boxes") if isinstance(c, dict) else None
+    if isinstance(boxes, bool) or not isinstance(boxes, int | float) or not boxes > 0:
+        return BOX_FALLBACK
+    return int(max(BOX_FLOOR, BOX_FACTOR * boxes))
 
-    Before any proof: the certificate must belong to this model (a different model is a
-    :class:`CertificateError`, exit 2; the same model edited is a failed report), be safe,
-    pass the document checks of :func:`~symbarrier.conditions.from_certificate.certificate_queries`,
-    and ``X0 ⊂ domain`` must be proved.  ``seconds`` (default :func:`default_seconds`)
-    bounds the whole re-check.
+
+def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | None = None,
+                        seconds: float | None = None,
+                        progress: ProgressHook | None = None) -> RecheckReport:
+    """Re-check ``cert`` for ``spec`` (see module docstring).
+
+    Before any proof: the certificate must belong to this model (another model, or this
+    model file edited since, is a :class:`CertificateError`, exit 2), pass the document
+    checks of :func:`~symbarrier.conditions.from_certificate.certificate_queries`, and
+    ``X0 ⊂ domain`` must be proved.  A safe certificate's conditions are re-proved, each
+    under ``max_boxes`` (default :func:`default_boxes`); ``seconds`` (default
+    :func:`default_seconds`) bounds the whole re-check.  An unsafe certificate's witness is
+    integrated again (:func:`symbarrier.witness.recheck`): ``counterexample`` when it is
+    confirmed, else ``undecided``.  A certificate with status ``unknown`` holds nothing to
+    re-check: :class:`CertificateError`.
     """
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
     if not check_pairing(spec, cert):
-        return RecheckReport(False, (), "the model file changed since the certificate was "
-                             f"made (same file name and states, but sha256 {spec.sha256[:12]}… "
-                             f"!= {cert.model_sha256[:12]}…): run verify again")
+        raise CertificateError(
+            f"the model file changed since the certificate was made (same file name and "
+            f"states, but sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…): the "
+            "certificate does not describe this file; run verify again",
+            file=cert.source or cert.model, key="model_sha256")
+    if cert.status == "unsafe" and cert.witness is not None:
+        return _recheck_witness(spec, cert, t0)
     if not cert.safe or cert.generator is None or cert.level is None:
-        return RecheckReport(False, (), f"the certificate's status is {cert.status} "
-                             f"({cert.reason}); there is nothing to re-prove")
+        raise CertificateError(f"the certificate's status is {cert.status} ({cert.reason}): "
+                               "it holds neither a proof nor a witness, so there is nothing "
+                               "to re-check", file=cert.source or cert.model, key="status")
     queries = certificate_queries(spec, cert)
     inside = inside_domain(spec.initial, spec.domain)
     if not inside.proved:
-        return RecheckReport(False, (), f"X0 ⊂ domain is not proved: {inside.message}")
+        return RecheckReport(UNDECIDED, (), f"X0 ⊂ domain is not proved: {inside.message}")
     problem = _overflow(spec, queries)
     if problem is not None:
-        return RecheckReport(False, (), problem)
+        return RecheckReport(UNDECIDED, (), problem)
     results = []
     for q in queries:
         left = seconds - (time.perf_counter() - t0)
-        results.append(recheck_query(q, max_boxes, seconds=max(left, 0.0)))
-    return RecheckReport(all(r.ok for r in results), tuple(results))
+        budget = default_boxes(cert, q.name) if max_boxes is None else max_boxes
+        r = recheck_query(q, budget, seconds=max(left, 0.0), progress=progress)
+        results.append(r)
+        if r.outcome == COUNTEREXAMPLE:
+            break
+    outcome = (COUNTEREXAMPLE if any(r.outcome == COUNTEREXAMPLE for r in results) else
+               PROVED if all(r.ok for r in results) else UNDECIDED)
+    return RecheckReport(outcome, tuple(results))
+
+
+def _recheck_witness(spec: ModelSpec, cert: Certificate, t0: float) -> RecheckReport:
+    from ..system.closed_loop import build_closed_loop
+    from ..witness import recheck
+    check = recheck(spec, build_closed_loop(spec), cert.witness)
+    r = RecheckResult("witness", COUNTEREXAMPLE if check.confirmed else UNDECIDED, 0,
+                      time.perf_counter() - t0, check.message,
+                      cert.witness.point if check.confirmed else None)
+    return RecheckReport(r.outcome, (r,), status="unsafe")
