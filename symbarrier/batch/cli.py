@@ -6,9 +6,10 @@
 
 Which jobs run is :func:`symbarrier.batch.runner.needs_run` (the rule is in ``RESUME_RULE``).
 
-Exit codes: 0 every job ran (whatever its verdict), 1 some job errored or timed out (or the
+Exit codes: 0 every job ran and none is unsafe, 1 some job errored or timed out (or the
 worker processes could not start), 2 bad input (one line on stderr naming file and key),
-3 Dask requested but not installed.  :func:`run` raises; :mod:`symbarrier.exitcodes` maps.
+3 Dask requested but not installed, 4 every job ran and some job is unsafe (a confirmed
+trajectory from X0 into U, as ``verify``'s exit 4).  :func:`run` raises; :mod:`symbarrier.exitcodes` maps.
 A progress line on stderr shows jobs done / total, the safe count and the ETA; at the end a
 summary table grouped by model goes to stdout.
 """
@@ -29,8 +30,8 @@ from ..exitcodes import run_command
 __all__ = ["register", "run", "main", "Progress", "summary_table", "make_executor"]
 
 RESUME_RULE = (
-    "Which jobs run again: a job whose record is a verdict (safe, unknown) is done and never "
-    "re-run. --resume runs the jobs with no record, and those whose worker process died "
+    "Which jobs run again: a job whose record is a verdict (safe, unsafe, unknown) is done and "
+    "never re-run. --resume runs the jobs with no record, and those whose worker process died "
     "under them (error, reason worker_died: killed by the OOM killer, a user or a lost "
     "node); it keeps the other error records (the job raised) and the timeout records. "
     "--retry-failed also re-runs every error record, --retry-timeouts every timeout record "
@@ -146,15 +147,16 @@ def summary_table(records: Sequence[dict]) -> str:
     groups: dict[str, list[dict]] = {}
     for r in records:
         groups.setdefault(str(r.get("model") or "(no model in the record)"), []).append(r)
-    head = ("model", "jobs", "safe", "unknown", "error", "timeout", "success",
+    head = ("model", "jobs", "safe", "unsafe", "unknown", "error", "timeout", "success",
             "min s", "median s", "max s")
     rows = []
     for model, recs in groups.items():
-        times = [t for t in (_total_s(r) for r in recs if r["status"] in ("safe", "unknown"))
+        times = [t for t in (_total_s(r) for r in recs
+                             if r["status"] in ("safe", "unsafe", "unknown"))
                  if t is not None]
         n = len(recs)
         count = {s: sum(r["status"] == s for r in recs)
-                 for s in ("safe", "unknown", "error", "timeout")}
+                 for s in ("safe", "unsafe", "unknown", "error", "timeout")}
         stats = (f"{min(times):.3f}", f"{statistics.median(times):.3f}",
                  f"{max(times):.3f}") if times else ("-", "-", "-")
         rows.append((Path(model).name, str(n), *(str(count[s]) for s in count),
@@ -167,8 +169,9 @@ def summary_table(records: Sequence[dict]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``symbarrier batch``; returns 0 (every job ran) or 1 (some job failed); raises on
-    bad input, a missing backend, or worker processes that cannot start."""
+    """Run ``symbarrier batch``; returns 0 (every job ran), 1 (some job failed) or 4 (every
+    job ran and some job is unsafe); raises on bad input, a missing backend, or worker
+    processes that cannot start."""
     from ..errors import UsageError
     from .runner import run_batch
     from .spec import load_batch
@@ -196,7 +199,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.finish()
     _report(batch, result, args.out)
-    return 1 if result.failed else 0
+    from ..exitcodes import FALSIFIED, NOT_CERTIFIED, SUCCESS
+    if result.failed:
+        return NOT_CERTIFIED
+    return FALSIFIED if result.counts.get("unsafe") else SUCCESS
 
 
 def _report(batch, result, out: str) -> None:
@@ -211,7 +217,8 @@ def _report(batch, result, out: str) -> None:
     retried = f", {result.retried} of them replacing a record" if result.retried else ""
     print(f"batch {batch.name}: {len(batch.jobs)} jobs ({result.new} run now on "
           f"{result.executor}{retried}, {result.skipped} already in {out}) in "
-          f"{result.wall_s:.1f} s: {c['safe']} safe, {c['unknown']} unknown, "
+          f"{result.wall_s:.1f} s: {c['safe']} safe, {c['unsafe']} unsafe, "
+          f"{c['unknown']} unknown, "
           f"{c['error']} error, {c['timeout']} timeout")
     print(f"results: {out}   certificates: {certs_dir(out)}/")
     if result.records:

@@ -58,7 +58,7 @@ def make_record(job: dict, outcome: dict, certificate: str | None) -> dict:
 
 
 #: the statuses :func:`make_record` writes; a line with any other status is malformed
-RECORD_STATUSES = ("safe", "unknown", "error", "timeout")
+RECORD_STATUSES = ("safe", "unsafe", "unknown", "error", "timeout")
 
 
 def _parse(raw: bytes) -> dict | None:

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from ..errors import CertificateError, ModelFileError, UsageError
+from ..options import VerifierBudget
 
 PROG = "symbarrier"
 
@@ -40,9 +41,17 @@ def register(subparsers) -> None:
     s.add_argument("--verifier", default="interval",
                    help="interval (default), dreal or cvc5")
     s.add_argument("--seconds", type=float, default=120.0, help="time budget per query")
+    s.add_argument("--max-boxes", type=int, default=None, metavar="N",
+                   help="box budget of each case of the script (interval verifier; default "
+                        f"{VerifierBudget().max_boxes}, as verify)")
+    s.add_argument("--json", action="store_true",
+                   help="print the answer, its reason and meaning as one JSON object "
+                        "(default: dReal's text format and a '; ' line in words)")
     s.set_defaults(func=run_solve_smt2)
 
     s = subparsers.add_parser("backends", help="list the verifier backends and their status")
+    s.add_argument("--json", action="store_true",
+                   help="print the table as a JSON list (default: text)")
     s.set_defaults(func=run_backends)
 
 
@@ -71,9 +80,8 @@ def run_export_smt2(args: argparse.Namespace) -> int:
 
 
 def run_solve_smt2(args: argparse.Namespace) -> int:
-    from ..model.spec import VerifierBudget
     from ..verifiers.registry import get_verifier
-    from ..verifiers.smt2_solve import dreal_file_answer, solve_smt2_text
+    from ..verifiers.smt2_solve import MEANINGS, dreal_file_answer, explain, solve_smt2_text
     try:
         text = Path(args.file).read_text()
     except OSError as err:
@@ -81,10 +89,23 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
                              file=args.file) from err
     if not (args.delta > 0):
         raise UsageError(f"--delta must be positive, got {args.delta}", key="delta")
+    if not (args.seconds > 0):
+        raise UsageError(f"--seconds must be positive, got {args.seconds}", key="seconds")
+    if args.max_boxes is not None and args.max_boxes < 1:
+        raise UsageError(f"--max-boxes must be >= 1, got {args.max_boxes}", key="max-boxes")
     verifier = get_verifier(args.verifier)
     if verifier.name == "dreal":                 # dReal reads the file itself
+        if args.max_boxes is not None:
+            raise UsageError("--max-boxes: dReal has no box budget; limit it with --seconds",
+                             key="max-boxes")
         answer = dreal_file_answer(verifier, args.file, text, args.delta, args.seconds)
-        print(answer)
+        outcome = answer.split()[0]
+        info = {"outcome": outcome, "reason": {"unsat": "proved", "delta-sat":
+                                               "delta_box_undecided"}.get(outcome, "time_limit"),
+                "meaning": MEANINGS[outcome],
+                "detail": "" if outcome != "unknown" else
+                f"dReal gave no answer within {args.seconds:g} s (raise --seconds)"}
+        _print_answer(args, answer, info, {"verifier": "dreal"})
         return 0 if answer == "unsat" else 1
     from .printer import NUMERAL_LIMIT, numerals_beyond
     big = numerals_beyond(text)
@@ -92,22 +113,51 @@ def run_solve_smt2(args: argparse.Namespace) -> int:
         print(f"{PROG} solve-smt2: warning: {args.file} has {len(big)} numeral(s) above "
               f"2^53 = {NUMERAL_LIMIT} (e.g. {big[0]}), which dReal refuses to read",
               file=sys.stderr)
+    budget = VerifierBudget(seconds=args.seconds, **({} if args.max_boxes is None else
+                                                      {"max_boxes": args.max_boxes}))
     try:
-        answer, result = solve_smt2_text(text, args.delta, verifier=verifier,
-                                         budget=VerifierBudget(seconds=args.seconds))
+        answer, result = solve_smt2_text(text, args.delta, verifier=verifier, budget=budget)
     except ModelFileError as err:              # the reader's errors do not name the file
         if err.file is not None:
             raise
         raise ModelFileError(str(err), file=args.file) from err
     except RecursionError as err:
         raise ModelFileError("the formulas are nested too deeply", file=args.file) from err
-    print(answer)
+    info = explain(result, budget.max_boxes, budget.seconds)
+    extra = {"verifier": result.verifier or verifier.name, "boxes": int(result.boxes),
+             "seconds": round(float(result.seconds), 6), "max_boxes": budget.max_boxes}
+    if result.box is not None:
+        extra["box"] = [[float(a), float(b)] for a, b in zip(*result.box)]
+    if info["outcome"] == "sat" and len(result.counterexamples):
+        extra["point"] = [float(v) for v in result.counterexamples[0]]
+    _print_answer(args, answer, info, extra)
     return 0 if result.proved else 1
+
+
+def _print_answer(args: argparse.Namespace, answer: str, info: dict, extra: dict) -> None:
+    """dReal's answer and a ``; outcome: meaning (detail)`` line, or one JSON object."""
+    if args.json:
+        import json
+        print(json.dumps({"file": args.file, "answer": answer, **info, "delta": args.delta,
+                          **extra}))
+        return
+    print(answer)
+    detail = f" ({info['detail']})" if info.get("detail") else ""
+    point = ""
+    if "point" in extra:
+        point = " at the point " + ", ".join(f"{n} = {v!r}" for n, v in zip(
+            [line.split(" : ")[0] for line in answer.splitlines()[1:]], extra["point"]))
+    print(f"; {info['outcome']}: {info['meaning']}{point}{detail}")
 
 
 def run_backends(args: argparse.Namespace) -> int:
     from ..verifiers.registry import backend_table
     rows = backend_table()
+    if args.json:
+        import json
+        print(json.dumps([{"name": name, "available": ok, "detail": reason}
+                          for name, ok, reason in rows]))
+        return 0
     width = max(len(name) for name, _, _ in rows)
     for name, ok, reason in rows:
         print(f"{name:<{width}}  {'available' if ok else 'unavailable':<11}  {reason}")

@@ -37,6 +37,48 @@ def format_answer(verdict: Verdict, names, delta: float, box=None) -> str:
     return "\n".join(lines)
 
 
+#: what each answer means, for an engineer (``solve-smt2`` prints it after the answer)
+MEANINGS = {
+    "unsat": "no point satisfies the query, so the condition holds (no counterexample)",
+    "sat": "a counterexample: a real point satisfies the query (re-evaluated in floating "
+           "point), so the condition is violated there",
+    "delta-sat": "an undecided box of width <= delta; not a counterexample (the query may "
+                 "still be unsat: lower --delta to look closer)",
+    "unknown": "undecided: a budget ran out before an answer; not a counterexample",
+}
+
+
+def explain(result: QueryResult, max_boxes: int | None = None,
+            seconds: float | None = None) -> dict:
+    """The answer of :func:`solve_smt2_text`'s result in words: ``outcome`` (``unsat``,
+    ``sat``, ``delta-sat``, ``unknown``), ``reason`` (``proved``, ``counterexample``,
+    ``delta_box_undecided``, ``box_budget``, ``time_limit`` or ``other``), ``meaning`` and
+    ``detail`` (which flag to change)."""
+    v = result.verdict
+    result = replace(result, message=result.message.strip().rstrip(":"))
+    if v is Verdict.PROVED:
+        return {"outcome": "unsat", "reason": "proved", "meaning": MEANINGS["unsat"],
+                "detail": result.message}
+    if v is Verdict.COUNTEREXAMPLE:
+        return {"outcome": "sat", "reason": "counterexample", "meaning": MEANINGS["sat"],
+                "detail": result.message}
+    if v is Verdict.DELTA_SAT:
+        return {"outcome": "delta-sat", "reason": "delta_box_undecided",
+                "meaning": MEANINGS["delta-sat"], "detail": result.message}
+    if v is Verdict.TIMEOUT:
+        limit = f"{seconds:g} s" if seconds is not None else "the time limit"
+        reason, detail = "time_limit", f"time limit spent ({limit} per case; raise --seconds)"
+    elif "boxes spent" in result.message:
+        limit = f" of {max_boxes} boxes" if max_boxes is not None else ""
+        reason, detail = "box_budget", (f"box budget{limit} spent after {result.boxes} boxes "
+                                        "(raise --max-boxes)")
+    else:
+        reason, detail = "other", result.message or "no answer"
+    return {"outcome": "unknown", "reason": reason, "meaning": MEANINGS["unknown"],
+            "detail": f"{detail}; {result.message}" if reason != "other" and result.message
+            else detail}
+
+
 def solve_smt2_text(text: str, delta: float = 1e-3, *, verifier: Verifier | None = None,
                     budget: VerifierBudget | None = None) -> tuple[str, QueryResult]:
     """Answer an SMT-LIB2 script with a verifier (default: the built-in branch-and-prune).
@@ -70,7 +112,8 @@ def solve_smt2_text(text: str, delta: float = 1e-3, *, verifier: Verifier | None
         answer = format_answer(r.verdict, names, delta, box)
         return answer, QueryResult("smt2", r.verdict, boxes, time.perf_counter() - t0,
                                    r.counterexamples, r.values, r.box,
-                                   f"{q.name}: {r.message}{note}", r.verifier)
+                                   (f"{q.name}: {r.message}" if r.message else q.name)
+                                   + note, r.verifier)
     return "unsat", QueryResult("smt2", Verdict.PROVED, boxes, time.perf_counter() - t0,
                                 message=f"{len(queries)} case(s) proved{note}",
                                 verifier=verifier.name)
