@@ -50,7 +50,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import CertificateError
-from .verdicts import REASONS
+from .verdicts import REASONS, STATUSES, UNSAFE_REASONS
 from .verifiers.names import verifier_names
 
 FORMAT_KEY = "symbarrier-certificate"
@@ -154,9 +154,7 @@ class Certificate:
 
 
 HEX64 = re.compile(r"^[0-9a-fA-F]{64}$")
-STATUSES = ("safe", "unknown", "unsafe")
-#: the reasons of an unsafe certificate (its witness starts in X0 and reaches U)
-UNSAFE_REASONS = ("trajectory_reaches_unsafe", "initial_set_meets_unsafe")
+
 LIE_REGIONS = ("domain", "level_set")
 REQUIRED = ("model", "model_sha256", "status", "states", "generator", "level", "gamma",
             "lie_region")

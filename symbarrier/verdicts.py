@@ -21,9 +21,20 @@ class Verdict(str, enum.Enum):
     TIMEOUT = "timeout"                 # time budget spent
 
 
-class Reason(str, enum.Enum):
-    """Why a synthesis run ended ``unknown`` (a certificate's ``reason``; ``null`` if safe)."""
+class Status(str, enum.Enum):
+    """What a synthesis run concludes (a certificate's ``"status"``)."""
 
+    SAFE = "safe"         # a barrier certificate is proved
+    UNSAFE = "unsafe"     # a trajectory from X0 reaches U (a witness, confirmed by re-integration)
+    UNKNOWN = "unknown"   # neither: the ``reason`` says why
+
+
+class Reason(str, enum.Enum):
+    """Why a synthesis run ended ``unknown`` or ``unsafe`` (a certificate's ``reason``;
+    ``null`` if safe)."""
+
+    # the two reasons an unsafe certificate gives (with a witness) or, when the re-check of
+    # the witness did not confirm it, an unknown one
     INITIAL_SET_MEETS_UNSAFE = "initial_set_meets_unsafe"    # a point of X0 ∩ U (precheck)
     INITIAL_SET_UNDECIDED = "initial_set_undecided"          # X0 ⊂ domain, X0 ∩ U = ∅ unproved
     TRAJECTORY_REACHES_UNSAFE = "trajectory_reaches_unsafe"  # a trace from X0 enters U
@@ -38,3 +49,8 @@ class Reason(str, enum.Enum):
 
 #: every reason a certificate may give, in declaration order
 REASONS: tuple[str, ...] = tuple(r.value for r in Reason)
+#: the statuses of a certificate
+STATUSES: tuple[str, ...] = tuple(s.value for s in Status)
+#: the reasons of an unsafe certificate (its witness starts in X0 and reaches U)
+UNSAFE_REASONS: tuple[str, ...] = (Reason.TRAJECTORY_REACHES_UNSAFE.value,
+                                   Reason.INITIAL_SET_MEETS_UNSAFE.value)

@@ -345,13 +345,15 @@ def test_dreal_program_is_used_through_smt2(dreal_on_path, tmp_path, capsys):
     good = export_queries(qs, tmp_path / "good", spec.states, header)
     for p in good:
         assert _cli(["solve-smt2", str(p), "--verifier", "dreal"]) == 0, p.name
-    assert capsys.readouterr().out.split() == ["unsat"] * len(good)
+    lines = capsys.readouterr().out.splitlines()      # each answer, then its meaning
+    assert [ln for ln in lines if not ln.startswith("; ")] == ["unsat"] * len(good)
     _, broken, _ = model_queries("poly_balls", MODELS["poly_balls"][4])
     unsafe = export_queries(broken, tmp_path / "bad", spec.states)[2]
     assert _cli(["solve-smt2", str(unsafe), "--verifier", "dreal", "--delta", "1e-4"]) == 1
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "delta-sat with delta = 0.0001"
-    assert [ln.split(" : ")[0] for ln in out[1:]] == ["x1", "x2"]
+    assert [ln.split(" : ")[0] for ln in out[1:3]] == ["x1", "x2"]
+    assert out[3].startswith("; delta-sat: an undecided box of width <= delta; not a counter")
     r = DRealVerifier().check(broken[2])                 # the centre is a real violation
     assert r.verdict is Verdict.COUNTEREXAMPLE and broken[2].in_region(r.counterexamples)[0]
 
@@ -467,7 +469,7 @@ def test_cvc5_through_solve_smt2(tmp_path, capsys):
     f = tmp_path / "lie.smt2"
     f.write_text(query_to_smt2(qs[0], spec.states, header))
     assert _cli(["solve-smt2", str(f), "--verifier", "cvc5", "--seconds", "5"]) == 0
-    assert capsys.readouterr().out.strip() == "unsat"
+    assert capsys.readouterr().out.splitlines()[0] == "unsat"      # then its meaning
 
 
 @pytest.mark.smt
@@ -488,8 +490,8 @@ def test_cli_solve_smt2_with_dreal_on_path(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("PATH", f"{bindir}:/usr/bin:/bin")
     _fake_dreal(bindir, "unsat")
     assert _cli(["solve-smt2", str(f), "--verifier", "dreal"]) == 0
-    assert capsys.readouterr().out.strip() == "unsat"
+    assert capsys.readouterr().out.splitlines()[0] == "unsat"      # then its meaning
     _fake_dreal(bindir, "delta-sat with delta = 0.001\nx2 : [0.25, 0.5]\nx1 : [0, 0.125]")
     assert _cli(["solve-smt2", str(f), "--verifier", "dreal"]) == 1
-    assert capsys.readouterr().out.splitlines() == [
+    assert capsys.readouterr().out.splitlines()[:3] == [
         "delta-sat with delta = 0.001", "x1 : [0.0, 0.125]", "x2 : [0.25, 0.5]"]

@@ -299,7 +299,8 @@ def test_certificate_errors_name_the_certificate_file(certs, tmp_path):
 
 
 def test_certificate_of_another_model_is_a_wrong_pairing(certs, tmp_path, capsys):
-    """Issue 17: another model's certificate is exit 2, an edited model exit 1."""
+    """Issue 17: another model's certificate is exit 2; so is the same model file edited since
+    (its own message; it was exit 1, which now means "a real counterexample")."""
     from symbarrier.cli import main
     _, _, data, _ = certs["tanh_level"]
     path = tmp_path / "tanh.json"
@@ -307,11 +308,13 @@ def test_certificate_of_another_model_is_a_wrong_pairing(certs, tmp_path, capsys
     assert main(["recheck", str(MODELS / "dubins/dubins_tansig_10.yaml"), str(path)]) == 2
     assert "belongs to the model" in capsys.readouterr().err
     assert main(["recheck", str(MODELS / "examples/polynomial_balls.yaml"), str(path)]) == 2
+    assert "belongs to the model" in capsys.readouterr().err
     edited = tmp_path / "dubins_tanh_expr.yaml"
     edited.write_text((MODELS / "dubins/dubins_tanh_expr.yaml").read_text()
                       .replace("seed_traces: 100", "seed_traces: 101"))
-    assert main(["recheck", str(edited), str(path)]) == 1
-    assert "model file changed" in capsys.readouterr().out
+    assert main(["recheck", str(edited), str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "model file changed" in err and "belongs to" not in err
 
 
 def test_huge_coefficient_ends_within_the_time_limit(certs, tmp_path):

@@ -498,7 +498,11 @@ def test_cli_solve_smt2(tmp_path, capsys):
     spec, qs, header = model_queries("linear_tanh")
     good = export_queries(qs, tmp_path / "good", spec.states, header)
     assert all(_cli(["solve-smt2", str(p)]) == 0 for p in good)
-    assert capsys.readouterr().out.split() == ["unsat"] * len(good)
+    lines = capsys.readouterr().out.splitlines()
+    # issue 17: each answer is followed by a '; ' line that spells out its meaning
+    assert [ln for ln in lines if not ln.startswith("; ")] == ["unsat"] * len(good)
+    assert [ln.split(" (")[0] for ln in lines if ln.startswith("; ")] == \
+        ["; unsat: no point satisfies the query, so the condition holds"] * len(good)
     _, broken, _ = model_queries("linear_tanh", 0.8)
     (bad,) = [p for p in export_queries(broken, tmp_path / "bad", spec.states)
               if p.name == "unsafe.smt2"]
@@ -556,7 +560,7 @@ def test_shipped_model_verify_export_solve(model, tmp_path, capsys):
         assert f"; model sha256: {cert.model_sha256}" in head
         assert not numerals_beyond(p.read_text()), p.name          # dReal reads it
         assert _cli(["solve-smt2", str(p)]) == 0, p.name
-        assert capsys.readouterr().out.strip() == "unsat"
+        assert capsys.readouterr().out.splitlines()[0] == "unsat"     # then its meaning
 
 
 if __name__ == "__main__":  # pragma: no cover

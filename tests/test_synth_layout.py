@@ -62,7 +62,8 @@ def overlap_cert(tmp_path_factory) -> tuple[Certificate, dict, Path]:
 
 def test_reason_is_written_as_its_plain_value(overlap_cert):
     cert, data, path = overlap_cert
-    assert (cert.status, cert.reason) == ("unknown", "initial_set_meets_unsafe")
+    # issue 17: a confirmed point of X0 ∩ U is a falsified verdict (was status "unknown")
+    assert (cert.status, cert.reason) == ("unsafe", "initial_set_meets_unsafe")
     assert type(cert.reason) is str and data["reason"] == "initial_set_meets_unsafe"
     assert Certificate.load(path).reason == "initial_set_meets_unsafe"
 
@@ -70,7 +71,8 @@ def test_reason_is_written_as_its_plain_value(overlap_cert):
 @pytest.mark.parametrize("reason", [*REASONS, None])
 def test_every_reason_loads(overlap_cert, reason):
     _, data, _ = overlap_cert
-    assert Certificate.from_dict(dict(data, reason=reason)).reason == reason
+    unknown = {k: v for k, v in data.items() if k != "witness"}     # an unknown certificate
+    assert Certificate.from_dict(dict(unknown, status="unknown", reason=reason)).reason == reason
 
 
 @pytest.mark.parametrize("bad, hint", [("lp_infeasable", "did you mean 'lp_infeasible'"),
@@ -90,7 +92,8 @@ def test_unknown_reason_is_a_certificate_error(overlap_cert, tmp_path, bad, hint
 def test_outcome_reason_is_the_enum():
     spec = load_model(DATA / "overlap.yaml")
     out = Synthesizer(spec, BranchAndPrune(), 0).run()
-    assert out.reason is Reason.INITIAL_SET_MEETS_UNSAFE and out.status == "unknown"
+    assert out.reason is Reason.INITIAL_SET_MEETS_UNSAFE and out.status == "unsafe"
+    assert out.witness is not None and out.witness.time == 0
     with pytest.raises(dataclasses.FrozenInstanceError):
         out.reason = None
 

@@ -9,7 +9,7 @@ import pytest
 
 import symbarrier
 from symbarrier.cli import main
-from symbarrier.errors import UsageError
+from symbarrier.errors import CertificateError, UsageError
 from symbarrier.system.closed_loop import build_closed_loop
 
 from .certificate_check import sampled_violations
@@ -58,8 +58,10 @@ def test_cli_verify_summary_and_json(tmp_path, capsys):
 
 
 def test_overlapping_sets_are_never_certified(capsys):
-    assert main(["verify", str(DATA / "overlap.yaml")]) == 1
-    assert "initial_set_meets_unsafe" in capsys.readouterr().out
+    # issue 17: a point of X0 ∩ U is a falsified verdict, exit 4 (was 1, not certified)
+    assert main(["verify", str(DATA / "overlap.yaml")]) == 4
+    out = capsys.readouterr().out
+    assert "UNSAFE (initial_set_meets_unsafe)" in out and "witness: x(0) = " in out
 
 
 def test_overlap_without_the_precheck_still_fails(monkeypatch):
@@ -71,9 +73,10 @@ def test_overlap_without_the_precheck_still_fails(monkeypatch):
 
 
 def test_destabilizing_controller_is_never_certified(capsys):
-    assert main(["verify", str(DATA / "dubins_destabilizing.yaml")]) == 1
+    # issue 17: its trajectory into U is re-checked and reported as unsafe, exit 4 (was 1)
+    assert main(["verify", str(DATA / "dubins_destabilizing.yaml")]) == 4
     out = capsys.readouterr().out
-    assert "NOT CERTIFIED" in out
+    assert "UNSAFE (trajectory_reaches_unsafe)" in out and "SAFE:" not in out
 
 
 def test_tampered_certificate_fails_recheck(tmp_path):
@@ -89,7 +92,8 @@ def test_tampered_certificate_fails_recheck(tmp_path):
     data["level"] = cert.level
     data["model_sha256"] = "0" * 64
     out.write_text(json.dumps(data))
-    assert not symbarrier.recheck(model, out).ok
+    with pytest.raises(CertificateError, match="model file changed"):   # issue 17: exit 2
+        symbarrier.recheck(model, out)
 
 
 def test_unknown_override_is_a_clear_error():

@@ -25,7 +25,7 @@ from ..model.spec import ModelSpec, SynthesisOptions
 from ..system.closed_loop import build_closed_loop
 from ..system.relations import VIOLATED, inside_domain, meets_unsafe
 from ..template.basis import AUTO_STAGES, build_template
-from ..verdicts import Reason
+from ..verdicts import Reason, Status
 from ..verifiers.base import Verifier
 from . import domain_loop, level_loop
 from .context import LoopContext, LoopOutcome, LoopRecord, RunClock
@@ -118,7 +118,7 @@ class Synthesizer:
                 return self.falsify(ctx.finish(None, problem[0], None, None, problem[1]))
             run = level_loop.run if opts.lie_region == "level_set" else domain_loop.run
             out = self.falsify(run(ctx))
-            if out.status in ("safe", "unsafe") or out.reason is Reason.TIME_BUDGET:
+            if out.status in (Status.SAFE, Status.UNSAFE) or out.reason is Reason.TIME_BUDGET:
                 break
             if len(self.stages) > 1:
                 log.info("template %s: not certified (%s); next template", template.name,
@@ -141,6 +141,6 @@ class Synthesizer:
             return replace(out, message=f"{out.message}; not reported as unsafe: the "
                            f"re-check of this witness did not confirm it ({check.message})")
         log.info("witness confirmed: %s", check.message)
-        return replace(out, status="unsafe", witness=check.witness,
+        return replace(out, status=Status.UNSAFE.value, witness=check.witness,
                        message=f"FALSIFIED: {out.message.split(': no barrier')[0]}; "
                        f"confirmed: {check.message}")
