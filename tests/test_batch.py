@@ -151,7 +151,8 @@ def test_local_pool_runs_the_small_batch(small_local):
     assert len({r["worker"]["pid"] for r in lines}) == 2                 # two workers ran
     assert "6/6 jobs, 6 safe" in stderr and "ETA" in stderr              # the progress line
     for name in ("dubins_tanh_expr.yaml", "dubins_small_net.yaml", "polynomial_balls.yaml"):
-        assert re.search(rf"{name}\s+2\s+2\s+0\s+0\s+0\s+100%", stdout), stdout
+        # jobs, safe, unsafe (issue 17), unknown, error, timeout, success
+        assert re.search(rf"{name}\s+2\s+2\s+0\s+0\s+0\s+0\s+100%", stdout), stdout
 
 
 def test_resume_of_a_finished_batch_runs_nothing(small_local):
