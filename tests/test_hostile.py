@@ -264,4 +264,16 @@ def test_not_certified(name):
                 continue
             if cert.status == "safe":
                 safe.append((region, seed, cert.generator.expression, cert.level))
+            if cert.status == "unsafe":          # issue 17: its witness, checked here
+                _check_witness(name, cert.witness)
     assert not safe, f"{name} is UNSAFE but was certified: {safe}"
+
+
+def _check_witness(name: str, w) -> None:
+    """An unsafe verdict's witness, integrated independently (scipy DOP853): it starts in
+    X0, the recorded trajectory is a solution and its end is in U."""
+    model = NumpyModel(HOSTILE / name)
+    assert model.in_initial(np.array(w.initial)), f"{name}: witness not in X0"
+    end = model.flow(np.array(w.initial), w.time, "DOP853", 1e-11, 1e-13)
+    np.testing.assert_allclose(end, w.point, rtol=1e-7, atol=1e-9, err_msg=name)
+    assert model.in_unsafe(end), f"{name}: the witness ends at {end}, not in U"
