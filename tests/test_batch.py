@@ -591,3 +591,25 @@ def test_scheduler_address_without_a_port_is_a_usage_error(tmp_path):
     rc, _, stderr = _cli(SMALL, "--out", tmp_path / "r.jsonl", "--scheduler", "garbage",
                          "--no-progress")
     assert rc == 2 and "HOST:PORT" in stderr and "Traceback" not in stderr
+
+
+def test_an_unsafe_job_is_a_known_status_and_exit_4(tmp_path):
+    """Issue 17: a falsified job (status unsafe) is a verdict: not a malformed line, never
+    re-run, counted in the summary, and the batch exits 4 (as verify does)."""
+    from symbarrier.batch.cli import summary_table
+    from symbarrier.batch.results import read_results
+    from symbarrier.batch.runner import needs_run
+    hostile = Path(__file__).resolve().parent / "hostile" / "highfreq_spikes.yaml"
+    batch = _write(tmp_path / "b.yaml", "symbarrier-batch: 1\nname: falsified\n"
+                   f"models: [{hostile}]\nseeds: [0]\noptions: [{{lie_region: level_set}}]\n")
+    out = tmp_path / "r.jsonl"
+    rc, stdout, stderr = _cli(batch, "--out", out, "--workers", "1", "--no-progress")
+    assert rc == 4, stderr
+    (rec,) = _lines(out)
+    assert rec["status"] == "unsafe" and rec["reason"] == "trajectory_reaches_unsafe"
+    records, bad = read_results(out)
+    assert records == [rec] and bad == [] and not needs_run(rec, retry_failed=True)
+    assert "0 safe, 1 unsafe, 0 unknown" in stdout
+    assert re.search(r"highfreq_spikes.yaml\s+1\s+0\s+1\s+0\s+0\s+0\s+0%", summary_table([rec]))
+    cert = Certificate.load(out.parent / rec["certificate"])
+    assert cert.status == "unsafe" and cert.witness is not None

@@ -7,6 +7,7 @@ without the flag a difference fails the test.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -565,3 +566,65 @@ def test_shipped_model_verify_export_solve(model, tmp_path, capsys):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-ra"]))
+
+
+# -- solve-smt2: reasons, --max-boxes, --json (issue 17) ---------------------------------------
+_BOX2 = ("(declare-fun x1 () Real)\n(declare-fun x2 () Real)\n(assert (<= -1 x1))\n"
+         "(assert (<= x1 1))\n(assert (<= -1 x2))\n(assert (<= x2 1))\n")
+# (x1 - x2)^2 + sin(7 x1)/2 <= 4 + 0.33 < 4.4 on the box: unsat, after some splitting
+HARD = _BOX2 + "(assert (>= (+ (* x1 x1) (* -2 x1 x2) (* x2 x2) (* 0.5 (sin (* 7 x1)))) 4.4))\n"
+# x1^2 + x2^2 > 2 is unsat, but only the corners come close: undecided boxes of width delta
+TOUCH = _BOX2 + "(assert (> (+ (* x1 x1) (* x2 x2)) 2))\n"
+# x1^2 + x2^2 >= 0.5 holds at many points: a counterexample
+SAT = _BOX2 + "(assert (>= (+ (* x1 x1) (* x2 x2)) 0.5))\n"
+
+
+def _solve(tmp_path, capsys, text: str, *flags: str) -> tuple[int, str]:
+    f = tmp_path / "q.smt2"
+    f.write_text(text + "(check-sat)\n")
+    code = _cli(["solve-smt2", str(f), *flags])
+    return code, capsys.readouterr().out
+
+
+def test_solve_smt2_unknown_names_the_box_budget(tmp_path, capsys):
+    code, out = _solve(tmp_path, capsys, HARD)
+    assert code == 0 and out.splitlines()[0] == "unsat"
+    code, out = _solve(tmp_path, capsys, HARD, "--max-boxes", "10")
+    assert code == 1 and out.splitlines()[0] == "unknown"
+    assert "; unknown: undecided: a budget ran out before an answer; not a counterexample" \
+        in out and "box budget of 10 boxes spent" in out and "raise --max-boxes" in out
+    code, out = _solve(tmp_path, capsys, HARD, "--max-boxes", "10", "--json")
+    data = json.loads(out)
+    assert code == 1 and (data["outcome"], data["reason"]) == ("unknown", "box_budget")
+    assert data["max_boxes"] == 10 and data["boxes"] >= 10 and data["answer"] == "unknown"
+    assert _cli(["solve-smt2", str(tmp_path / "q.smt2"), "--max-boxes", "0"]) == 2
+
+
+def test_solve_smt2_unknown_names_the_time_limit(tmp_path, capsys):
+    code, out = _solve(tmp_path, capsys, HARD, "--seconds", "1e-9", "--json")
+    data = json.loads(out)
+    assert code == 1 and (data["outcome"], data["reason"]) == ("unknown", "time_limit")
+    assert "raise --seconds" in data["detail"]
+
+
+def test_solve_smt2_spells_out_delta_sat_and_sat(tmp_path, capsys):
+    code, out = _solve(tmp_path, capsys, TOUCH, "--delta", "0.01")
+    assert code == 1 and out.startswith("delta-sat with delta = 0.01\nx1 : [")
+    assert "; delta-sat: an undecided box of width <= delta; not a counterexample" in out
+    data = json.loads(_solve(tmp_path, capsys, TOUCH, "--delta", "0.01", "--json")[1])
+    assert data["reason"] == "delta_box_undecided" and "point" not in data
+    lo, hi = np.array(data["box"]).T
+    assert np.all(hi - lo <= 0.01) and np.all(np.abs(lo) > 0.9)       # near a corner
+    code, out = _solve(tmp_path, capsys, SAT)
+    assert code == 1 and "; sat: a counterexample" in out and "at the point x1 = " in out
+    data = json.loads(_solve(tmp_path, capsys, SAT, "--json")[1])
+    assert (data["outcome"], data["reason"]) == ("sat", "counterexample")
+    p = np.array(data["point"])
+    assert np.all(np.abs(p) <= 1) and p @ p >= 0.5                     # really satisfies it
+
+
+def test_backends_json(capsys):
+    assert _cli(["backends", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in rows][0] == "interval" and rows[0]["available"] is True
+    assert all(set(r) == {"name", "available", "detail"} for r in rows)
