@@ -31,7 +31,7 @@ and where each is checked:
                          ``initial``, the last to ``point``), ``integrator`` (a string);
                          ``recheck`` integrates it again (:mod:`symbarrier.witness`)
 ``model_sha256``, ``model``  64 hex digits / a path; ``recheck``: a different model (other
-                         states or file name) is exit 2, the same model edited is exit 1
+                         states or file name) is exit 2, and so is the same model edited
 =======================  =====================================================================
 
 The other fields are reports and are type-checked only: ``reason`` (``null`` or one of

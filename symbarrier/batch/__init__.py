@@ -6,7 +6,7 @@ Dask) and finishes as one JSON line of the results file.
 >>> batch = load_batch("tests/data/batch_small.yaml")
 >>> run = run_batch(batch, "results.jsonl", LocalExecutor(2))
 >>> run.counts
-{'safe': 6, 'unknown': 0, 'error': 0, 'timeout': 0}
+{'safe': 6, 'unsafe': 0, 'unknown': 0, 'error': 0, 'timeout': 0}
 
 Command line: ``symbarrier batch BATCH.yaml --out results.jsonl`` (see :mod:`.cli`).
 Modules, bottom up: ``spec`` (batch files -> jobs), ``worker`` (the job function),

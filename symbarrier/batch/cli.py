@@ -9,7 +9,8 @@ Which jobs run is :func:`symbarrier.batch.runner.needs_run` (the rule is in ``RE
 Exit codes: 0 every job ran and none is unsafe, 1 some job errored or timed out (or the
 worker processes could not start), 2 bad input (one line on stderr naming file and key),
 3 Dask requested but not installed, 4 every job ran and some job is unsafe (a confirmed
-trajectory from X0 into U, as ``verify``'s exit 4).  :func:`run` raises; :mod:`symbarrier.exitcodes` maps.
+trajectory from X0 into U, as ``verify``'s exit 4).  :func:`run` raises;
+:mod:`symbarrier.exitcodes` maps.
 A progress line on stderr shows jobs done / total, the safe count and the ETA; at the end a
 summary table grouped by model goes to stdout.
 """

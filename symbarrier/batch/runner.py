@@ -12,7 +12,8 @@ a job function (worker.py) in their worker processes:
   ``Client(address)`` or on a ``LocalCluster``; Dask is imported only when it runs.
 
 Which jobs a run starts (:func:`needs_run`).  A record whose status is a verdict (``safe``,
-``unsafe``, ``unknown``, or any status other than ``error`` and ``timeout``) is *done* and never re-run.
+``unsafe``, ``unknown``, or any status other than ``error`` and ``timeout``) is *done* and
+never re-run.
 With ``resume``, a job runs again when it has no record (or only a malformed line), or when
 its record is ``error`` with reason ``worker_died``: its worker process was killed (OOM
 killer, a user, a lost node) before the job could finish, which says nothing about the job.

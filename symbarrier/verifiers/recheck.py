@@ -39,7 +39,6 @@ from ..system.enclosures_arb import NetworkArb
 from ..system.relations import inside_domain
 from .progress import ProgressHook, Ticker
 
-
 #: the three outcomes of a re-check, and of each of its conditions
 PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
 #: default box budget of one condition: ``BOX_FACTOR`` times the boxes verify used for it,
@@ -229,8 +228,9 @@ def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float 
     """Fresh rigorous branch-and-prune of one query (see module docstring).
 
     Outcomes: ``proved``; ``counterexample`` when the centre of a box that is not proved
-    (every :data:`POINT_EVERY`-th such box, starting with the first; projected onto the band, if any) is in the region and violates the goal in floats
-    (:class:`_PointCheck`; the search stops there); ``undecided`` when ``max_boxes`` or
+    (every :data:`POINT_EVERY`-th such box, starting with the first; projected onto the
+    band, if any) is in the region and violates the goal in floats (:class:`_PointCheck`;
+    the search stops there); ``undecided`` when ``max_boxes`` or
     ``seconds`` run out, or a box narrower than ``min_width`` (relative) is not proved.
     ``progress`` gets :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
     t0 = time.perf_counter()
