@@ -315,8 +315,20 @@ def _plot_certificate(spec, cert, out, seed, traces=40) -> None:
     if cert.generator is not None:
         W = w_function(template_for_certificate(spec, loop, cert),
                        np.array(cert.generator.coefficients))
-    title = f"{spec.name}: {'safe' if cert.safe else 'not certified'}"
+    if cert.witness is not None:          # the falsifying trajectory, drawn as one more trace
+        tr = tr.concat(_witness_on_grid(cert.witness, tr))
+    title = f"{spec.name}: " + ("safe" if cert.safe else "UNSAFE (witness trajectory drawn)"
+                                if cert.witness is not None else "not certified")
     plot_phase(spec, tr, out, w_function=W, level=cert.level, title=title)
+
+
+def _witness_on_grid(w, tr):
+    """The witness trajectory interpolated onto the time grid of ``tr`` (NaN after its end)."""
+    import numpy as np
+    times, states = np.array(w.times), np.array(w.states)
+    S = np.stack([np.interp(tr.timepts, times, states[:, i], right=np.nan)
+                  for i in range(states.shape[1])])[None]
+    return type(tr)(tr.timepts, S, tr.labels, None, tr.method)
 
 
 def cmd_plot(args) -> int:

@@ -134,7 +134,7 @@ def confirm(spec: ModelSpec, loop: ClosedLoop, x0: np.ndarray, t_hit: float,
     finite = np.all(np.isfinite(states), axis=1)
     cand = np.flatnonzero(finite & spec.unsafe.contains(np.where(finite[:, None], states, 0)))
     for j in cand[:200]:
-        if in_unsafe(spec, states[j], float(times[j])):
+        if in_unsafe(spec, states[j], float(times[j])) and finite[: j + 1].all():
             T, S = _stored(times, states, int(j))
             w = Witness(tuple(float(v) for v in x0), float(T[-1]),
                         tuple(float(v) for v in S[-1]), tuple(float(t) for t in T),

@@ -23,6 +23,7 @@ from symbarrier.exitcodes import (
     INTERNAL_ERROR,
     INTERRUPTED,
     NOT_CERTIFIED,
+    UNDECIDED,
     exit_code,
     run_command,
 )
@@ -59,9 +60,9 @@ def test_each_error_maps_to_its_code(err, code):
 
 
 def test_codes_are_distinct_and_as_designed():
-    assert (NOT_CERTIFIED, BAD_INPUT, BACKEND_UNAVAILABLE, FALSIFIED, INTERRUPTED) == \
-        (1, 2, 3, 4, 130)
-    assert INTERNAL_ERROR not in (0, 1, 2, 3, 4, 130)
+    assert (NOT_CERTIFIED, BAD_INPUT, BACKEND_UNAVAILABLE, FALSIFIED, UNDECIDED,
+            INTERRUPTED) == (1, 2, 3, 4, 5, 130)
+    assert INTERNAL_ERROR not in (0, 1, 2, 3, 4, 5, 130)
     # first match wins: no row may be shadowed by an earlier row of a base class
     for i, (cls, _) in enumerate(EXIT_CODES):
         assert not any(issubclass(cls, base) for base, _ in EXIT_CODES[:i]), cls

@@ -175,3 +175,17 @@ def test_a_forged_witness_is_not_confirmed(spikes, tmp_path, capsys, forge):
     Certificate.load(path)                               # well-formed ...
     assert main(["recheck", str(SPIKES), str(path)]) == 5    # ... but undecided, not exit 1
     assert "NOT confirmed" in capsys.readouterr().out
+
+
+def test_the_plot_of_a_falsified_run_draws_the_witness(spikes, tmp_path):
+    from symbarrier.cli import _witness_on_grid
+    from symbarrier.simulate import Traces
+    path, data, _ = spikes
+    w = Certificate.load(path).witness
+    grid = Traces(np.linspace(0, 5, 51), np.zeros((1, 2, 51)), ("x1", "x2"))
+    S = _witness_on_grid(w, grid).states[0]
+    k = int(np.searchsorted(grid.timepts, w.time, side="right"))    # grid points up to t
+    assert np.all(np.isfinite(S[:, :k])) and np.all(np.isnan(S[:, k:]))
+    np.testing.assert_allclose(S[:, 0], w.initial)
+    assert main(["plot", str(SPIKES), str(path), "--out", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").stat().st_size > 1000
