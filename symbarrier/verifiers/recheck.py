@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -358,10 +359,12 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
     if not check_pairing(spec, cert):
+        where = ("" if Path(cert.model).resolve() == Path(spec.path).resolve() else
+                 f"; it was made from {cert.model}, this is {spec.path}")
         raise CertificateError(
             f"the model file changed since the certificate was made (same file name and "
-            f"states, but sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…): the "
-            "certificate does not describe this file; run verify again",
+            f"states, but sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…{where}): "
+            "the certificate does not describe this file; run verify again",
             file=cert.source or cert.model, key="model_sha256")
     if cert.status == "unsafe" and cert.witness is not None:
         return _recheck_witness(spec, cert, t0)
