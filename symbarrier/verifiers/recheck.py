@@ -332,7 +332,7 @@ def default_boxes(cert: Certificate, query: str) -> int:
     """The default box budget of one condition: ``BOX_FACTOR`` times the boxes the
     certificate's own proof of it used (``conditions.<query>.boxes``), at least
     ``BOX_FLOOR``; ``BOX_FALLBACK`` (verify's default) when the certificate does not record
-    it.  Measured ratio of recheck boxes to verify boxes: 1.0 on 19 of 22 conditions of
+    it.  Measured ratio of recheck boxes to verify boxes: 1.0 on 20 of 22 conditions of
     7 shipped runs, 1.1 and 3.3 on the others (README "recheck")."""
     c = cert.conditions.get(query)
     boxes = c.get("boxes") if isinstance(c, dict) else None
