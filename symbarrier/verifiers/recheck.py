@@ -22,6 +22,7 @@ re-checked (:func:`default_boxes`).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -78,7 +79,10 @@ class RecheckResult:
         return {"query": self.query, "outcome": self.outcome, "boxes": self.boxes,
                 "max_boxes": self.max_boxes, "seconds": round(self.seconds, 6),
                 "message": self.message, "point": None if self.point is None else
-                list(self.point), "value": self.value, "rigorous": self.rigorous}
+                list(self.point), "rigorous": self.rigorous,
+                # a NaN goal is a violation too; JSON has no NaN: written as a string
+                "value": self.value if self.value is None or math.isfinite(self.value)
+                else str(self.value)}
 
 
 @dataclass(frozen=True)
@@ -118,7 +122,8 @@ class RecheckReport:
                 how = "in arb and in floats" if r.rigorous else "in floats"
                 lines.append(f"           at x = {list(r.point)}: goal = {r.value!r} >= 0 "
                              f"({how})")
-        if self.outcome == UNDECIDED and any(r.outcome == UNDECIDED for r in self.results):
+        if self.status != "unsafe" and self.outcome == UNDECIDED and any(
+                r.outcome == UNDECIDED for r in self.results):
             lines.append("  undecided is not a counterexample: raise --max-boxes (boxes per "
                          "condition) or --seconds (the whole re-check) and run it again")
         return "\n".join(lines)
