@@ -61,7 +61,8 @@ def test_every_option_has_help_and_its_default():
 def test_help_renders_for_every_command(capsys):
     """``%(default)s`` and the descriptions format (a bad ``%`` would raise here)."""
     parser = build_parser()
-    assert "(default: 200000)" in " ".join(_commands(parser)["recheck"].format_help().split())
+    recheck = " ".join(_commands(parser)["recheck"].format_help().split())
+    assert "(default: 20x the boxes verify used for it, at least 200000;" in recheck
     for name, p in _commands(parser).items():
         text = p.format_help()
         assert "usage:" in text and "%(" not in text, name
