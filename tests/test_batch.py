@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from symbarrier.batch import load_batch, read_results
-from symbarrier.batch.results import ResultsFile, settled_lines
+from symbarrier.batch.results import ResultsFile, certs_dir, settled_lines
 from symbarrier.batch.runner import needs_run, run_batch
 from symbarrier.certificate import Certificate
 from symbarrier.cli import main
@@ -405,6 +405,13 @@ def _safe(job: dict) -> dict:
             "host": "h", "pid": 1, "wall_s": 0.0}
 
 
+@pytest.fixture
+def trust_records(monkeypatch):
+    """The retry tests' hand-written safe records have no certificate files: take them as
+    backed (certificate_backs itself is tested on a real batch below)."""
+    monkeypatch.setattr("symbarrier.batch.runner.certificate_backs", lambda *a: "")
+
+
 def _old_results(tmp_path: Path) -> tuple[Path, list[str], bytes]:
     """A results file of the small batch with one record per status, a malformed line and a
     record of another batch; returns (path, the 6 job ids, the file's bytes)."""
@@ -425,7 +432,8 @@ def _old_results(tmp_path: Path) -> tuple[Path, list[str], bytes]:
     ({"retry_failed": True}, [1, 2]),
     ({"retry_timeouts": True}, [1, 3]),
     ({"retry_failed": True, "retry_timeouts": True}, [1, 2, 3])])
-def test_run_batch_replaces_exactly_the_retried_records(tmp_path, flags, retried):
+def test_run_batch_replaces_exactly_the_retried_records(tmp_path, flags, retried,
+                                                       trust_records):
     out, ids, before = _old_results(tmp_path)
     ex = FakeExecutor(_safe)
     run = run_batch(load_batch(SMALL), out, ex, **flags)
@@ -442,7 +450,7 @@ def test_run_batch_replaces_exactly_the_retried_records(tmp_path, flags, retried
             assert a == b, n
 
 
-def test_interrupted_retry_keeps_what_finished(tmp_path):
+def test_interrupted_retry_keeps_what_finished(tmp_path, trust_records):
     """Ctrl-C after one of three retries: that one replaces its line, the others stay."""
     out, ids, before = _old_results(tmp_path)
     ex = FakeExecutor(_safe, interrupt_after=1)
@@ -459,7 +467,7 @@ def test_interrupted_retry_keeps_what_finished(tmp_path):
     assert ex.ran == [] and crashed.read_bytes() == out.read_bytes()
 
 
-def test_settle_keeps_a_symlinked_results_file_a_link(tmp_path):
+def test_settle_keeps_a_symlinked_results_file_a_link(tmp_path, trust_records):
     real, ids, before = _old_results(tmp_path)
     link = tmp_path / "link.jsonl"
     link.symlink_to(real)
@@ -479,6 +487,57 @@ def test_a_second_batch_on_the_same_results_is_refused(tmp_path):
         holder.unlock()
     assert rc == 2 and "another `symbarrier batch` is writing to" in err and stdout == ""
     assert out.read_bytes() == before
+
+
+def _copy_batch(small_local, tmp_path: Path) -> tuple[Path, list[dict]]:
+    out = small_local[0]
+    shutil.copytree(certs_dir(out), certs_dir(tmp_path / out.name))
+    (tmp_path / out.name).write_bytes(out.read_bytes())
+    return tmp_path / out.name, read_results(tmp_path / out.name)[0]
+
+
+def _edit_certificate(path: Path, key: str, value) -> None:
+    doc = json.loads(path.read_text())
+    doc[key] = value
+    path.write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize("attack", ["forged_line", "no_certificate", "other_seed",
+                                    "other_model", "unsafe_claim"])
+def test_resume_reruns_a_verdict_its_certificate_does_not_back(small_local, tmp_path, attack,
+                                                               caplog):
+    """A safe/unsafe record is kept by --resume only with its own certificate: a results
+    line turned from unknown to safe, a deleted certificate, one of another seed or another
+    model file, and a status the certificate does not have are all run again."""
+    out, records = _copy_batch(small_local, tmp_path)
+    rec = records[0]
+    cert = out.parent / rec["certificate"]
+    lines = out.read_bytes().splitlines(keepends=True)
+    if attack == "forged_line":
+        forged = dict(rec, certificate="results.certs/nothing.json")
+        lines[0] = (json.dumps(forged) + "\n").encode()
+        out.write_bytes(b"".join(lines))
+    elif attack == "no_certificate":
+        cert.unlink()
+    elif attack == "other_seed":
+        _edit_certificate(cert, "seed", rec["seed"] + 7)
+    elif attack == "other_model":
+        _edit_certificate(cert, "model_sha256", "0" * 64)
+    else:
+        lines[0] = (json.dumps(dict(rec, status="unsafe")) + "\n").encode()
+        out.write_bytes(b"".join(lines))
+    ex = FakeExecutor(_safe)
+    with caplog.at_level("WARNING", logger="symbarrier.batch.runner"):
+        run = run_batch(load_batch(SMALL), out, ex, resume=True)
+    assert ex.ran == [rec["id"]] and run.skipped == 5, attack
+    assert "is not kept" in caplog.text and rec["id"] in caplog.text
+
+
+def test_resume_keeps_the_backed_verdicts(small_local, tmp_path):
+    out, records = _copy_batch(small_local, tmp_path)
+    ex = FakeExecutor(_safe)
+    run = run_batch(load_batch(SMALL), out, ex, resume=True)
+    assert ex.ran == [] and run.skipped == len(records) == 6
 
 
 # ------------------------------------------------------------------ Dask failures

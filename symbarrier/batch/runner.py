@@ -20,10 +20,17 @@ killer, a user, a lost node) before the job could finish, which says nothing abo
 Other ``error`` records (the job raised) and ``timeout`` records are kept, unless
 ``retry_failed`` (every ``error``) or ``retry_timeouts`` (every ``timeout``) asks for them;
 both imply ``resume``.  A re-run job's new record replaces its old line (results.py).
+
+A ``safe`` or ``unsafe`` record is a claim, so resume keeps it only when its certificate
+backs it (:func:`certificate_backs`): the file it names is there, reads as a certificate
+with that status, and was made from the job's model file as it is now (its sha256) with the
+job's seed.  Otherwise (an edited or forged results line, a deleted or edited certificate,
+an edited model file) the job runs again, with a warning.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -35,7 +42,8 @@ from .results import ResultsFile, certs_dir, make_record, write_certificate
 from .spec import Batch
 from .worker import WORKER_DIED
 
-__all__ = ["run_batch", "BatchRun", "needs_run", "STATUSES", "FAILED"]
+__all__ = ["run_batch", "BatchRun", "needs_run", "certificate_backs", "STATUSES", "FAILED"]
+log = logging.getLogger(__name__)
 
 STATUSES = ("safe", "unsafe", "unknown", "error", "timeout")
 #: statuses of a job that ran but reached no verdict
@@ -54,6 +62,59 @@ def needs_run(record: dict | None, *, retry_failed: bool = False,
     if status == "timeout":
         return retry_timeouts
     return not (isinstance(status, str) and status)        # a record without a verdict
+
+
+def certificate_backs(record: dict, job, out: str | Path, model_sha: Callable[[str], str]) -> str:
+    """Why a ``safe``/``unsafe`` ``record`` of ``job`` is not backed by its certificate, or
+    ``""`` when it is (see the module docstring); ``model_sha(path)`` is the model's sha256
+    as :func:`~symbarrier.model.loader.load_model` computes it."""
+    from ..certificate import Certificate
+    from ..errors import SymbarrierError
+    name = record.get("certificate")
+    if not isinstance(name, str) or not name:
+        return "the record names no certificate file"
+    path = Path(out).parent / name
+    try:
+        cert = Certificate.load(path)
+    except (SymbarrierError, OSError) as err:
+        return f"its certificate {path} cannot be read ({err})"
+    if cert.status != record.get("status"):
+        return f"its certificate {path} has status {cert.status!r}"
+    if cert.seed != job.seed:
+        return f"its certificate {path} was made with seed {cert.seed}, not {job.seed}"
+    try:
+        sha = model_sha(job.model)
+    except (SymbarrierError, OSError) as err:
+        return f"the model {job.display} cannot be read ({err})"
+    if cert.model_sha256 != sha:
+        return f"its certificate {path} was made from another version of {job.display}"
+    return ""
+
+
+def _model_sha_cache() -> Callable[[str], str]:
+    from ..model.loader import load_model
+    cache: dict[str, str] = {}
+
+    def sha(path: str) -> str:
+        if path not in cache:
+            cache[path] = load_model(path).sha256
+        return cache[path]
+    return sha
+
+
+def _unbacked(batch, latest: dict, out) -> set[str]:
+    """Ids of jobs whose latest record claims a verdict its certificate does not back."""
+    sha, bad = _model_sha_cache(), set()
+    for job in batch.jobs:
+        rec = latest.get(job.id)
+        if rec is None or rec.get("status") not in ("safe", "unsafe"):
+            continue
+        why = certificate_backs(rec, job, out, sha)
+        if why:
+            log.warning("job %s (%s, seed %d): the %s record is not kept, %s; running it "
+                        "again", job.id, job.display, job.seed, rec["status"], why)
+            bad.add(job.id)
+    return bad
 
 
 @dataclass
@@ -111,8 +172,9 @@ def _run_locked(batch, out, results, executor, timeout, resume, retry_failed, re
     old, malformed = results.read()
     ids = {j.id for j in batch.jobs}
     latest = {r["id"]: r for r in old if r["id"] in ids}       # the last record of an id counts
-    todo = [j for j in batch.jobs if needs_run(latest.get(j.id), retry_failed=retry_failed,
-                                               retry_timeouts=retry_timeouts)]
+    unbacked = _unbacked(batch, latest, out) if latest else set()
+    todo = [j for j in batch.jobs if j.id in unbacked or needs_run(
+        latest.get(j.id), retry_failed=retry_failed, retry_timeouts=retry_timeouts)]
     run_ids = {j.id for j in todo}
     kept = {i: r for i, r in latest.items() if i not in run_ids}
     folder = certs_dir(out)
