@@ -68,6 +68,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="keep the batch file and results there (default: a temporary folder)")
     p.add_argument("--resume", action="store_true", help="resume the results in --work-dir")
     p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    p.add_argument("--template", default=None, metavar="NAME",
+                   help="synthesis template of every job (default: the model files' own)")
     args = p.parse_args(argv)
     if args.seeds < 1:
         p.error("--seeds must be >= 1")
@@ -91,12 +93,15 @@ def snapshot(model: Path, folder: Path) -> Path:
     return target
 
 
-def write_batch(folder: Path, models: list[Path], seeds: int) -> Path:
+def write_batch(folder: Path, models: list[Path], seeds: int,
+                template: str | None = None) -> Path:
     lines = ["symbarrier-batch: 1", "name: table1",
              "description: Tuncali et al. 2018 Table 1 (lie_region domain = query (4))",
              "models:"]
     lines += [f"  - '{m.resolve()}'" for m in models]
-    lines += [f"seeds: {{range: [0, {seeds}]}}", "options:", "  - {lie_region: domain}", ""]
+    extra = f", template: '{template}'" if template else ""
+    lines += [f"seeds: {{range: [0, {seeds}]}}", "options:",
+              f"  - {{lie_region: domain{extra}}}", ""]
     path = folder / "table1_batch.yaml"
     path.write_text("\n".join(lines))
     return path
@@ -231,7 +236,7 @@ def main(argv=None) -> int:
 
 def _run(args, folder: Path, models: list[Path], sizes: list[int], skipped: list[int]) -> int:
     models = [snapshot(m, folder) for m in models]
-    batch = load_batch(write_batch(folder, models, args.seeds))
+    batch = load_batch(write_batch(folder, models, args.seeds, args.template))
     results = folder / "table1_results.jsonl"
     executor = make_executor(args.workers, args.scheduler, args.dask)
     progress = Progress(sys.stderr, enabled=not args.no_progress)

@@ -10,7 +10,6 @@ import os
 import time
 from collections import deque
 from collections.abc import Iterable
-from contextlib import contextmanager
 from typing import Any
 
 from ..errors import UsageError
@@ -41,23 +40,11 @@ async def _exit_worker() -> None:
     os._exit(75)
 
 
-@contextmanager
 def _quiet_dask_logs():
     """Dask logs every worker start, restart and cancellation at INFO/WARNING: keep them out
     of the progress line unless symbarrier runs with -v (root logger below WARNING)."""
-    if logging.getLogger().getEffectiveLevel() < logging.WARNING:
-        yield
-        return
-    names = ["distributed"] + [n for n in logging.root.manager.loggerDict
-                               if n.startswith("distributed.")]
-    saved = {n: logging.getLogger(n).level for n in names}
-    for n in names:
-        logging.getLogger(n).setLevel(logging.CRITICAL)
-    try:
-        yield
-    finally:
-        for n, level in saved.items():
-            logging.getLogger(n).setLevel(level)
+    from ..verifiers.parallel import quiet_dask_logs
+    return quiet_dask_logs(logging.CRITICAL)
 
 
 class DaskExecutor:

@@ -31,6 +31,8 @@ import pickle
 import tempfile
 import time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from types import SimpleNamespace
 from typing import Any
 
@@ -76,23 +78,17 @@ def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allo
              seconds: float, want: int, delta: float, batch: int, save_cover: bool) -> dict:
     """The worker side: the ordinary search on the boxes ``lo, hi`` until they are decided,
     ``allowance`` boxes or ``seconds`` are spent, ``want`` counterexamples are found or a
-    ``delta``-box is undecided; returns the undecided boxes with the findings."""
+    ``delta``-box is undecided; returns the undecided boxes with the findings.
+
+    It is :meth:`_Search.run` itself, with the task's allowance as the budget: its ``unknown``
+    (``allowance`` spent) and ``timeout`` (``seconds`` spent) mean "return the rest"."""
     t0, c0 = time.perf_counter(), time.process_time()
     owner = SimpleNamespace(name="interval", batch=batch, save_cover=save_cover, progress=None)
-    s = _Search(owner, _compiled(key, source), VerifierBudget(delta=delta), want, t0)
+    allowance_budget = VerifierBudget(max_boxes=allowance, seconds=seconds, delta=delta)
+    s = _Search(owner, _compiled(key, source), allowance_budget, want, t0)
     s.LO, s.HI = lo, hi
-    delta_box = None
-    while len(s.LO) and s.boxes < allowance and time.perf_counter() - t0 < seconds:
-        k = min(s.batch, len(s.LO))
-        blo, bhi = s.LO[-k:], s.HI[-k:]
-        s.LO, s.HI = s.LO[:-k], s.HI[:-k]
-        s.boxes += k
-        out = s.step(blo, bhi)
-        if out is not None:
-            delta_box = out.box
-            break
-        if s.found() >= want:
-            break
+    out = s.run()
+    delta_box = out.box if out.verdict is Verdict.DELTA_SAT else None
     cex = np.concatenate(s.cex) if s.cex else np.zeros((0, lo.shape[1]))
     return {"lo": s.LO, "hi": s.HI, "boxes": s.boxes, "cex": cex,
             "delta_box": delta_box, "cover": s.cover, "seconds": time.perf_counter() - t0,
@@ -160,25 +156,61 @@ class LocalPool:
             self.release(key)
 
 
+@contextmanager
+def quiet_dask_logs(level: int = logging.WARNING) -> Iterator[None]:
+    """Raise the Dask loggers (``distributed``, ``distributed.*``, ``bokeh``) that are below
+    ``level`` to ``level`` for the duration, unless the application logs below WARNING (the
+    CLI's ``-v``: root logger level).  distributed sets its own loggers to INFO on import,
+    and its records (every worker start, task cancellation, closed connection) propagate to
+    the application's handlers."""
+    if logging.getLogger().getEffectiveLevel() < logging.WARNING:
+        yield
+        return
+    names = ["distributed", "bokeh"] + [n for n in list(logging.root.manager.loggerDict)
+                                        if n.startswith(("distributed.", "bokeh."))]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        if logging.getLogger(n).getEffectiveLevel() < level:
+            logging.getLogger(n).setLevel(level)
+    try:
+        yield
+    finally:
+        for n, old in saved.items():
+            logging.getLogger(n).setLevel(old)
+
+
 class DaskPool:
-    """Dask futures: a LocalCluster of ``workers`` processes, or a scheduler ``address``."""
+    """Dask futures: a LocalCluster of ``workers`` processes, or a scheduler ``address``.
+    The Dask loggers stay at WARNING while the pool is open (:func:`quiet_dask_logs`)."""
 
     def __init__(self, workers: int, address: str | None) -> None:
         try:
             from distributed import Client, LocalCluster
         except ImportError as err:
             raise UsageError(DIST_MISSING) from err
+        self._quiet = ExitStack()
+        self._quiet.enter_context(quiet_dask_logs())
         self.cluster = None
-        if address is None:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            try:
-                self.client = Client(address)
-            except ValueError as err:                # e.g. "missing port number"
-                raise UsageError(f"scheduler {address!r}: {err}; give HOST:PORT or "
-                                 "tcp://HOST:PORT", key="scheduler") from err
+        try:
+            if address is None:
+                # ":0": a free port for the scheduler's HTTP server (8787 may be taken, and
+                # distributed warns when it is); no dashboard
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, dashboard_address=":0",
+                                            scheduler_kwargs={"dashboard": False},
+                                            silence_logs=logging.WARNING)
+                self.client = Client(self.cluster)
+            else:
+                try:
+                    self.client = Client(address)
+                except ValueError as err:                # e.g. "missing port number"
+                    raise UsageError(f"scheduler {address!r}: {err}; give HOST:PORT or "
+                                     "tcp://HOST:PORT", key="scheduler") from err
+        except BaseException:
+            if self.cluster is not None:
+                self.cluster.close()
+            self._quiet.close()
+            raise
         self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
         self._data: dict[str, Any] = {}
 
@@ -206,15 +238,24 @@ class DaskPool:
         pass                              # Dask replaces workers itself
 
     def pids(self) -> list[int]:
-        return []
+        """The worker processes' ids (diagnostics and tests; local workers only)."""
+        return sorted(self.client.run(os.getpid).values())
+
+    def busy_pids(self) -> list[int]:
+        """The ids of the worker processes that are running a task now."""
+        busy = [a for a, keys in self.client.processing().items() if keys]
+        return list(self.client.run(os.getpid, workers=busy).values()) if busy else []
 
     def cancel(self, futures) -> None:
         self.client.cancel(list(futures))
 
     def close(self) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            self._quiet.close()
 
 
 def make_pool(workers: int, scheduler: str | None):
