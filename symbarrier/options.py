@@ -120,9 +120,10 @@ class SynthesisOptions:
     gives the same checks with the source named in the message).
     """
 
-    template: str = _opt("quadratic", "name", "auto (quadratic, then polynomial degree 2 "
-                         "with constant and linear terms, then quartic; the first that "
-                         "proves), quadratic, polynomial (with degree), custom "
+    template: str = _opt("auto", "name", "auto (the default: quadratic, then polynomial "
+                         "degree 2 with constant and linear terms, then quartic; the first "
+                         "that proves, recorded in the certificate), quadratic, polynomial (with "
+                         "degree), custom "
                          "(with basis), a built-in template file (quartic, sextic) or a path "
                          "to a template file")
     degree: int = _opt(2, "int", "degree of template: polynomial", ge=1, le=MAX_DEGREE)

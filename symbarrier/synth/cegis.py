@@ -32,6 +32,11 @@ from .context import LoopContext, LoopOutcome, LoopRecord, RunClock
 
 log = logging.getLogger(__name__)
 
+#: reasons that no template can change (a trace from X0 that enters U or leaves the domain,
+#: or the run's clock): ``template: auto`` stops escalating on them
+FINAL_REASONS = frozenset({Reason.TRAJECTORY_REACHES_UNSAFE, Reason.TRAJECTORY_LEAVES_DOMAIN,
+                           Reason.TIME_BUDGET})
+
 
 class Synthesizer:
     """Runs the loop for one model with one verifier and seed.
@@ -97,7 +102,10 @@ class Synthesizer:
         ``synthesis.seconds``, stopping at the first ``safe`` outcome; the outcome's template
         (recorded in the certificate's ``template`` field) is the stage that won, and its
         record holds that stage's iterations, LPs and queries (``total_s`` counts from the
-        start of the first stage).  When none proves, the last stage's outcome is returned.
+        start of the first stage).  A stage that ends for a reason no template changes
+        (:data:`FINAL_REASONS`: a trace from ``X0`` reaches ``U`` or leaves the domain, the
+        run's time is spent) ends the escalation.  When none proves, the outcome of the last
+        stage run is returned.
         """
         t0 = time.perf_counter()
         clock = RunClock(self.engine, t0 + self.opts.seconds)
@@ -113,7 +121,7 @@ class Synthesizer:
                 return ctx.finish(None, problem[0], None, None, problem[1])
             run = level_loop.run if opts.lie_region == "level_set" else domain_loop.run
             out = run(ctx)
-            if out.status == "safe" or out.reason is Reason.TIME_BUDGET:
+            if out.status == "safe" or out.reason in FINAL_REASONS:
                 break
             if len(self.stages) > 1:
                 log.info("template %s: not certified (%s); next template", template.name,
