@@ -8,10 +8,13 @@ speed only), then runs the built-in verifier on it with a fixed box budget for e
 count, ``--repeat`` times (interleaved), and prints per run: verdict, boxes, wall seconds,
 boxes per wall second, and the CPU seconds: the parent's ``time.process_time`` and the
 workers' task CPU (``time.process_time`` inside each task, as reported by the parallel
-search), with boxes per CPU second.  With the budget spent (verdict ``unknown``) every run
-does about the same work, so boxes/s compares the worker counts.  The worker processes are
-started (by a 1000-box run of the same query) before the timed run, as ``verify`` keeps
-them for the whole synthesis run; each query still pays its compile in every worker.
+search), with boxes per CPU second, and ``cpu_bound_s``: the parent's CPU plus the CPU of
+the busiest worker, an estimate of the wall time on free cores (each process on a core of
+its own, no waiting; the parent mostly waits while the workers run).  With the budget spent
+(verdict ``unknown``) every run does about the same work, so boxes/s compares the worker
+counts.  The worker processes are started (by a 1000-box run of the same query) before the
+timed run, as ``verify`` keeps them for the whole synthesis run; each query still pays its
+compile in every worker.
 
     python scripts/bench_parallel.py [--models quadrotor2d_tanh hi_ord_6] [--workers 1 2]
                                      [--max-boxes 200000] [--repeat 3] [--json]
@@ -47,11 +50,12 @@ class _WorkerCPU(logging.Handler):
 
     def __init__(self) -> None:
         super().__init__(logging.DEBUG)
-        self.cpu = self.tasks = 0.0
+        self.cpu = self.tasks = self.most = 0.0
 
     def emit(self, record: logging.LogRecord) -> None:
         if "worker-seconds" in record.msg:
-            self.tasks, self.cpu = int(record.args[1]), float(record.args[3])
+            self.tasks, self.cpu, self.most = (int(record.args[1]), float(record.args[3]),
+                                               float(record.args[4]))
 
 
 def lie_query(path: Path, seed: int = 0):
@@ -88,7 +92,7 @@ def one_run(query, workers: int, max_boxes: int) -> dict:
     try:
         if workers > 1:         # start the worker processes first (verify keeps them per run)
             v.check(query, VerifierBudget(max_boxes=1000, seconds=3600))
-        handler.cpu = handler.tasks = 0
+        handler.cpu = handler.tasks = handler.most = 0
         c0, t0 = time.process_time(), time.perf_counter()
         r = v.check(query, VerifierBudget(max_boxes=max_boxes, seconds=3600))
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -99,6 +103,8 @@ def one_run(query, workers: int, max_boxes: int) -> dict:
     return {"workers": workers, "verdict": r.verdict.value, "boxes": r.boxes,
             "tasks": handler.tasks, "wall_s": round(wall, 3), "parent_cpu_s": round(cpu, 3),
             "worker_cpu_s": round(handler.cpu, 3), "cpu_s": round(cpu + handler.cpu, 3),
+            # the CPU-bound wall time on free cores: the parent, then the busiest worker
+            "cpu_bound_s": round(cpu + handler.most if workers > 1 else cpu, 3),
             "boxes_per_s": round(r.boxes / wall),
             "boxes_per_cpu_s": round(r.boxes / (cpu + handler.cpu))}
 
@@ -126,18 +132,18 @@ def main(argv=None) -> int:
         return 0
     print(f"{'model':18} {'workers':>7} {'verdict':>8} {'boxes':>8} {'wall_s':>7} "
           f"{'boxes/s':>8} {'parent_cpu':>10} {'worker_cpu':>10} {'cpu_s':>7} "
-          f"{'boxes/cpu_s':>11}   (medians of {a.repeat})")
+          f"{'boxes/cpu_s':>11} {'cpu_bound_s':>11}   (medians of {a.repeat})")
     for name in dict.fromkeys(r["model"] for r in rows):
         for n in a.workers:
             rs = [r for r in rows if r["model"] == name and r["workers"] == n]
             med = {k: statistics.median(r[k] for r in rs)
                    for k in ("boxes", "wall_s", "boxes_per_s", "parent_cpu_s", "worker_cpu_s",
-                             "cpu_s", "boxes_per_cpu_s")}
+                             "cpu_s", "boxes_per_cpu_s", "cpu_bound_s")}
             verdicts = "/".join(sorted({r["verdict"] for r in rs}))
             print(f"{name:18} {n:>7} {verdicts:>8} {med['boxes']:>8.0f} {med['wall_s']:>7.2f} "
                   f"{med['boxes_per_s']:>8.0f} {med['parent_cpu_s']:>10.2f} "
                   f"{med['worker_cpu_s']:>10.2f} {med['cpu_s']:>7.2f} "
-                  f"{med['boxes_per_cpu_s']:>11.0f}")
+                  f"{med['boxes_per_cpu_s']:>11.0f} {med['cpu_bound_s']:>11.2f}")
     return 0
 
 

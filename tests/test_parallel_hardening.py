@@ -202,3 +202,35 @@ def test_verify_dask_has_no_distributed_info_on_stderr():
     tasks = int(out.stdout.rsplit("dask tasks:", 1)[1])
     assert "SAFE" in out.stdout and tasks > 0            # the queries were split over Dask
     assert "distributed" not in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_the_box_budget_is_shared_between_the_workers(eager, monkeypatch):
+    """At the hand-off both workers are free: each task gets half of the boxes left (before
+    the fix the first got all of them and the second one batch, so one worker did the
+    query); the query still ends on the budget, counted over all workers."""
+    given: list[int] = []
+    submit = parallel.LocalPool.submit
+
+    def record(self, key, source, lo, hi, allowance, *rest):
+        given.append(allowance)
+        return submit(self, key, source, lo, hi, allowance, *rest)
+
+    monkeypatch.setattr(parallel.LocalPool, "submit", record)
+    boxes_at_handoff: list[int] = []
+    handoff = parallel.ParallelSearch._handoff
+
+    def spy(self) -> bool:
+        ready = handoff(self)
+        if ready:
+            boxes_at_handoff.append(self.s.boxes)
+        return ready
+
+    monkeypatch.setattr(parallel.ParallelSearch, "_handoff", spy)
+    v = BranchAndPrune(batch=16, presample=0, workers=2)
+    try:
+        res = v.check(ridge(1e-9), VerifierBudget(max_boxes=3000, seconds=60))
+    finally:
+        v.close()
+    assert res.verdict is Verdict.UNKNOWN and res.boxes >= 3000
+    left = 3000 - boxes_at_handoff[0]
+    assert given[:2] == [left // 2, left - left // 2]

@@ -92,7 +92,7 @@ def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allo
     cex = np.concatenate(s.cex) if s.cex else np.zeros((0, lo.shape[1]))
     return {"lo": s.LO, "hi": s.HI, "boxes": s.boxes, "cex": cex,
             "delta_box": delta_box, "cover": s.cover, "seconds": time.perf_counter() - t0,
-            "cpu": time.process_time() - c0}
+            "cpu": time.process_time() - c0, "pid": os.getpid()}
 
 
 class _Lost(Exception):
@@ -283,6 +283,7 @@ class ParallelSearch:
         self.undecided_dropped = False
         self.n = max(owner.workers, 1)
         self.busy, self.cpu, self.tasks = 0.0, 0.0, 0   # of the finished tasks
+        self.cpu_by_worker: dict[int, float] = {}      # process id -> CPU seconds in tasks
 
     def _handoff(self) -> bool:
         return (time.perf_counter() - self.t0 >= HANDOFF_S
@@ -352,10 +353,14 @@ class ParallelSearch:
                 delta_box = self._absorb(r, queue) or delta_box
 
     def _submit(self, pool, key, source, queue: deque, running: dict, seconds: float) -> None:
+        """Start tasks on the free workers.  Each gets an equal share of the boxes the budget
+        has left, less those promised to the running tasks (at least one batch): a task given
+        all of it would leave the other workers one-batch tasks."""
         s, o = self.s, self.owner
         committed = s.boxes + sum(c[2] for c in running.values())
         while queue and len(running) < self.n:
-            allowance = max(self.budget.max_boxes - committed, s.batch)
+            share = (self.budget.max_boxes - committed) // (self.n - len(running))
+            allowance = max(share, s.batch)
             lo, hi = queue.popleft()
             fut = pool.submit(key, source, lo, hi, allowance, max(min(SLICE_S, seconds), 0.0),
                               max(self.want - s.found(), 1), self.budget.delta, o.batch,
@@ -381,6 +386,7 @@ class ParallelSearch:
         s.boxes += r["boxes"]
         self.busy += r["seconds"]
         self.cpu += r["cpu"]
+        self.cpu_by_worker[r["pid"]] = self.cpu_by_worker.get(r["pid"], 0.0) + r["cpu"]
         self.tasks += 1
         if self.owner.save_cover:
             s.cover.extend(r["cover"])
@@ -401,8 +407,9 @@ class ParallelSearch:
         return r["delta_box"]
 
     def _result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
-        log.debug("%s: %d tasks, %.3f worker-seconds (%.3f CPU) in %.3f s on %d workers",
-                  self.comp.query.name, self.tasks, self.busy, self.cpu,
+        log.debug("%s: %d tasks, %.3f worker-seconds (%.3f CPU; most in one worker %.3f) "
+                  "in %.3f s on %d workers", self.comp.query.name, self.tasks, self.busy,
+                  self.cpu, max(self.cpu_by_worker.values(), default=0.0),
                   time.perf_counter() - self.t0, self.n)
         note = f"{self.n} workers" + (f", {self.losses} lost tasks redone" if self.losses
                                       else "")
