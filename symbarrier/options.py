@@ -107,8 +107,13 @@ class VerifierBudget:
     :func:`validate_options` checks the budget of a ``synthesis:`` block.
     """
 
-    max_boxes: int = _opt(2_000_000, "int", "boxes one query may process", ge=1, le=MAX_BOXES)
-    seconds: float = _opt(120.0, "float", "wall-clock seconds of one query", gt=0)
+    # the same for every state dimension, on purpose: the cart-pole's candidate Lie query
+    # (n = 4) still has half of its region undecided after 3 M boxes, so a budget growing
+    # with n (e.g. 2^(n/2)) makes such queries fail later, not prove (docs/benchmarks.md)
+    max_boxes: int = _opt(2_000_000, "int", "boxes one query may process (the same for every "
+                          "dimension)", ge=1, le=MAX_BOXES)
+    seconds: float = _opt(120.0, "float", "wall-clock seconds of one query (the same for every "
+                          "dimension)", gt=0)
     delta: float = _opt(1e-9, "float", "smallest box width the verifier splits", gt=0)
 
 

@@ -234,3 +234,16 @@ def test_the_box_budget_is_shared_between_the_workers(eager, monkeypatch):
     assert res.verdict is Verdict.UNKNOWN and res.boxes >= 3000
     left = 3000 - boxes_at_handoff[0]
     assert given[:2] == [left // 2, left - left // 2]
+
+
+def test_local_workers_use_one_blas_thread_and_the_parent_env_is_kept():
+    """N local workers with numpy's default BLAS threads would oversubscribe the cores; the
+    forkserver is started with the thread counts at 1 unless the user set them."""
+    before = {k: os.environ.get(k) for k in parallel.BLAS_THREADS}
+    pool = parallel.LocalPool(2)
+    try:
+        seen = {k: pool.pool.submit(os.getenv, k).result() for k in parallel.BLAS_THREADS}
+    finally:
+        pool.close()
+    assert seen == {k: before[k] or "1" for k in parallel.BLAS_THREADS}
+    assert {k: os.environ.get(k) for k in parallel.BLAS_THREADS} == before

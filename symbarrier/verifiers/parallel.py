@@ -99,8 +99,32 @@ class _Lost(Exception):
     """A task's worker is gone; its chunk must be redone."""
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """``BLAS_THREADS`` set to 1 in ``os.environ`` (those the user did not set) for the
+    duration: processes started meanwhile load numpy with single-threaded BLAS."""
+    added = [k for k in BLAS_THREADS if k not in os.environ]
+    for k in added:
+        os.environ[k] = "1"
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 class LocalPool:
-    """A pool of local worker processes (``concurrent.futures``, forkserver start)."""
+    """A pool of local worker processes (``concurrent.futures``, forkserver start).
+
+    The workers use one BLAS thread each, as Dask's nanny sets for its workers (its
+    ``pre-spawn-environ``), unless the environment sets the thread counts: N workers with
+    numpy's default of one BLAS thread per core would run N x cores threads.  (Measured on
+    the 6-state quadrotor's network query, 2 shared cores: 3 times less CPU per box.)  This
+    applies when the forkserver is started here, i.e. not if the process started one before.
+    """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -110,8 +134,11 @@ class LocalPool:
     def _start(self) -> None:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import forkserver
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload([__name__])
+        with _one_blas_thread():
+            forkserver.ensure_running()
         self.pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
 
     def source(self, key: str, data: bytes) -> str:
