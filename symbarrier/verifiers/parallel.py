@@ -121,9 +121,10 @@ class LocalPool:
 
     The workers use one BLAS thread each, as Dask's nanny sets for its workers (its
     ``pre-spawn-environ``), unless the environment sets the thread counts: N workers with
-    numpy's default of one BLAS thread per core would run N x cores threads.  (Measured on
-    the 6-state quadrotor's network query, 2 shared cores: 3 times less CPU per box.)  This
-    applies when the forkserver is started here, i.e. not if the process started one before.
+    numpy's default of one BLAS thread per core would run N x cores threads.  (On the 6-state
+    quadrotor's network query, 2 shared cores, a process with one BLAS thread used about a
+    third of the CPU per box of one with two.)  This applies when the forkserver is started
+    here, i.e. not if the process started one before.
     """
 
     def __init__(self, workers: int) -> None:
