@@ -66,8 +66,10 @@ def test_overlap_without_the_precheck_still_fails(monkeypatch):
     from symbarrier.synth.cegis import Synthesizer
     monkeypatch.setattr(Synthesizer, "precheck", lambda self: None)
     cert = symbarrier.verify(DATA / "overlap.yaml")
+    # with the default template: auto, quadratic ends lp_infeasible and the next stage finds
+    # that a trace from X0 (which meets U) is in U
     assert not cert.safe and cert.reason in ("level_set_not_found", "max_iterations",
-                                             "lp_infeasible")
+                                             "lp_infeasible", "trajectory_reaches_unsafe")
 
 
 def test_destabilizing_controller_is_never_certified(capsys):
