@@ -31,6 +31,8 @@ import pickle
 import tempfile
 import time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from types import SimpleNamespace
 from typing import Any
 
@@ -76,35 +78,54 @@ def run_task(key: str, source: bytes | str, lo: np.ndarray, hi: np.ndarray, allo
              seconds: float, want: int, delta: float, batch: int, save_cover: bool) -> dict:
     """The worker side: the ordinary search on the boxes ``lo, hi`` until they are decided,
     ``allowance`` boxes or ``seconds`` are spent, ``want`` counterexamples are found or a
-    ``delta``-box is undecided; returns the undecided boxes with the findings."""
+    ``delta``-box is undecided; returns the undecided boxes with the findings.
+
+    It is :meth:`_Search.run` itself, with the task's allowance as the budget: its ``unknown``
+    (``allowance`` spent) and ``timeout`` (``seconds`` spent) mean "return the rest"."""
     t0, c0 = time.perf_counter(), time.process_time()
     owner = SimpleNamespace(name="interval", batch=batch, save_cover=save_cover, progress=None)
-    s = _Search(owner, _compiled(key, source), VerifierBudget(delta=delta), want, t0)
+    allowance_budget = VerifierBudget(max_boxes=allowance, seconds=seconds, delta=delta)
+    s = _Search(owner, _compiled(key, source), allowance_budget, want, t0)
     s.LO, s.HI = lo, hi
-    delta_box = None
-    while len(s.LO) and s.boxes < allowance and time.perf_counter() - t0 < seconds:
-        k = min(s.batch, len(s.LO))
-        blo, bhi = s.LO[-k:], s.HI[-k:]
-        s.LO, s.HI = s.LO[:-k], s.HI[:-k]
-        s.boxes += k
-        out = s.step(blo, bhi)
-        if out is not None:
-            delta_box = out.box
-            break
-        if s.found() >= want:
-            break
+    out = s.run()
+    delta_box = out.box if out.verdict is Verdict.DELTA_SAT else None
     cex = np.concatenate(s.cex) if s.cex else np.zeros((0, lo.shape[1]))
     return {"lo": s.LO, "hi": s.HI, "boxes": s.boxes, "cex": cex,
             "delta_box": delta_box, "cover": s.cover, "seconds": time.perf_counter() - t0,
-            "cpu": time.process_time() - c0}
+            "cpu": time.process_time() - c0, "pid": os.getpid()}
 
 
 class _Lost(Exception):
     """A task's worker is gone; its chunk must be redone."""
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """``BLAS_THREADS`` set to 1 in ``os.environ`` (those the user did not set) for the
+    duration: processes started meanwhile load numpy with single-threaded BLAS."""
+    added = [k for k in BLAS_THREADS if k not in os.environ]
+    for k in added:
+        os.environ[k] = "1"
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 class LocalPool:
-    """A pool of local worker processes (``concurrent.futures``, forkserver start)."""
+    """A pool of local worker processes (``concurrent.futures``, forkserver start).
+
+    The workers use one BLAS thread each, as Dask's nanny sets for its workers (its
+    ``pre-spawn-environ``), unless the environment sets the thread counts: N workers with
+    numpy's default of one BLAS thread per core would run N x cores threads.  (On the 6-state
+    quadrotor's network query, 2 shared cores, a process with one BLAS thread used about a
+    third of the CPU per box of one with two.)  This applies when the forkserver is started
+    here, i.e. not if the process started one before.
+    """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -114,8 +135,11 @@ class LocalPool:
     def _start(self) -> None:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import forkserver
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload([__name__])
+        with _one_blas_thread():
+            forkserver.ensure_running()
         self.pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
 
     def source(self, key: str, data: bytes) -> str:
@@ -160,25 +184,61 @@ class LocalPool:
             self.release(key)
 
 
+@contextmanager
+def quiet_dask_logs(level: int = logging.WARNING) -> Iterator[None]:
+    """Raise the Dask loggers (``distributed``, ``distributed.*``, ``bokeh``) that are below
+    ``level`` to ``level`` for the duration, unless the application logs below WARNING (the
+    CLI's ``-v``: root logger level).  distributed sets its own loggers to INFO on import,
+    and its records (every worker start, task cancellation, closed connection) propagate to
+    the application's handlers."""
+    if logging.getLogger().getEffectiveLevel() < logging.WARNING:
+        yield
+        return
+    names = ["distributed", "bokeh"] + [n for n in list(logging.root.manager.loggerDict)
+                                        if n.startswith(("distributed.", "bokeh."))]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        if logging.getLogger(n).getEffectiveLevel() < level:
+            logging.getLogger(n).setLevel(level)
+    try:
+        yield
+    finally:
+        for n, old in saved.items():
+            logging.getLogger(n).setLevel(old)
+
+
 class DaskPool:
-    """Dask futures: a LocalCluster of ``workers`` processes, or a scheduler ``address``."""
+    """Dask futures: a LocalCluster of ``workers`` processes, or a scheduler ``address``.
+    The Dask loggers stay at WARNING while the pool is open (:func:`quiet_dask_logs`)."""
 
     def __init__(self, workers: int, address: str | None) -> None:
         try:
             from distributed import Client, LocalCluster
         except ImportError as err:
             raise UsageError(DIST_MISSING) from err
+        self._quiet = ExitStack()
+        self._quiet.enter_context(quiet_dask_logs())
         self.cluster = None
-        if address is None:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            try:
-                self.client = Client(address)
-            except ValueError as err:                # e.g. "missing port number"
-                raise UsageError(f"scheduler {address!r}: {err}; give HOST:PORT or "
-                                 "tcp://HOST:PORT", key="scheduler") from err
+        try:
+            if address is None:
+                # ":0": a free port for the scheduler's HTTP server (8787 may be taken, and
+                # distributed warns when it is); no dashboard
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, dashboard_address=":0",
+                                            scheduler_kwargs={"dashboard": False},
+                                            silence_logs=logging.WARNING)
+                self.client = Client(self.cluster)
+            else:
+                try:
+                    self.client = Client(address)
+                except ValueError as err:                # e.g. "missing port number"
+                    raise UsageError(f"scheduler {address!r}: {err}; give HOST:PORT or "
+                                     "tcp://HOST:PORT", key="scheduler") from err
+        except BaseException:
+            if self.cluster is not None:
+                self.cluster.close()
+            self._quiet.close()
+            raise
         self.workers = max(len(self.client.scheduler_info().get("workers", {})), 1)
         self._data: dict[str, Any] = {}
 
@@ -206,15 +266,24 @@ class DaskPool:
         pass                              # Dask replaces workers itself
 
     def pids(self) -> list[int]:
-        return []
+        """The worker processes' ids (diagnostics and tests; local workers only)."""
+        return sorted(self.client.run(os.getpid).values())
+
+    def busy_pids(self) -> list[int]:
+        """The ids of the worker processes that are running a task now."""
+        busy = [a for a, keys in self.client.processing().items() if keys]
+        return list(self.client.run(os.getpid, workers=busy).values()) if busy else []
 
     def cancel(self, futures) -> None:
         self.client.cancel(list(futures))
 
     def close(self) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            self._quiet.close()
 
 
 def make_pool(workers: int, scheduler: str | None):
@@ -242,6 +311,7 @@ class ParallelSearch:
         self.undecided_dropped = False
         self.n = max(owner.workers, 1)
         self.busy, self.cpu, self.tasks = 0.0, 0.0, 0   # of the finished tasks
+        self.cpu_by_worker: dict[int, float] = {}      # process id -> CPU seconds in tasks
 
     def _handoff(self) -> bool:
         return (time.perf_counter() - self.t0 >= HANDOFF_S
@@ -311,10 +381,14 @@ class ParallelSearch:
                 delta_box = self._absorb(r, queue) or delta_box
 
     def _submit(self, pool, key, source, queue: deque, running: dict, seconds: float) -> None:
+        """Start tasks on the free workers.  Each gets an equal share of the boxes the budget
+        has left, less those promised to the running tasks (at least one batch): a task given
+        all of it would leave the other workers one-batch tasks."""
         s, o = self.s, self.owner
         committed = s.boxes + sum(c[2] for c in running.values())
         while queue and len(running) < self.n:
-            allowance = max(self.budget.max_boxes - committed, s.batch)
+            share = (self.budget.max_boxes - committed) // (self.n - len(running))
+            allowance = max(share, s.batch)
             lo, hi = queue.popleft()
             fut = pool.submit(key, source, lo, hi, allowance, max(min(SLICE_S, seconds), 0.0),
                               max(self.want - s.found(), 1), self.budget.delta, o.batch,
@@ -340,6 +414,7 @@ class ParallelSearch:
         s.boxes += r["boxes"]
         self.busy += r["seconds"]
         self.cpu += r["cpu"]
+        self.cpu_by_worker[r["pid"]] = self.cpu_by_worker.get(r["pid"], 0.0) + r["cpu"]
         self.tasks += 1
         if self.owner.save_cover:
             s.cover.extend(r["cover"])
@@ -360,8 +435,9 @@ class ParallelSearch:
         return r["delta_box"]
 
     def _result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
-        log.debug("%s: %d tasks, %.3f worker-seconds (%.3f CPU) in %.3f s on %d workers",
-                  self.comp.query.name, self.tasks, self.busy, self.cpu,
+        log.debug("%s: %d tasks, %.3f worker-seconds (%.3f CPU; most in one worker %.3f) "
+                  "in %.3f s on %d workers", self.comp.query.name, self.tasks, self.busy,
+                  self.cpu, max(self.cpu_by_worker.values(), default=0.0),
                   time.perf_counter() - self.t0, self.n)
         note = f"{self.n} workers" + (f", {self.losses} lost tasks redone" if self.losses
                                       else "")
