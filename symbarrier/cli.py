@@ -538,6 +538,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the thread counts of numpy's BLAS (OpenBLAS, MKL) and OpenMP
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def single_blas_thread() -> None:
+    """One BLAS thread, unless the user set the counts: the verifier's products are small
+    (a batch of boxes through one layer), and threaded BLAS cost about 3x the CPU per box on
+    the 6-state quadrotor's network query on 2 cores (docs/benchmarks.md).  Set before numpy
+    is imported; batch and verifier workers inherit it."""
+    for key in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(key, "1")
+
+
 def main(argv: list[str] | None = None) -> int:
     # A reader that closes the pipe early (`symbarrier verify M.yaml | head -1`) is not an
     # error of ours: quiet_pipes() drops the output it no longer wants, with no message, and
@@ -546,6 +559,7 @@ def main(argv: list[str] | None = None) -> int:
     # by SIGPIPE (status 141) nor exit 1 as the Python signal docs suggest: 1 would claim
     # "not certified" for a proved model.
     from .cli_pipes import quiet_pipes
+    single_blas_thread()
     with quiet_pipes():
         parser = build_parser()
         args = parser.parse_args(argv)
