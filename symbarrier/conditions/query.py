@@ -72,6 +72,21 @@ class Query:
             return None
         return ca.Function(f"{self.name}_band", [self.x], [self.band_sx], ["x"], ["band"])
 
+    def constraints(self) -> tuple[tuple[str, ca.SX], ...]:
+        """Smooth ``(kind, c)`` with the region inside ``{c = 0}`` (``"eq"``: the band) or
+        inside ``{c <= 0}`` (``"le"``: from the include sets and the complements of the
+        exclude sets, :meth:`StateSet.smooth_constraints`).  Sound multipliers: any real
+        ``tau`` for ``eq``, ``tau >= 0`` for ``le`` give ``goal - sum tau c >= goal`` on
+        the region."""
+        out: list[tuple[str, ca.SX]] = []
+        if self.band_sx is not None:
+            out.append(("eq", self.band_sx))
+        for s in self.include:
+            out.extend(("le", c) for c in s.smooth_constraints(self.x, True))
+        for s in self.exclude:
+            out.extend(("le", c) for c in s.smooth_constraints(self.x, False))
+        return tuple(out)
+
     # -- the region, point by point (rows of an (N, n) array) and box by box --------------
     def in_search(self, X: np.ndarray) -> np.ndarray:
         """``x ∈ ⋃ search``: ``lo <= x <= hi`` in every coordinate for some search box."""

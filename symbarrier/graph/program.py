@@ -340,6 +340,20 @@ class Program:
             jump |= flags.any(axis=0)
         return [self._collect(out, LO, HI, B) for out in self.outputs], jump
 
+    def interval_kinks(self, lo_in: list[np.ndarray],
+                       hi_in: list[np.ndarray]) -> tuple[list[tuple], np.ndarray]:
+        """:meth:`interval` and, per box, whether a point where some op of ANY output is not
+        C^1 may lie in the box (``(B,)`` bool).  False on a box means every output is C^1
+        there, so e.g. a Hessian output is the true derivative of a gradient output."""
+        LO, HI, B = self._evaluate(lo_in, hi_in)
+        bad = np.zeros(B, bool)
+        for out in range(len(self.outputs)):
+            for rule, rows, args in self.jump_checks(out, kinks=True):
+                with np.errstate(invalid="ignore"):
+                    bad |= KINK_TESTS[rule](tuple((LO[a], HI[a]) for a in args),
+                                            (LO[rows], HI[rows])).any(axis=0)
+        return [self._collect(out, LO, HI, B) for out in self.outputs], bad
+
     def interval(self, lo_in: list[np.ndarray], hi_in: list[np.ndarray]) -> list[tuple]:
         """Enclose every output over boxes.
 
@@ -427,6 +441,24 @@ class Program:
         outs = [[rg.const(0.0) if row is None else vals[row] for row in out]
                 for out in self.outputs]
         return outs, jump
+
+    def rigorous_kinks(self, boxes: list[list[tuple[float, float]]]) -> tuple[list[list], bool]:
+        """:meth:`rigorous` and whether a point where some op of any output is not C^1 may
+        lie in the box (the kink tests on the balls' outward double bounds)."""
+        from ..interval import rigorous as rg
+        vals = self._rigorous_values(boxes)
+        bad = False
+        for out in range(len(self.outputs)):
+            for rule, rows, args in self.jump_checks(out, kinks=True):
+                def pair(r):
+                    lo, hi = zip(*(rg.from_arb(vals[k]) for k in r))
+                    return np.array(lo), np.array(hi)
+                with np.errstate(invalid="ignore"):
+                    bad |= bool(KINK_TESTS[rule](tuple(pair(a) for a in args),
+                                                 pair(rows)).any())
+        outs = [[rg.const(0.0) if row is None else vals[row] for row in out]
+                for out in self.outputs]
+        return outs, bad
 
     def _rigorous_values(self, boxes) -> list:
         from ..interval import rigorous as rg

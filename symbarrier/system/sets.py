@@ -13,7 +13,11 @@ Every set answers, for many points or boxes at once:
   ``("le", g)`` means ``g <= 0``, ``("lt", g)`` means ``g < 0``, ``("and"|"or", [...])``;
 * ``bounding_box()``: ``(lo, hi)`` arrays, or ``None`` if unbounded;
 * ``enclosure(n)``: a finite box that surely contains the set (rounded outward where needed),
-  or ``None`` when none is known (:mod:`symbarrier.system.relations` searches it).
+  or ``None`` when none is known (:mod:`symbarrier.system.relations` searches it);
+* ``smooth_constraints(x, inside)``: SX expressions ``c_j`` with ``c_j(x) <= 0`` at every
+  point of the set (``inside=True``) or of its complement (``inside=False``); ``[]`` when
+  none is known (always sound).  The second-order verifier test uses them as multiplier
+  terms (:mod:`symbarrier.verifiers.second_order`).
 
 ``outside_box`` is the *closed* complement of the open box, ``{x : some x_i <= lo_i or
 x_i >= hi_i}``, so the faces of the box count as unsafe: that is the conservative reading.
@@ -102,6 +106,11 @@ class StateSet(ABC):
         """A finite box that contains the set for sure, or ``None`` when none is known."""
         return None
 
+    def smooth_constraints(self, x: ca.SX, inside: bool = True) -> list[ca.SX]:
+        """Expressions ``c`` with ``c(x) <= 0`` on the set (``inside``) or on its complement;
+        an empty list (no constraint known) is always a sound answer."""
+        return []
+
     def sample(self, rng: np.random.Generator, count: int, domain: Box,
                max_rounds: int = 200) -> np.ndarray:
         """``count`` points uniformly distributed in ``self ∩ domain`` (rejection sampling)."""
@@ -145,6 +154,11 @@ class Box(StateSet):
             if np.isfinite(self.hi[i]):
                 parts.append(("le", x[i] - self.hi[i]))
         return ("and", parts)
+
+    def smooth_constraints(self, x, inside=True):
+        """Inside: ``lo_i - x_i <= 0`` and ``x_i - hi_i <= 0`` (finite bounds); the
+        complement is a union, so none is given for it."""
+        return _bound_rows(x, self.lo, self.hi) if inside else []
 
     def bounding_box(self):
         if np.all(np.isfinite(self.lo)) and np.all(np.isfinite(self.hi)):
@@ -208,6 +222,10 @@ class OutsideBox(StateSet):
                 parts.append(("le", self.box.hi[i] - x[i]))
         return ("or", parts)
 
+    def smooth_constraints(self, x, inside=True):
+        """The complement is the open box: ``lo_i - x_i < 0`` and ``x_i - hi_i < 0``."""
+        return [] if inside else _bound_rows(x, self.box.lo, self.box.hi)
+
     def describe(self, states):
         return "outside " + self.box.describe(states)
 
@@ -244,6 +262,18 @@ class Ball(StateSet):
 
     def formula(self, x):
         return ("le", ca.sumsqr(x - ca.DM(self.center)) - self.radius ** 2)
+
+    def smooth_constraints(self, x, inside=True):
+        """``|x - c|^2 - R_up <= 0`` inside and ``R_down - |x - c|^2 < 0`` on the complement,
+        with doubles ``R_down <= r^2 <= R_up`` (``r^2`` itself may not be a double)."""
+        if not (np.all(np.isfinite(self.center)) and np.isfinite(self.radius)):
+            return []
+        r2 = Fraction(float(self.radius)) ** 2
+        near = float(r2)
+        down = near if Fraction(near) <= r2 else float(np.nextafter(near, -np.inf))
+        up = near if Fraction(near) >= r2 else float(np.nextafter(near, np.inf))
+        d = ca.sumsqr(x - ca.DM(self.center))
+        return [d - up] if inside else [down - d]
 
     def bounding_box(self):
         return self.center - self.radius, self.center + self.radius
@@ -295,6 +325,14 @@ class Inequalities(StateSet):
         outside = any((gk >= 0) if strict else (gk > 0) for gk, strict in zip(g, self.strict))
         return inside, outside
 
+    def smooth_constraints(self, x, inside=True):
+        """Inside: every ``g_k`` (``g_k <= 0`` or ``< 0``); the complement of one relation
+        ``g <= 0`` (``< 0``) is ``-g < 0`` (``<= 0``); of several, a union (none given)."""
+        gx = self.g(x)
+        if inside:
+            return [gx[k] for k in range(len(self.strict))]
+        return [-gx[0]] if len(self.strict) == 1 else []
+
     def enclosure(self, n):
         lo, hi = _inequality_box(self, n)
         return (lo, hi) if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) else None
@@ -327,6 +365,13 @@ class Union(StateSet):
         parts = [m.classify_rigorous(lo, hi) for m in self.members]
         return any(p[0] for p in parts), all(p[1] for p in parts)
 
+    def smooth_constraints(self, x, inside=True):
+        """The complement of a union is the intersection of the complements (all their
+        constraints); inside, only a union of one member has constraints."""
+        if inside:
+            return self.members[0].smooth_constraints(x, True) if len(self.members) == 1 else []
+        return [c for m in self.members for c in m.smooth_constraints(x, False)]
+
     def formula(self, x):
         return ("or", [m.formula(x) for m in self.members])
 
@@ -344,6 +389,17 @@ class Union(StateSet):
 
     def describe(self, states):
         return "union of " + "; ".join(m.describe(states) for m in self.members)
+
+
+def _bound_rows(x: ca.SX, lo: np.ndarray, hi: np.ndarray) -> list[ca.SX]:
+    """``lo_i - x_i`` and ``x_i - hi_i`` for the finite bounds (each ``<= 0`` in the box)."""
+    rows = []
+    for i in range(lo.size):
+        if np.isfinite(lo[i]):
+            rows.append(float(lo[i]) - x[i])
+        if np.isfinite(hi[i]):
+            rows.append(x[i] - float(hi[i]))
+    return rows
 
 
 # -- enclosures: finite boxes around a set, for the relation searches ------------------------

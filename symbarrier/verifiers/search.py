@@ -23,6 +23,7 @@ from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
 from .progress import Ticker
+from .second_order import SecondOrder
 
 
 class _Compiled:
@@ -41,6 +42,13 @@ class _Compiled:
         self.band_f = band
         self.band: Program | None = compile_function(band) if band is not None else None
         self._band_grad: ca.Function | None = None
+        self._second: list = []
+
+    def second(self) -> SecondOrder | None:
+        """The second-order test (:mod:`.second_order`), built on first use."""
+        if not self._second:
+            self._second.append(SecondOrder.of(self.query))
+        return self._second[0]
 
     def band_grad(self) -> ca.Function:
         """``x -> (band, grad band)`` for the Newton projection, built on first use."""
@@ -159,6 +167,18 @@ class _Search:
         sens = np.maximum(np.abs(j_lo), np.abs(j_hi)).T * (hi - lo)
         return ub, sens, c
 
+    def second_order(self, lo: np.ndarray, hi: np.ndarray, ub: np.ndarray,
+                     proved: np.ndarray) -> np.ndarray:
+        """``ub`` lowered by the second-order test (:mod:`.second_order`) on the boxes the
+        first-order forms did not prove (both bounds are valid, so the min is)."""
+        test = self.comp.second()
+        if test is None:
+            return ub
+        todo = np.flatnonzero(~proved)
+        out = ub.copy()
+        out[todo] = np.fmin(ub[todo], test.bound(lo[todo], hi[todo]))
+        return out
+
     def step(self, lo: np.ndarray, hi: np.ndarray) -> QueryResult | None:
         keep = self.prune(lo, hi)
         lo, hi = lo[keep], hi[keep]
@@ -166,6 +186,9 @@ class _Search:
             return None
         ub, sens, c = self.bound(lo, hi)
         proved = ub < 0
+        if not proved.all():
+            ub = self.second_order(lo, hi, ub, proved)
+            proved = ub < 0
         if self.owner.save_cover and proved.any():
             self.cover.append((lo[proved], hi[proved], ub[proved]))
         lo, hi, sens, c = lo[~proved], hi[~proved], sens[~proved], c[~proved]

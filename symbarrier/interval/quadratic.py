@@ -1,0 +1,217 @@
+"""Rigorous concave-quadratic (second-order) upper bounds on boxes, float64 and arb.
+
+For a C^2 function ``G`` on a box ``B = [lo, hi]``, an expansion point ``x0`` in ``B`` and a
+number ``lam`` with ``lam >= lambda_max(H)`` for every Hessian ``H = G''(x)``, x in B,
+Taylor's theorem with the integral remainder gives, with ``d = x - x0``::
+
+    G(x) <= G(x0) + g . d + lam/2 |d|^2 = G(x0) + sum_i (g_i d_i + lam/2 d_i^2),  g = G'(x0)
+
+(``d^T H d <= lam |d|^2`` along the whole segment, which lies in ``B``).  The right side is
+separable: :func:`separable_max` bounds ``max_{d_i in [a_i, b_i]} g_i d_i + lam/2 d_i^2``
+per coordinate exactly (for ``lam >= 0`` at an endpoint; for ``lam < 0`` at the vertex
+``g_i/|lam|`` when it may lie in ``[a_i, b_i]``, else at the nearer endpoint), with ``g_i``
+an interval (the worst end is taken: ``g d`` is linear in ``g``).
+
+``lam`` (:func:`lambda_upper`): with the interval Hessian ``[Hc - Hr, Hc + Hr]`` (symmetric
+``Hc``), Weyl's inequality gives ``lambda_max(H) <= lambda_max(Hc) + ||H - Hc||_2 <=
+mu + ||Hr||_F`` once ``mu > lambda_max(Hc)`` is certified: ``mu I - Hc`` positive definite,
+shown by an LDL^T factorisation in interval arithmetic (:func:`ldl_positive`: if every
+pivot interval is positive, the exact factorisation has positive pivots, so the matrix is
+positive definite).  ``mu`` is numpy's ``eigvalsh`` maximum plus a small margin.  Every float
+step rounds outward (:mod:`symbarrier.interval.core` rules, ``rd``/``ru``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import core as iv
+from ._base import EPS, ru
+
+#: relative margins tried for ``mu = lambda_max(Hc) + margin * (||Hc||_F + 1e-300)``
+MARGINS = (1e-9, 1e-6, 1e-3)
+
+
+def ldl_positive(M: np.ndarray) -> np.ndarray:
+    """``(B,)``: True only where the symmetric point matrices ``M`` ``(B, n, n)`` are
+    certainly positive definite (interval LDL^T without pivoting, all pivots > 0)."""
+    B, n, _ = M.shape
+    ok = np.all(np.isfinite(M.reshape(B, -1)), axis=1)
+    L = [[None] * n for _ in range(n)]
+    D = [None] * n
+    with np.errstate(all="ignore"):
+        for k in range(n):
+            d = iv.const(M[:, k, k])
+            for j in range(k):
+                d = iv.sub(d, iv.mul(iv.sq(L[k][j]), D[j]))
+            ok &= d[0] > 0
+            D[k] = (np.where(ok, d[0], 1.0), np.where(ok, d[1], 1.0))
+            for i in range(k + 1, n):
+                e = iv.const(M[:, i, k])
+                for j in range(k):
+                    e = iv.sub(e, iv.mul(iv.mul(L[i][j], L[k][j]), D[j]))
+                L[i][k] = iv.div(e, D[k])
+    return ok
+
+
+def symmetric_mid_rad(Hlo: np.ndarray, Hhi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Hc, Hr)``: a symmetric float centre and an upper-rounded radius with
+    ``[Hlo, Hhi] ∩ [Hlo, Hhi]^T ⊆ [Hc - Hr, Hc + Hr]`` (both enclose the same symmetric
+    Hessian, so they may be intersected)."""
+    lo = np.maximum(Hlo, np.swapaxes(Hlo, -1, -2))
+    hi = np.minimum(Hhi, np.swapaxes(Hhi, -1, -2))
+    with np.errstate(all="ignore"):
+        Hc = 0.5 * lo + 0.5 * hi
+        Hc = 0.5 * (Hc + np.swapaxes(Hc, -1, -2))        # exactly symmetric
+        Hr = np.maximum(ru(hi - Hc), ru(Hc - lo))
+    bad = ~(np.isfinite(Hc) & np.isfinite(Hr)) | (lo > hi)
+    return np.where(bad, 0.0, Hc), np.where(bad, np.inf, Hr)
+
+
+def frobenius_up(R: np.ndarray) -> np.ndarray:
+    """Upper bounds of ``||R||_F`` for ``(B, n, n)`` nonnegative ``R``."""
+    with np.errstate(all="ignore"):
+        sq = ru(R * R).reshape(len(R), -1)
+        k = sq.shape[1]
+        s = ru(np.sum(sq, axis=1) * (1.0 + 2.0 * k * EPS))   # float sum error <= (k-1) u
+        return ru(np.sqrt(s))
+
+
+def lambda_upper(Hlo: np.ndarray, Hhi: np.ndarray) -> np.ndarray:
+    """``(B,)`` upper bounds of ``lambda_max`` of every symmetric matrix in the interval
+    matrices ``[Hlo, Hhi]`` ``(B, n, n)`` (``inf`` where not certified)."""
+    Hc, Hr = symmetric_mid_rad(Hlo, Hhi)
+    out = np.full(len(Hc), np.inf)
+    finite = np.all(np.isfinite(Hr.reshape(len(Hr), -1)), axis=1)
+    if not finite.any():
+        return out
+    idx = np.flatnonzero(finite)
+    C = Hc[idx]
+    top = np.linalg.eigvalsh(C)[:, -1]
+    scale = np.sqrt(np.sum(C * C, axis=(1, 2))) + 1e-300
+    n = C.shape[1]
+    mu = np.full(len(idx), np.inf)
+    todo = np.ones(len(idx), bool)
+    for margin in MARGINS:
+        if not todo.any():
+            break
+        t = np.flatnonzero(todo)
+        m = ru(top[t] + margin * scale[t])
+        ok = ldl_positive(m[:, None, None] * np.eye(n) - C[t])
+        mu[t[ok]] = m[ok]
+        todo[t[ok]] = False
+    with np.errstate(all="ignore"):
+        out[idx] = ru(mu + frobenius_up(Hr[idx]))
+    return out
+
+
+def separable_max(glo: np.ndarray, ghi: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  lam: np.ndarray) -> np.ndarray:
+    """``(B,)`` upper bounds of ``sum_i max {g d + lam/2 d^2 : g in [glo_i, ghi_i],
+    d in [a_i, b_i]}`` (arrays ``(B, n)``, ``lam`` ``(B,)``, ``a <= b``)."""
+    half = iv.mul(iv.const(lam), iv.const(0.5))[1][:, None]   # >= lam/2
+    neg = (lam < 0)[:, None]
+    best = np.full(glo.shape, -np.inf)
+    with np.errstate(all="ignore"):
+        for g in (glo, ghi):
+            G = iv.const(g)
+            ends = [iv.add(iv.mul(G, iv.const(d)), iv.mul((half, half), iv.sq(iv.const(d))))[1]
+                    for d in (a, b)]
+            e = np.maximum(ends[0], ends[1])
+            # lam < 0: vertex d* = g/|lam|; when it may lie in [a, b] the max is g^2/(2|lam|)
+            mag = iv.neg(iv.const(lam))
+            vert = iv.div(G, (mag[0][:, None], mag[1][:, None]))
+            inside = ~((vert[1] < a) | (vert[0] > b))
+            peak = iv.div(iv.sq(G), iv.twice((mag[0][:, None], mag[1][:, None])))[1]
+            q = np.where(neg, np.where(inside, peak, np.minimum(e, peak)), e)
+            best = np.maximum(best, q)
+        best = np.where(np.isnan(best), np.inf, best)
+        total = (np.zeros(len(glo)), np.zeros(len(glo)))
+        for i in range(glo.shape[1]):
+            total = iv.add(total, iv.const(best[:, i]))
+    return total[1]
+
+
+def quadratic_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, lo: np.ndarray,
+                    hi: np.ndarray, x0: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """``(B,)`` upper bounds of ``G`` on the boxes ``[lo, hi]`` from ``G(x0) <= v_hi``,
+    ``G'(x0) in [glo, ghi]`` and ``lam >= lambda_max(G'')`` on the box (module docstring);
+    ``x0`` must lie in the box."""
+    a = iv.sub(iv.const(lo), iv.const(x0))[0]
+    b = iv.sub(iv.const(hi), iv.const(x0))[1]
+    s = separable_max(glo, ghi, a, b, lam)
+    with np.errstate(all="ignore"):
+        ub = iv.add(iv.const(v_hi), iv.const(s))[1]
+    return np.where(np.isnan(ub) | ~np.isfinite(lam), np.inf, ub)
+
+
+# -- the same bounds in arb (one box), for the rigorous re-check -----------------------------
+def lambda_upper_arb(H: list[list]) -> float:
+    """An upper bound (a double) of ``lambda_max`` of every symmetric matrix in the arb
+    interval matrix ``H`` (``n x n`` balls), or ``inf``: the float centre's ``mu`` is
+    certified by an arb LDL^T of ``mu I - Hc`` and the radius enters as ``||Hr||_F`` (arb)."""
+    from flint import arb
+
+    from . import rigorous as rg
+    n = len(H)
+    lo, hi = np.empty((n, n)), np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            both = H[i][j].intersection(H[j][i]) if H[i][j].overlaps(H[j][i]) else None
+            if both is None or not both.is_finite():
+                return np.inf
+            lo[i, j], hi[i, j] = rg.from_arb(both)
+    Hc, _ = symmetric_mid_rad(lo[None], hi[None])
+    Hc = Hc[0]
+    fro2 = arb(0)
+    for i in range(n):
+        for j in range(n):
+            r = (H[i][j].intersection(H[j][i]) - arb(float(Hc[i, j]))).abs_upper()
+            fro2 += r * r
+    top = float(np.linalg.eigvalsh(Hc)[-1])
+    scale = float(np.sqrt(np.sum(Hc * Hc))) + 1e-300
+    for margin in MARGINS:
+        mu = float(ru(np.float64(top + margin * scale)))
+        if _ldl_positive_arb([[arb(mu if i == j else 0.0) - arb(float(Hc[i, j]))
+                               for j in range(n)] for i in range(n)]):
+            return rg.from_arb(arb(mu) + fro2.sqrt())[1]
+    return np.inf
+
+
+def _ldl_positive_arb(M: list[list]) -> bool:
+    """True only when the symmetric exact matrix ``M`` (arb points) is certainly positive
+    definite: every pivot of its arb LDL^T is certainly > 0."""
+    n = len(M)
+    L = [[None] * n for _ in range(n)]
+    D = []
+    for k in range(n):
+        d = M[k][k] - sum((L[k][j] ** 2 * D[j] for j in range(k)), 0)
+        if not d > 0:
+            return False
+        D.append(d)
+        for i in range(k + 1, n):
+            L[i][k] = (M[i][k] - sum((L[i][j] * L[k][j] * D[j] for j in range(k)), 0)) / d
+    return True
+
+
+def quadratic_bound_arb(value, grad: list, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray,
+                        lam: float):
+    """An arb upper bound (its ``upper()`` end counts) of ``G`` on the box, from the balls
+    ``G(x0) in value``, ``G'(x0) in grad`` and ``lam >= lambda_max(G'')`` on the box."""
+    from flint import arb
+    if not np.isfinite(lam):
+        return arb("inf")
+    L = arb(float(lam))
+    total = value
+    for g, l, h, c in zip(grad, lo, hi, x0):
+        a, b = arb(float(l)) - arb(float(c)), arb(float(h)) - arb(float(c))
+        best = None
+        for ge in (arb(g.lower()), arb(g.upper())):
+            e = (ge * a + L / 2 * a * a).max(ge * b + L / 2 * b * b)
+            if lam < 0:
+                vert = ge / (-L)
+                peak = ge * ge / (-2 * L)
+                e = e if (vert < a or vert > b) else peak
+            best = e if best is None else best.max(e)
+        total = total + best
+    return total
