@@ -12,6 +12,11 @@ per coordinate exactly (for ``lam >= 0`` at an endpoint; for ``lam < 0`` at the 
 ``g_i/|lam|`` when it may lie in ``[a_i, b_i]``, else at the nearer endpoint), with ``g_i``
 an interval (the worst end is taken: ``g d`` is linear in ``g``).
 
+In practice the Hessian is first scaled by the box's half widths (:func:`scaled_lambdas`:
+``d^T H d <= sum_i lam_i d_i^2`` with ``lam_i = lambda_max(S [H] S) / s_i^2``), which keeps
+the bound independent of the units of the coordinates; the separable maximum then takes a
+``lam_i`` per coordinate.
+
 ``lam`` (:func:`lambda_upper`): with the interval Hessian ``[Hc - Hr, Hc + Hr]`` (symmetric
 ``Hc``), Weyl's inequality gives ``lambda_max(H) <= lambda_max(Hc) + ||H - Hc||_2 <=
 mu + ||Hr||_F`` once ``mu > lambda_max(Hc)`` is certified: ``mu I - Hc`` positive definite,
@@ -105,12 +110,34 @@ def lambda_upper(Hlo: np.ndarray, Hhi: np.ndarray) -> np.ndarray:
     return out
 
 
+def box_scales(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Positive per-coordinate scales: the half widths (1 for a zero width)."""
+    w = 0.5 * (hi - lo)
+    return np.where(w > 0, w, 1.0)
+
+
+def scaled_lambdas(Hlo: np.ndarray, Hhi: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``(B, n)`` doubles ``lam_i`` with ``d^T H d <= sum_i lam_i d_i^2`` for every symmetric
+    ``H`` in ``[Hlo, Hhi]``: with ``S = diag(s)``, ``d^T H d = y^T (S H S) y <= lam_s |y|^2``
+    for ``y = d / s`` and ``lam_s >= lambda_max(S [H] S)`` (:func:`lambda_upper`), so
+    ``lam_i = lam_s / s_i^2`` (rounded up).  The scaling makes the bound independent of the
+    units of the coordinates."""
+    si = (s[:, :, None], s[:, :, None])
+    sj = (s[:, None, :], s[:, None, :])
+    Hs = iv.mul(iv.mul((Hlo, Hhi), si), sj)
+    lam = lambda_upper(*Hs)[:, None]
+    with np.errstate(all="ignore"):
+        out = iv.div((lam, lam), iv.sq(iv.const(s)))[1]
+    return np.where(np.isnan(out), np.inf, out)
+
+
 def separable_max(glo: np.ndarray, ghi: np.ndarray, a: np.ndarray, b: np.ndarray,
                   lam: np.ndarray) -> np.ndarray:
-    """``(B,)`` upper bounds of ``sum_i max {g d + lam/2 d^2 : g in [glo_i, ghi_i],
-    d in [a_i, b_i]}`` (arrays ``(B, n)``, ``lam`` ``(B,)``, ``a <= b``)."""
-    half = iv.mul(iv.const(lam), iv.const(0.5))[1][:, None]   # >= lam/2
-    neg = (lam < 0)[:, None]
+    """``(B,)`` upper bounds of ``sum_i max {g d + lam_i/2 d^2 : g in [glo_i, ghi_i],
+    d in [a_i, b_i]}`` (arrays ``(B, n)``, ``lam`` ``(B, n)`` or ``(B, 1)``, ``a <= b``)."""
+    lam = np.broadcast_to(lam, glo.shape)
+    half = iv.mul(iv.const(lam), iv.const(0.5))[1]   # >= lam/2
+    neg = lam < 0
     best = np.full(glo.shape, -np.inf)
     with np.errstate(all="ignore"):
         for g in (glo, ghi):
@@ -120,9 +147,9 @@ def separable_max(glo: np.ndarray, ghi: np.ndarray, a: np.ndarray, b: np.ndarray
             e = np.maximum(ends[0], ends[1])
             # lam < 0: vertex d* = g/|lam|; when it may lie in [a, b] the max is g^2/(2|lam|)
             mag = iv.neg(iv.const(lam))
-            vert = iv.div(G, (mag[0][:, None], mag[1][:, None]))
+            vert = iv.div(G, mag)
             inside = ~((vert[1] < a) | (vert[0] > b))
-            peak = iv.div(iv.sq(G), iv.twice((mag[0][:, None], mag[1][:, None])))[1]
+            peak = iv.div(iv.sq(G), iv.twice(mag))[1]
             q = np.where(neg, np.where(inside, peak, np.minimum(e, peak)), e)
             best = np.maximum(best, q)
         best = np.where(np.isnan(best), np.inf, best)
@@ -135,14 +162,16 @@ def separable_max(glo: np.ndarray, ghi: np.ndarray, a: np.ndarray, b: np.ndarray
 def quadratic_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, lo: np.ndarray,
                     hi: np.ndarray, x0: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """``(B,)`` upper bounds of ``G`` on the boxes ``[lo, hi]`` from ``G(x0) <= v_hi``,
-    ``G'(x0) in [glo, ghi]`` and ``lam >= lambda_max(G'')`` on the box (module docstring);
+    ``G'(x0) in [glo, ghi]`` and ``d^T G''(x) d <= sum_i lam_i d_i^2`` for all ``d`` and all
+    ``x`` in the box (``lam`` ``(B, n)``, or ``(B, 1)`` for ``lam I``; module docstring);
     ``x0`` must lie in the box."""
     a = iv.sub(iv.const(lo), iv.const(x0))[0]
     b = iv.sub(iv.const(hi), iv.const(x0))[1]
     s = separable_max(glo, ghi, a, b, lam)
     with np.errstate(all="ignore"):
         ub = iv.add(iv.const(v_hi), iv.const(s))[1]
-    return np.where(np.isnan(ub) | ~np.isfinite(lam), np.inf, ub)
+    bad = np.isnan(ub) | ~np.all(np.isfinite(np.broadcast_to(lam, glo.shape)), axis=1)
+    return np.where(bad, np.inf, ub)
 
 
 # -- the same bounds in arb (one box), for the rigorous re-check -----------------------------
@@ -178,6 +207,19 @@ def lambda_upper_arb(H: list[list]) -> float:
     return np.inf
 
 
+def scaled_lambdas_arb(H: list[list], s: np.ndarray) -> list[float]:
+    """:func:`scaled_lambdas` for one arb interval matrix (doubles, rounded up)."""
+    from flint import arb
+
+    from . import rigorous as rg
+    n = len(H)
+    Hs = [[H[i][j] * arb(float(s[i])) * arb(float(s[j])) for j in range(n)] for i in range(n)]
+    lam = lambda_upper_arb(Hs)
+    if not np.isfinite(lam):
+        return [np.inf] * n
+    return [rg.from_arb(arb(lam) / (arb(float(si)) ** 2))[1] for si in s]
+
+
 def _ldl_positive_arb(M: list[list]) -> bool:
     """True only when the symmetric exact matrix ``M`` (arb points) is certainly positive
     definite: every pivot of its arb LDL^T is certainly > 0."""
@@ -195,20 +237,21 @@ def _ldl_positive_arb(M: list[list]) -> bool:
 
 
 def quadratic_bound_arb(value, grad: list, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray,
-                        lam: float):
+                        lam: list[float]):
     """An arb upper bound (its ``upper()`` end counts) of ``G`` on the box, from the balls
-    ``G(x0) in value``, ``G'(x0) in grad`` and ``lam >= lambda_max(G'')`` on the box."""
+    ``G(x0) in value``, ``G'(x0) in grad`` and doubles ``lam_i`` with ``d^T G''(x) d <=
+    sum_i lam_i d_i^2`` on the box (as :func:`quadratic_bound`)."""
     from flint import arb
-    if not np.isfinite(lam):
+    if not all(np.isfinite(lam)) or not all(g.is_finite() for g in grad):
         return arb("inf")
-    L = arb(float(lam))
     total = value
-    for g, l, h, c in zip(grad, lo, hi, x0):
+    for g, l, h, c, lam_i in zip(grad, lo, hi, x0, lam):
+        L = arb(float(lam_i))
         a, b = arb(float(l)) - arb(float(c)), arb(float(h)) - arb(float(c))
         best = None
         for ge in (arb(g.lower()), arb(g.upper())):
             e = (ge * a + L / 2 * a * a).max(ge * b + L / 2 * b * b)
-            if lam < 0:
+            if lam_i < 0:
                 vert = ge / (-L)
                 peak = ge * ge / (-2 * L)
                 e = e if (vert < a or vert > b) else peak

@@ -7,7 +7,9 @@ is an ``arb`` ball (python-flint, 128-bit working precision) computed by
 doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
 proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
-:mod:`symbarrier.graph.continuity`).  It is slower than
+:mod:`symbarrier.graph.continuity`), or in the second-order form with the region's
+multipliers (:mod:`symbarrier.verifiers.second_order`, only where the goal is C^2, on
+queries of 3 or more states).  It is slower than
 the float verifier, and that is fine.
 """
 
@@ -26,6 +28,7 @@ from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
 from ..system.enclosures_arb import NetworkArb
 from ..system.relations import inside_domain
+from .second_order import SecondOrder
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,13 @@ class _Rigorous:
             self.g = compile_function(query.goal())
         band = query.band()
         self.band = compile_function(band) if band is not None else None
+        self._second: list = []
+
+    def second(self) -> SecondOrder | None:
+        """The second-order test in arb (:meth:`SecondOrder.proves_arb`), built on first use."""
+        if not self._second:
+            self._second.append(SecondOrder.of(self.q))
+        return self._second[0]
 
     def outside_region(self, lo, hi) -> bool:
         for s in self.q.include:
@@ -110,13 +120,16 @@ class _Rigorous:
         sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
         if g < 0:
             return True, sens
-        if jump:   # a jump may lie in the box: only the naive form is valid
-            return False, sens
-        c = 0.5 * (lo + hi)
-        acc = self._goal(list(zip(c, c)))
-        for j, x, ci in zip(J, _box_arb(lo, hi), c):
-            acc = acc + j * (x - rg.const(ci))
-        return bool(acc < 0), sens
+        if not jump:   # a jump may lie in the box: only the naive form is valid
+            c = 0.5 * (lo + hi)
+            acc = self._goal(list(zip(c, c)))
+            for j, x, ci in zip(J, _box_arb(lo, hi), c):
+                acc = acc + j * (x - rg.const(ci))
+            if acc < 0:
+                return True, sens
+        # the second-order test (with the region's multipliers) checks its own smoothness
+        test = self.second()
+        return (test is not None and test.proves_arb(lo, hi)), sens
 
 
 def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12,

@@ -47,14 +47,14 @@ import numpy as np
 from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
-from ..interval.quadratic import (lambda_upper, lambda_upper_arb, quadratic_bound,
-                                  quadratic_bound_arb)
+from ..interval.quadratic import (box_scales, quadratic_bound, quadratic_bound_arb,
+                                  scaled_lambdas, scaled_lambdas_arb)
 
-#: points of the log grid of each multiplier's magnitude (from 1/16 of the smallest to 16
-#: times the largest ratio of the goal's value, gradient and Hessian scales to the
-#: constraint's), and the refinement steps around the best one (in grid steps)
-GRID = 24
-REFINE = (-0.5, -0.25, 0.25, 0.5)
+#: the test runs on queries with at least this many states (the 2-state Dubins models of
+#: Table 1 are proved fast by the first-order forms)
+MIN_STATES = 3
+#: golden-section steps per multiplier (the interval shrinks by 0.618 per step)
+GOLDEN_STEPS = 18
 
 
 def _is_affine(c: ca.SX, x: ca.SX) -> bool:
@@ -76,9 +76,10 @@ class SecondOrder:
         self.program: Program = compile_function(ca.Function("second_order", [x], outs))
 
     @classmethod
-    def of(cls, query: Query) -> SecondOrder | None:
-        """The test, or ``None`` for a one-state query (the first-order forms suffice)."""
-        return cls(query) if query.n >= 2 else None
+    def of(cls, query: Query, min_states: int = MIN_STATES) -> SecondOrder | None:
+        """The test, or ``None`` for a query with fewer than ``min_states`` states (there the
+        first-order forms are fast and the test would only cost time)."""
+        return cls(query) if query.n >= max(min_states, 1) else None
 
     # -- float ------------------------------------------------------------------------------
     def _split(self, outs, B: int):
@@ -106,7 +107,7 @@ class SecondOrder:
             v = iv.sub(v, iv.mul(t, cv))
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
             H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
-        lam = lambda_upper(*H)
+        lam = scaled_lambdas(*H, box_scales(lo, hi))
         ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
         return np.where(kink[:B] | kink[B:], np.inf, ub)
 
@@ -144,7 +145,7 @@ class SecondOrder:
             hess = [[hess[i][k] - t * cH[i * n + k] for k in range(n)] for i in range(n)]
         if not (value.is_finite() and all(gi.is_finite() for gi in grad)):
             return False
-        lam = lambda_upper_arb(hess)
+        lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
         return bool(quadratic_bound_arb(value, grad, lo, hi, c, lam) < 0)
 
 
@@ -161,15 +162,18 @@ def _estimate(data, T: np.ndarray) -> np.ndarray:
     """Float estimate ``(B, K)`` of the quadratic bound for multiplier vectors ``T``
     ``(B, K, m)``; ``inf`` where it is not finite."""
     v, g, gr, A, Ar, cv, cg, C, Cr, a, b = data
+    s = 0.5 * (b - a)
+    s = np.where(s > 0, s, 1.0)
+    ss = (s[:, :, None] * s[:, None, :])[:, None]
     with np.errstate(all="ignore"):
         vv = v[:, None] - np.einsum("bkm,bm->bk", T, cv)
         gg = g[:, None] - np.einsum("bkm,bmn->bkn", T, cg)
-        HH = A[:, None] - np.einsum("bkm,bmij->bkij", T, C)
-        RR = Ar[:, None] + np.einsum("bkm,bmij->bkij", np.abs(T), Cr)
+        HH = (A[:, None] - np.einsum("bkm,bmij->bkij", T, C)) * ss
+        RR = (Ar[:, None] + np.einsum("bkm,bmij->bkij", np.abs(T), Cr)) * ss
         ok = np.all(np.isfinite(HH), axis=(2, 3)) & np.all(np.isfinite(RR), axis=(2, 3))
         HH = np.where(ok[..., None, None], HH, 0.0)
         lam = np.linalg.eigvalsh(HH)[..., -1] + np.sqrt(np.sum(RR * RR, axis=(2, 3)))
-        lam = lam[..., None]
+        lam = lam[..., None] / (s * s)[:, None]
         A_, B_ = a[:, None], b[:, None]
         best = np.full(gg.shape, -np.inf)
         for s in (-1.0, 1.0):
@@ -184,8 +188,12 @@ def _estimate(data, T: np.ndarray) -> np.ndarray:
 
 def choose_multipliers(kinds, parts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(B, m)`` multipliers (``>= 0`` for ``le`` constraints) that make the float estimate of
-    the quadratic bound small: one pass of coordinate descent over a log grid per
-    constraint, then a finer step around the best value."""
+    the quadratic bound small: one pass of coordinate descent, each coordinate by a
+    golden-section search (the estimate is convex in each multiplier: ``lambda_max`` of an
+    affine matrix family is convex and the separable maximum is convex and nondecreasing in
+    ``lambda``) on a log-like scale ``tau = s sinh``-style (:func:`_tau_of`) spanning 1/16 of
+    the smallest to 16 times the largest ratio of the goal's value, gradient and Hessian
+    sizes to the constraint's."""
     B, m = len(a), len(kinds)
     tau = np.zeros((B, m))
     if not m:
@@ -196,35 +204,56 @@ def choose_multipliers(kinds, parts, a: np.ndarray, b: np.ndarray) -> np.ndarray
     cg, C = np.stack([c[1][0] for c in cons], 1), np.stack([c[2][0] for c in cons], 1)
     Cr = np.stack([c[2][1] for c in cons], 1)
     data = (v, g, gr, A, Ar, cv, cg, C, Cr, a, b)
-    scale_v = np.abs(v) + 1e-300
-    scale_g = np.sqrt(np.sum(g * g, axis=1)) + 1e-300
-    scale_H = np.sqrt(np.sum(A * A, axis=(1, 2))) + 1e-300
+    sizes = (np.abs(v), np.sqrt(np.sum(g * g, axis=1)), np.sqrt(np.sum(A * A, axis=(1, 2))))
+    best = _estimate(data, tau[:, None, :])[:, 0]
     for j, kind in enumerate(kinds):
         with np.errstate(all="ignore"):
-            ratios = np.stack([scale_v / np.abs(cv[:, j]),
-                               scale_g / np.sqrt(np.sum(cg[:, j] ** 2, axis=1)),
-                               scale_H / np.sqrt(np.sum(C[:, j] ** 2, axis=(1, 2)))], 1)
-        ratios = np.where(np.isfinite(ratios) & (ratios > 0), ratios, np.nan)
-        with np.errstate(all="ignore"):
-            top = np.log2(np.nanmax(np.where(np.isnan(ratios), 1.0, ratios), axis=1)) + 4
-            bottom = np.log2(np.nanmin(np.where(np.isnan(ratios), 1.0, ratios), axis=1)) - 4
-        grid = 2.0 ** (bottom[:, None] + (top - bottom)[:, None] * np.linspace(0, 1, GRID)[None])
-        if kind == "eq":
-            grid = np.concatenate([grid, -grid], axis=1)
-        cand = np.concatenate([np.zeros((B, 1)), grid], axis=1)
-        tau = _pick(data, tau, j, cand)
-        step = (top - bottom)[:, None] / (GRID - 1)
-        cand = tau[:, j:j + 1] * 2.0 ** (step * np.array(REFINE)[None])
-        tau = _pick(data, tau, j, np.concatenate([tau[:, j:j + 1], cand], axis=1))
+            ratios = np.stack([sizes[0] / np.abs(cv[:, j]),
+                               sizes[1] / np.sqrt(np.sum(cg[:, j] ** 2, axis=1)),
+                               sizes[2] / np.sqrt(np.sum(C[:, j] ** 2, axis=(1, 2)))], 1)
+            ok = np.isfinite(ratios) & (ratios > 0)
+            top = np.log2(np.max(np.where(ok, ratios, 1e-300), axis=1)) + 4
+            bottom = np.log2(np.min(np.where(ok, ratios, 1e300), axis=1)) - 4
+        known = ok.any(axis=1)
+        top, bottom = np.where(known, top, 0.0), np.where(known, bottom, 0.0)
+        span = top - bottom + 1.0
+        u_lo = np.zeros(B) if kind == "le" else -span
+        tau, best = _golden(data, tau, best, j, u_lo, span, bottom)
     return tau
 
 
-def _pick(data, tau: np.ndarray, j: int, cand: np.ndarray) -> np.ndarray:
-    """``tau`` with its column ``j`` set to the candidate ``(B, K)`` of least estimate."""
-    T = np.repeat(tau[:, None, :], cand.shape[1], axis=1)
-    T[:, :, j] = cand
-    est = _estimate(data, T)
-    k = np.argmin(est, axis=1)
-    out = tau.copy()
-    out[:, j] = cand[np.arange(len(cand)), k]
-    return out
+def _tau_of(u: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+    """``sign(u) 2^bottom (2^|u| - 1)``: monotone, 0 at 0, geometric for large ``|u|``."""
+    return np.sign(u) * 2.0 ** bottom * np.expm1(np.abs(u) * np.log(2.0))
+
+
+def _golden(data, tau, best, j, u_lo, u_hi, bottom, steps: int = GOLDEN_STEPS):
+    """Golden-section search of multiplier ``j`` over ``u in [u_lo, u_hi]`` per box; returns
+    ``(tau, best)`` updated wherever a point beat the current estimate ``best``."""
+    r = (np.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = u_lo.copy(), u_hi.copy()
+    x1, x2 = hi - r * (hi - lo), lo + r * (hi - lo)
+
+    def f(u):
+        T = tau.copy()
+        T[:, j] = _tau_of(u, bottom)
+        return _estimate(data, T[:, None, :])[:, 0], T
+
+    (f1, T1), (f2, T2) = f(x1), f(x2)
+    tau, best = tau.copy(), best.copy()
+    for k in range(steps + 1):
+        for fv, T in ((f1, T1), (f2, T2)):
+            better = fv < best
+            tau[better], best[better] = T[better], fv[better]
+        if k == steps:
+            break
+        left = f1 <= f2                       # then the minimum is in [lo, x2]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        u = np.where(left, hi - r * (hi - lo), lo + r * (hi - lo))
+        fn, Tn = f(u)
+        L = left[:, None]
+        x1, f1, T1, x2, f2, T2 = (np.where(left, u, x2), np.where(left, fn, f2),
+                                  np.where(L, Tn, T2), np.where(left, x1, u),
+                                  np.where(left, f1, fn), np.where(L, T1, Tn))
+    return tau, best
