@@ -49,6 +49,7 @@ from ..conditions.query import Query
 from ..graph.program import Program, compile_function
 from ..interval.quadratic import (box_scales, quadratic_bound, quadratic_bound_arb,
                                   scaled_lambdas, scaled_lambdas_arb)
+from . import network_hessian
 
 #: the test runs on queries with at least this many states (the 2-state Dubins models of
 #: Table 1 are proved fast by the first-order forms)
@@ -62,18 +63,37 @@ def _is_affine(c: ca.SX, x: ca.SX) -> bool:
 
 
 class SecondOrder:
-    """The second-order test of one query (module docstring); build with :meth:`of`."""
+    """The second-order test of one query (module docstring); build with :meth:`of`.
+
+    Program outputs: for the goal ``value, grad, vec(Hessian)`` (factored network: of
+    ``goal_xu`` in ``x`` at fixed ``u``, then ``d goal_xu / du``), then the same three for each
+    constraint; inputs ``x`` (and ``u`` for a factored query)."""
 
     def __init__(self, query: Query) -> None:
         x, n = query.x, query.n
-        self.n = n
+        self.n, self.factor = n, query.factor
         cons = [(k, c) for k, c in query.constraints() if not _is_affine(c, x)]
         self.kinds = tuple(k for k, _ in cons)
+        goal = query.goal_sx if self.factor is None else query.goal_xu_sx
+        self.mode = "plain" if self.factor is None else \
+            "chain" if network_hessian.supported(self.factor) else "split"
         outs = []
-        for e in (query.goal_sx, *(c for _, c in cons)):
+        for e in (goal, *(c for _, c in cons)):
             H, g = ca.hessian(e, x)
             outs += [e, g, ca.reshape(ca.densify(H), n * n, 1)]
-        self.program: Program = compile_function(ca.Function("second_order", [x], outs))
+        ins = [x]
+        if self.factor is not None:
+            u = query.u
+            self.m = m = int(u.numel())
+            gu = ca.gradient(goal, u)
+            extra = [gu]
+            if self.mode == "chain":
+                extra += [ca.reshape(ca.densify(ca.jacobian(outs[1], u)), n * m, 1),
+                          ca.reshape(ca.densify(ca.jacobian(gu, u)), m * m, 1)]
+            outs[3:3] = extra
+            ins.append(u)
+        self.head = 3 + (0 if self.factor is None else 1 if self.mode == "split" else 3)
+        self.program: Program = compile_function(ca.Function("second_order", ins, outs))
 
     @classmethod
     def of(cls, query: Query, min_states: int = MIN_STATES) -> SecondOrder | None:
@@ -82,14 +102,26 @@ class SecondOrder:
         return cls(query) if query.n >= max(min_states, 1) else None
 
     # -- float ------------------------------------------------------------------------------
-    def _split(self, outs, B: int):
-        """Per function (goal, then the constraints): value and gradient intervals at the
-        centres (columns B:), Hessian intervals on the boxes (columns :B)."""
+    def _parts(self, outs, B: int, lo, hi, c, Ju):
+        """Per function (goal, then the constraints): ``(value, grad, Hessian)`` intervals,
+        value and gradient at the centres (columns ``[B, 2B)``), Hessian on the boxes
+        (columns ``[0, B)``).  Factored: the goal's gradient gets the network's slope
+        ``sum_k [d goal_xu/du_k](B, U(B)) [du_k/dx_i](B)`` (columns ``[2B, 3B)``)."""
         n, parts = self.n, []
         for f in range(len(self.kinds) + 1):
-            (vlo, vhi), (glo, ghi), (hlo, hhi) = outs[3 * f: 3 * f + 3]
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            (vlo, vhi), (glo, ghi), (hlo, hhi) = outs[k: k + 3]
             H = (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))
-            parts.append(((vlo[0, B:], vhi[0, B:]), (glo[:, B:].T, ghi[:, B:].T), H))
+            parts.append([(vlo[0, B:2 * B], vhi[0, B:2 * B]),
+                          (glo[:, B:2 * B].T, ghi[:, B:2 * B].T), H])
+        if self.factor is not None:
+            ulo, uhi = outs[3]
+            gu = (ulo[:, 2 * B:].T[:, :, None], uhi[:, 2 * B:].T[:, :, None])  # (B, m, 1)
+            slope = iv.mul(gu, Ju)                                             # (B, m, n)
+            total = parts[0][1]
+            for k in range(self.m):
+                total = iv.add(total, (slope[0][:, k], slope[1][:, k]))
+            parts[0][1] = total
         return parts
 
     def bound(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -97,9 +129,74 @@ class SecondOrder:
         the test does not apply)."""
         B = len(lo)
         c = 0.5 * (lo + hi)
-        outs, kink = self.program.interval_kinks([np.concatenate([lo, c]).T],
-                                                 [np.concatenate([hi, c]).T])
-        parts = self._split(outs, B)
+        Ju, bad = None, np.zeros(B, bool)
+        if self.mode == "chain":
+            return self._bound_chain(lo, hi, c)
+        if self.factor is None:
+            X = ([np.concatenate([lo, c]).T], [np.concatenate([hi, c]).T])
+        else:   # columns: (box, u(c)) for the Hessian, (c, u(c)), (box, U(box)) for du
+            (Ulo, Uhi), Ju, bad = self.factor.enclose(lo, hi, jumps=True)
+            (uclo, uchi), _ = self.factor.enclose(c, c, jacobian=False)
+            X = ([np.concatenate([lo, c, lo]).T, np.concatenate([uclo, uclo, Ulo]).T],
+                 [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
+        outs, kink = self.program.interval_kinks(*X)
+        parts = self._parts(outs, B, lo, hi, c, Ju)
+        ub = self._finish(parts, lo, hi, c)
+        bad |= kink.reshape(-1, B).any(axis=0)
+        return np.where(bad, np.inf, ub)
+
+    def _bound_chain(self, lo, hi, c) -> np.ndarray:
+        """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
+        (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
+        Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
+        ``grad = g_x + Ju^T g_u``."""
+        B, n, m = len(lo), self.n, self.m
+        U, Ju, Tu = network_hessian.enclose2(self.factor, lo, hi)
+        (uc_lo, uc_hi), Jc = self.factor.enclose(c, c)
+        outs, kink = self.program.interval_kinks(
+            [np.concatenate([lo, c]).T, np.concatenate([U[0], uc_lo]).T],
+            [np.concatenate([hi, c]).T, np.concatenate([U[1], uc_hi]).T])
+        parts = self._parts_plain(outs, B)
+        col = lambda pair, a, b: (pair[0][:, a:b].T, pair[1][:, a:b].T)   # noqa: E731
+        gu_c, gu_b = col(outs[3], B, 2 * B), col(outs[3], 0, B)            # (B, m)
+        gxu = col(outs[4], 0, B)
+        gxu = (gxu[0].reshape(B, m, n), gxu[1].reshape(B, m, n))            # [b, k, i]
+        guu = col(outs[5], 0, B)
+        guu = (guu[0].reshape(B, m, m), guu[1].reshape(B, m, m))
+        grad = parts[0][1]
+        H = parts[0][2]
+        for k in range(m):
+            gk = (gu_c[0][:, k, None], gu_c[1][:, k, None])
+            grad = iv.add(grad, iv.mul(gk, (Jc[0][:, k], Jc[1][:, k])))
+            # g_xu Ju + its transpose: entry (i, j) = sum_k gxu[k, i] Ju[k, j] + (i <-> j)
+            a = (gxu[0][:, k, :, None], gxu[1][:, k, :, None])
+            b = (Ju[0][:, k, None, :], Ju[1][:, k, None, :])
+            P = iv.mul(a, b)
+            H = iv.add(H, iv.add(P, (np.swapaxes(P[0], 1, 2), np.swapaxes(P[1], 1, 2))))
+            for q in range(m):
+                w = iv.mul((guu[0][:, k, q, None, None], guu[1][:, k, q, None, None]),
+                           iv.mul((Ju[0][:, k, :, None], Ju[1][:, k, :, None]),
+                                  (Ju[0][:, q, None, :], Ju[1][:, q, None, :])))
+                H = iv.add(H, w)
+            gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
+            H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
+        parts[0] = [parts[0][0], grad, H]
+        ub = self._finish(parts, lo, hi, c)
+        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub)
+
+    def _parts_plain(self, outs, B: int):
+        """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
+        box columns ``[0, B)``, value and gradient from the centre columns ``[B, 2B)``."""
+        n, parts = self.n, []
+        for f in range(len(self.kinds) + 1):
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            (vlo, vhi), (glo, ghi), (hlo, hhi) = outs[k: k + 3]
+            parts.append([(vlo[0, B:], vhi[0, B:]), (glo[:, B:].T, ghi[:, B:].T),
+                          (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
+        return parts
+
+    def _finish(self, parts, lo, hi, c) -> np.ndarray:
+        """The multipliers, ``G = goal - sum tau_j c_j`` and its quadratic bound."""
         tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
         (v, g, H) = parts[0]
         for j, (cv, cg, cH) in enumerate(parts[1:]):
@@ -108,10 +205,34 @@ class SecondOrder:
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
             H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
         lam = scaled_lambdas(*H, box_scales(lo, hi))
-        ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
-        return np.where(kink[:B] | kink[B:], np.inf, ub)
+        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
 
     # -- arb --------------------------------------------------------------------------------
+    def _arb_values(self, lo, hi, c):
+        """``(at_box, at_c, at_u, Ju, bad)``: the program's balls on the box, at the centre
+        and (factored) on ``(box, U(box))``, the network Jacobian balls, and whether a kink
+        or jump may lie in the box."""
+        from ..interval import rigorous as rg
+        box, cbox = list(zip(lo, hi)), list(zip(c, c))
+        if self.factor is None:
+            at_box, k1 = self.program.rigorous_kinks([box])
+            at_c, k2 = self.program.rigorous_kinks([cbox])
+            return at_box, at_c, None, None, k1 or k2
+        net = self._net()
+        U, Ju, jump = net.enclose(box, jumps=True)
+        uc, _ = net.enclose(cbox, jacobian=False)
+        ucb = [rg.from_arb(u) for u in uc]
+        at_box, k1 = self.program.rigorous_kinks([box, ucb])
+        at_c, k2 = self.program.rigorous_kinks([cbox, ucb])
+        at_u, k3 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
+        return at_box, at_c, at_u, Ju, k1 or k2 or k3 or jump
+
+    def _net(self):
+        if not hasattr(self, "_net_arb"):
+            from ..system.enclosures_arb import NetworkArb
+            self._net_arb = NetworkArb(self.factor)
+        return self._net_arb
+
     def proves_arb(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic."""
         from flint import arb
@@ -119,30 +240,33 @@ class SecondOrder:
         from ..interval import rigorous as rg
         n, m = self.n, len(self.kinds)
         c = 0.5 * (lo + hi)
-        at_box, kink = self.program.rigorous_kinks([list(zip(lo, hi))])
-        if kink:
+        at_box, at_c, at_u, Ju, bad = self._arb_values(lo, hi, c)
+        if bad:
             return False
-        at_c, kink_c = self.program.rigorous_kinks([list(zip(c, c))])
-        if kink_c:
-            return False
+        grad = list(at_c[1])
+        if self.factor is not None:   # + the network's slope, as in the float form
+            gu = at_u[3]
+            grad = [grad[i] + sum((gu[k] * Ju[k][i] for k in range(self.m)), arb(0))
+                    for i in range(n)]
         # the multipliers from the same float search, on the balls' double bounds
         parts = []
         for f in range(m + 1):
-            v = np.array([rg.from_arb(b) for b in at_c[3 * f]]).T[:, :1]
-            g = np.array([rg.from_arb(b) for b in at_c[3 * f + 1]])
-            H = np.array([rg.from_arb(b) for b in at_box[3 * f + 2]])
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            v = np.array([rg.from_arb(b) for b in at_c[k]]).T[:, :1]
+            g = np.array([rg.from_arb(b) for b in (grad if f == 0 else at_c[k + 1])])
+            H = np.array([rg.from_arb(b) for b in at_box[k + 2]])
             parts.append(((v[0], v[1]), (g[None, :, 0], g[None, :, 1]),
                           (H[:, 0].reshape(1, n, n), H[:, 1].reshape(1, n, n))))
         tau = choose_multipliers(self.kinds, parts, (lo - c)[None], (hi - c)[None])[0]
         value = at_c[0][0]
-        grad = list(at_c[1])
         hess = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
         for j in range(m):
+            k = self.head + 3 * j
             t = arb(float(tau[j]))
-            value = value - t * at_c[3 * j + 3][0]
-            grad = [gi - t * ci for gi, ci in zip(grad, at_c[3 * j + 4])]
-            cH = at_box[3 * j + 5]
-            hess = [[hess[i][k] - t * cH[i * n + k] for k in range(n)] for i in range(n)]
+            value = value - t * at_c[k][0]
+            grad = [gi - t * ci for gi, ci in zip(grad, at_c[k + 1])]
+            cH = at_box[k + 2]
+            hess = [[hess[i][q] - t * cH[i * n + q] for q in range(n)] for i in range(n)]
         if not (value.is_finite() and all(gi.is_finite() for gi in grad)):
             return False
         lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
