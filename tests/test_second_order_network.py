@@ -1,0 +1,132 @@
+"""Soundness of the second-order test on factored network queries: the matrix-form network
+Hessian (symbarrier/verifiers/network_hessian.py) contains the true one, and the bounds of
+the ``chain`` and ``split`` modes are never below the sampled maximum."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from symbarrier.conditions.query import Query
+from symbarrier.system.enclosures import NetworkFactor
+from symbarrier.system.network import Layer, Network
+from symbarrier.system.sets import Ball
+from symbarrier.verifiers import network_hessian as nh
+from symbarrier.verifiers.second_order import SecondOrder
+
+SETTINGS = dict(derandomize=True, deadline=None)
+
+
+def _net(rng, acts, sizes, scale, n_in):
+    layers = tuple(Layer(rng.normal(0, scale, (sizes[k + 1], sizes[k])),
+                         rng.normal(0, scale, sizes[k + 1]), acts[k])
+                   for k in range(len(sizes) - 1))
+    m = sizes[-1]
+    return Network(tuple(f"y{i}" for i in range(n_in)), tuple(f"u{i}" for i in range(m)),
+                   layers, rng.normal(0, 0.3, n_in), rng.uniform(0.5, 2, n_in),
+                   rng.uniform(-2, 2, m), rng.normal(0, 1, m))
+
+
+def _problem(rng, n, acts, scale, m=1):
+    x = ca.SX.sym("x", n)
+    M = rng.normal(size=(n, n))
+    y = ca.mtimes(ca.DM(M), x) + ca.DM(rng.normal(size=n))          # affine inputs
+    net = _net(rng, acts, (n, 5, 4, m), scale, n)
+    factor = NetworkFactor(net, x, y)
+    u = ca.SX.sym("u", m)
+    Q = rng.normal(size=(n, n))
+    a = rng.normal(size=(m, n))
+    goal_xu = (-0.5 * ca.sumsqr(ca.mtimes(ca.DM(Q), x)) + ca.dot(u, ca.mtimes(ca.DM(a), x))
+               + ca.sum1(ca.sin(u)) + ca.sum1(u ** 2) * 0.1 + float(rng.normal()))
+    goal = ca.substitute(goal_xu, u, net.sx(y))
+    return x, u, factor, goal_xu, goal, net, y
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-6, -2, -1, 0]), m=st.sampled_from([1, 2]))
+def test_network_hessian_contains_the_true_one(seed, scale, log_width, m):
+    rng = np.random.default_rng(seed)
+    n = 3
+    x, u, factor, _, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], scale, m)
+    u_sx = net.sx(y)
+    f = ca.Function("f", [x], [u_sx, ca.jacobian(u_sx, x)]
+                    + [ca.hessian(u_sx[k], x)[0] for k in range(m)])
+    B = 6
+    c = rng.uniform(-2, 2, (B, n))
+    w = 10.0 ** log_width * rng.uniform(0.1, 1, (B, n))
+    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi) = nh.enclose2(factor, c - w, c + w)
+    for _ in range(20):
+        P = c - w + 2 * w * rng.uniform(size=c.shape)
+        for b in range(B):
+            vals = [np.asarray(v) for v in f(P[b])]
+            assert np.all(ulo[b] <= vals[0].ravel()) and np.all(vals[0].ravel() <= uhi[b])
+            assert np.all(Jlo[b] <= vals[1]) and np.all(vals[1] <= Jhi[b])
+            for k in range(m):
+                assert np.all(Tlo[b, k] <= vals[2 + k]) and np.all(vals[2 + k] <= Thi[b, k])
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(lo=st.floats(-30, 30), width=st.floats(0, 30))
+def test_tanh_second_derivative_rule(lo, width):
+    z = np.linspace(lo, lo + width, 2001)
+    t = np.tanh(z)
+    dd = -2 * t * (1 - t * t)
+    a, b = nh._tanh_dd((np.array([np.tanh(lo)]), np.array([np.tanh(lo + width)])))
+    assert a[0] <= dd.min() + 1e-15 and dd.max() - 1e-15 <= b[0]
+
+
+@settings(max_examples=50, **SETTINGS)
+@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-4, -1, 0]),
+       acts=st.sampled_from([("tansig", "tanh", "purelin"), ("relu", "tanh", "purelin"),
+                             ("sigmoid", "tanh", "purelin")]))
+def test_factored_bound_is_above_the_sampled_maximum(seed, scale, log_width, acts):
+    """``chain`` mode (tanh/linear) and ``split`` mode (relu, sigmoid): float bound >= the
+    sampled maximum of the true goal (the expanded graph) on random boxes; arb proves only
+    where every sample is negative."""
+    rng = np.random.default_rng(seed)
+    n = 3
+    x, u, factor, goal_xu, goal, _, _ = _problem(rng, n, list(acts), scale)
+    c = rng.uniform(-1, 1, n)
+    w = 10.0 ** log_width * rng.uniform(0.2, 1, n)
+    lo, hi = c - w, c + w
+    q = Query("q", x, goal, ((lo, hi),), factor=factor, u=u, goal_xu_sx=goal_xu)
+    test = SecondOrder.of(q)
+    assert test.mode == ("chain" if acts[0] == "tansig" else "split")
+    f = ca.Function("g", [x], [goal])
+    X = np.concatenate([rng.uniform(lo, hi, size=(3000, n)), c[None]])
+    top = float(np.max(np.asarray(f(X.T))))
+    assert test.bound(lo[None], hi[None])[0] >= top
+    if test.mode == "chain":   # the split mode is a valid bound too
+        test.mode = "split"
+        assert test.bound(lo[None], hi[None])[0] >= top
+    if test.proves_arb(lo, hi):
+        assert top < 0
+
+
+@settings(max_examples=30, **SETTINGS)
+@given(seed=st.integers(0, 10**6), log_width=st.sampled_from([-6, -2, 0]))
+def test_factored_multipliers_never_prove_a_box_with_a_violating_point(seed, log_width):
+    """A band ``|x|^2 = 1`` and an exclude ball: the box holding a violating point ``p`` of
+    the band is never proved (float and arb, both modes)."""
+    rng = np.random.default_rng(seed)
+    n = 3
+    x, u, factor, goal_xu, goal, _, _ = _problem(rng, n, ["tansig", "tanh", "purelin"], 1.0)
+    d = rng.normal(size=n)
+    p = d / np.linalg.norm(d)
+    g_at_p = float(ca.Function("g", [x], [goal])(p))
+    delta = 10.0 ** rng.uniform(-6, 0)
+    shift = -g_at_p + delta
+    goal, goal_xu = goal + shift, goal_xu + shift
+    w = 10.0 ** log_width * rng.uniform(0.2, 1, n)
+    lo, hi = p - w * rng.uniform(0, 1, n), p + w * rng.uniform(0, 1, n)
+    q = Query("lie", x, goal, ((lo, hi),), (), (Ball(p + 5.0, 0.5),), ca.sumsqr(x) - 1.0,
+              factor=factor, u=u, goal_xu_sx=goal_xu)
+    test = SecondOrder.of(q)
+    for mode in ("chain", "split"):
+        test.mode = mode
+        assert test.bound(lo[None], hi[None])[0] >= delta * (1 - 1e-9) - 1e-12
+    assert not test.proves_arb(lo, hi)
