@@ -139,8 +139,22 @@ def _thin(N: int) -> np.ndarray:
     return np.concatenate([np.arange(h), h + np.linspace(0, N - h - 1, h).astype(int)])
 
 
+def _face_points(P: np.ndarray, x_star: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray) -> np.ndarray:
+    """The minimisers of ``W = (x - x*)^T P (x - x*)`` on the hyperplanes of the box's faces,
+    clipped into the box (so they are face points)."""
+    inv = np.linalg.inv(P)
+    pts = []
+    for i in range(len(lo)):
+        for b in (lo[i], hi[i]):
+            if np.isfinite(b) and inv[i, i] > 0:
+                pts.append(np.clip(x_star + (b - x_star[i]) * inv[:, i] / inv[i, i], lo, hi))
+    return np.array(pts).reshape(-1, len(lo))
+
+
 def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
-            outer: np.ndarray, rounds: int = CONE_ROUNDS) -> tuple[np.ndarray, float] | None:
+            outer: np.ndarray, rounds: int = CONE_ROUNDS,
+            box: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float] | None:
     """``(P, ratio)``: a Lyapunov ``P`` for ``A`` that separates the samples, by an LP with
     cutting planes, or ``None``.
 
@@ -157,7 +171,8 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
     ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS`).
     The LP sees :data:`CONE_POINTS` of each side; when the ratio on *all* samples is not
     above :data:`MIN_RATIO`, the worst left-out samples join and it is solved again (up to
-    :data:`SAMPLE_ROUNDS` times).
+    :data:`SAMPLE_ROUNDS` times); with ``box`` (the domain) the face minimisers of each
+    solution's ``W`` join the outer samples too (face samples miss them in 6+ states).
     ``A^T P + P A`` negative definite and ``P`` positive definite are checked at the end."""
     if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
         return None
@@ -167,6 +182,10 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
         if got is None:
             return None
         P = got[0]
+        if box is not None:   # the face minimisers of this P join the outer samples
+            F = _face_points(P, x_star, *box)
+            Io = np.concatenate([Io, len(outer) + np.arange(len(F))])
+            outer = np.concatenate([outer, F])
         Wi = np.einsum("ni,ij,nj->n", inner - x_star, P, inner - x_star)
         Wo = np.einsum("ni,ij,nj->n", outer - x_star, P, outer - x_star)
         ratio = float(np.min(Wo) / np.max(Wi))
@@ -290,7 +309,7 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
     out = []
     found = lyapunov_matrices(A, r)
     if inner is not None and outer is not None:
-        cone = cone_lp(A, x_star, r, inner, outer)
+        cone = cone_lp(A, x_star, r, inner, outer, box=(D.lo, D.hi))
         if cone is not None:
             found.insert(0, ("cone LP", cone[0]))
     for label, P in found:
@@ -300,6 +319,20 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
     log.info("linearisation candidates: x* = %s, max Re eig(A) = %.3g, %d candidate(s)",
              np.round(x_star, 6).tolist(), float(np.max(np.linalg.eigvals(A).real)), len(out))
     return out
+
+
+def face_minima(P: np.ndarray, x_star: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Lower bounds of ``min W`` on each face of the box ``[lo, hi]`` for ``W = (x - x*)^T P
+    (x - x*)``: on the hyperplane ``x_i = b`` the minimum is ``(b - x*_i)^2 / (P^-1)_ii``
+    (the face lies in it).  Face samples miss the face minima of thin ellipsoids in 6 or more
+    states; these values keep the candidate's level below them."""
+    try:
+        inv = np.diag(np.linalg.inv(P))
+    except np.linalg.LinAlgError:
+        return np.zeros(0)
+    out = [(b - x_star[i]) ** 2 / inv[i] for i in range(len(lo)) if inv[i] > 0
+           for b in (lo[i], hi[i]) if np.isfinite(b)]
+    return np.array(out, float)
 
 
 def scaled_candidate(c: np.ndarray, w_inner: np.ndarray, w_outer: np.ndarray) -> np.ndarray | None:

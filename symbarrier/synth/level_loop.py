@@ -93,7 +93,7 @@ from ..conditions.barrier import level_conditions, lie_condition, w_function
 from ..errors import ModelFileError
 from ..verdicts import Reason, Verdict
 from ..verifiers.base import QueryResult
-from .candidates import lyapunov_candidates, scaled_candidate
+from .candidates import face_minima, lyapunov_candidates, scaled_candidate
 from .context import LoopContext, LoopOutcome
 from .dsos import dsos_block
 from .levelset import LevelResult
@@ -323,8 +323,10 @@ class _LevelLoop:
         X0 = initial_samples(self.spec, SET_SAMPLES, self.rng)
         outer = outer_samples(self.spec, SET_SAMPLES, self.rng)
         for cand in lyapunov_candidates(ctx.loop, ctx.template, X0, outer):
-            c = scaled_candidate(cand.coefficients, self.w_values(cand.coefficients, X0),
-                                 self.w_values(cand.coefficients, outer))
+            D = self.spec.domain
+            w_out = np.concatenate([self.w_values(cand.coefficients, outer),
+                                    face_minima(cand.P, cand.x_star, D.lo, D.hi)])
+            c = scaled_candidate(cand.coefficients, self.w_values(cand.coefficients, X0), w_out)
             if c is None or ctx.out_of_time():
                 log.info("candidate %s: no level separates the X0 and U/face samples",
                          cand.label)

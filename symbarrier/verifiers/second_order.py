@@ -54,6 +54,8 @@ from . import network_hessian
 #: the test runs on queries with at least this many states (the 2-state Dubins models of
 #: Table 1 are proved fast by the first-order forms)
 MIN_STATES = 3
+#: coordinate-ascent sweeps towards the model's maximiser on the box (the expansion point)
+SWEEPS = 12
 #: golden-section steps per multiplier (the interval shrinks by 0.618 per step)
 GOLDEN_STEPS = 18
 
@@ -126,12 +128,24 @@ class SecondOrder:
 
     def bound(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """``(B,)`` rigorous upper bounds of the goal on ``box ∩ region`` (``inf`` where
-        the test does not apply)."""
-        B = len(lo)
+        the test does not apply): the bound expanded at the centre, and again (same
+        multipliers) at the float Newton point of the model clamped into the box, where
+        the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
+        ub, tau, x1 = self._bound_at(lo, hi, c, None)
+        moved = np.any(x1 != c, axis=1) & ~(ub < 0)
+        if moved.any():
+            k = np.flatnonzero(moved)
+            ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
+            ub[k] = np.fmin(ub[k], ub2)
+        return ub
+
+    def _bound_at(self, lo, hi, c, tau):
+        """``(ub, tau, newton point)`` of the expansion at the points ``c`` of the boxes."""
+        B = len(lo)
         Ju, bad = None, np.zeros(B, bool)
         if self.mode == "chain":
-            return self._bound_chain(lo, hi, c)
+            return self._bound_chain(lo, hi, c, tau)
         if self.factor is None:
             X = ([np.concatenate([lo, c]).T], [np.concatenate([hi, c]).T])
         else:   # columns: (box, u(c)) for the Hessian, (c, u(c)), (box, U(box)) for du
@@ -141,11 +155,11 @@ class SecondOrder:
                  [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
         outs, kink = self.program.interval_kinks(*X)
         parts = self._parts(outs, B, lo, hi, c, Ju)
-        ub = self._finish(parts, lo, hi, c)
+        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
         bad |= kink.reshape(-1, B).any(axis=0)
-        return np.where(bad, np.inf, ub)
+        return np.where(bad, np.inf, ub), tau, x1
 
-    def _bound_chain(self, lo, hi, c) -> np.ndarray:
+    def _bound_chain(self, lo, hi, c, tau):
         """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
         (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
         Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
@@ -181,8 +195,8 @@ class SecondOrder:
             gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
             H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
         parts[0] = [parts[0][0], grad, H]
-        ub = self._finish(parts, lo, hi, c)
-        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub)
+        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
+        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
@@ -195,9 +209,13 @@ class SecondOrder:
                           (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
         return parts
 
-    def _finish(self, parts, lo, hi, c) -> np.ndarray:
-        """The multipliers, ``G = goal - sum tau_j c_j`` and its quadratic bound."""
-        tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
+    def _finish(self, parts, lo, hi, c, tau=None):
+        """``(ub, tau, x1)``: the multipliers (chosen when ``tau`` is None), the quadratic
+        bound of ``G = goal - sum tau_j c_j`` expanded at ``c``, and the float Newton point
+        ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where the model's
+        Hessian centre is not negative definite)."""
+        if tau is None:
+            tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
         (v, g, H) = parts[0]
         for j, (cv, cg, cH) in enumerate(parts[1:]):
             t = iv.const(tau[:, j])
@@ -205,7 +223,7 @@ class SecondOrder:
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
             H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
         lam = scaled_lambdas(*H, box_scales(lo, hi))
-        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
+        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
 
     # -- arb --------------------------------------------------------------------------------
     def _arb_values(self, lo, hi, c):
@@ -271,6 +289,30 @@ class SecondOrder:
             return False
         lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
         return bool(quadratic_bound_arb(value, grad, lo, hi, c, lam) < 0)
+
+
+def _newton(g, H, lo, hi, c) -> np.ndarray:
+    """``clip(c - Hc^-1 gc, lo, hi)`` improved by :data:`SWEEPS` sweeps of coordinate ascent
+    on the model ``gc d + d^T Hc d / 2`` over the box, where the float centre ``Hc`` of ``H``
+    is negative definite (else ``c``); only an expansion point, so float is fine."""
+    with np.errstate(all="ignore"):
+        Hc = 0.5 * (H[0] + H[1])
+        gc = 0.5 * (g[0] + g[1])
+        ok = np.all(np.isfinite(Hc), axis=(1, 2)) & np.all(np.isfinite(gc), axis=1)
+        Hc = np.where(ok[:, None, None], 0.5 * (Hc + np.swapaxes(Hc, 1, 2)), -np.eye(Hc.shape[1]))
+        ok &= np.linalg.eigvalsh(Hc)[:, -1] < 0
+        Hc = np.where(ok[:, None, None], Hc, -np.eye(Hc.shape[1]))
+        gc = np.where(ok[:, None], gc, 0.0)
+        step = np.linalg.solve(Hc, gc[:, :, None])[:, :, 0]
+        x1 = np.clip(c - step, lo, hi)
+        # then coordinate ascent on the concave model, towards its maximiser on the box
+        # (where the bound is tight: there the model's slope points out of the box)
+        diag = np.einsum("bii->bi", Hc)
+        for _ in range(SWEEPS):
+            for i in range(x1.shape[1]):
+                slope = gc[:, i] + np.einsum("bj,bj->b", Hc[:, i], x1 - c)
+                x1[:, i] = np.clip(x1[:, i] - slope / diag[:, i], lo[:, i], hi[:, i])
+    return np.where(ok[:, None] & np.all(np.isfinite(x1), axis=1)[:, None], x1, c)
 
 
 # -- the multipliers: a cheap float search (any value is sound) ------------------------------
