@@ -132,16 +132,42 @@ class SecondOrder:
         multipliers) at the float Newton point of the model clamped into the box, where
         the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
-        ub, tau, x1 = self._bound_at(lo, hi, c, None)
+        ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
         moved = np.any(x1 != c, axis=1) & ~(ub < 0)
         if moved.any():
             k = np.flatnonzero(moved)
-            ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
-            ub[k] = np.fmin(ub[k], ub2)
+            if self.mode == "split":    # its Hessian is taken at u(x0): redo it all
+                ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
+            else:                       # the box terms stay; value and slope at x1
+                sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
+                ub2 = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
+                                   tau[k])[0]
+            ub[k] = np.where(np.isfinite(ub[k]), np.fmin(ub[k], ub2), ub[k])
         return ub
 
+    def _at_points(self, x, parts):
+        """``parts`` with the values and gradients of every function taken at the points
+        ``x`` (plain and chain modes)."""
+        B, out = len(x), [list(p) for p in parts]
+        if self.mode == "plain":
+            outs = self.program.interval([x.T], [x.T])
+        else:
+            (ulo, uhi), Jx = self.factor.enclose(x, x)
+            outs = self.program.interval([x.T, ulo.T], [x.T, uhi.T])
+        for f in range(len(self.kinds) + 1):
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            out[f][0] = (outs[k][0][0], outs[k][1][0])
+            out[f][1] = (outs[k + 1][0].T, outs[k + 1][1].T)
+        if self.mode == "chain":
+            gu = (outs[3][0].T, outs[3][1].T)
+            for q in range(self.m):
+                out[0][1] = iv.add(out[0][1], iv.mul((gu[0][:, q, None], gu[1][:, q, None]),
+                                                     (Jx[0][:, q], Jx[1][:, q])))
+        return out
+
     def _bound_at(self, lo, hi, c, tau):
-        """``(ub, tau, newton point)`` of the expansion at the points ``c`` of the boxes."""
+        """``(ub, tau, x1, parts)`` of the expansion at the points ``c`` of the boxes
+        (``x1``: the next expansion point, ``parts``: the function data)."""
         B = len(lo)
         Ju, bad = None, np.zeros(B, bool)
         if self.mode == "chain":
@@ -157,7 +183,7 @@ class SecondOrder:
         parts = self._parts(outs, B, lo, hi, c, Ju)
         ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
         bad |= kink.reshape(-1, B).any(axis=0)
-        return np.where(bad, np.inf, ub), tau, x1
+        return np.where(bad, np.inf, ub), tau, x1, parts
 
     def _bound_chain(self, lo, hi, c, tau):
         """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
@@ -196,7 +222,7 @@ class SecondOrder:
             H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
         parts[0] = [parts[0][0], grad, H]
         ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
-        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1
+        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, parts
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
