@@ -252,24 +252,15 @@ class SecondOrder:
         return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
 
     # -- arb --------------------------------------------------------------------------------
-    def _arb_values(self, lo, hi, c):
-        """``(at_box, at_c, at_u, Ju, bad)``: the program's balls on the box, at the centre
-        and (factored) on ``(box, U(box))``, the network Jacobian balls, and whether a kink
-        or jump may lie in the box."""
-        from ..interval import rigorous as rg
-        box, cbox = list(zip(lo, hi)), list(zip(c, c))
-        if self.factor is None:
-            at_box, k1 = self.program.rigorous_kinks([box])
-            at_c, k2 = self.program.rigorous_kinks([cbox])
-            return at_box, at_c, None, None, k1 or k2
-        net = self._net()
-        U, Ju, jump = net.enclose(box, jumps=True)
-        uc, _ = net.enclose(cbox, jacobian=False)
-        ucb = [rg.from_arb(u) for u in uc]
-        at_box, k1 = self.program.rigorous_kinks([box, ucb])
-        at_c, k2 = self.program.rigorous_kinks([cbox, ucb])
-        at_u, k3 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
-        return at_box, at_c, at_u, Ju, k1 or k2 or k3 or jump
+    def proves_arb(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
+        centre or at the float path's second expansion point, with the float path's
+        multipliers (any multipliers are sound; only the arb bound decides)."""
+        c = 0.5 * (lo + hi)
+        with np.errstate(all="ignore"):
+            _, tau, x1, _ = self._bound_at(lo[None], hi[None], c[None], None)
+        points = [c] + ([x1[0]] if np.any(x1[0] != c) else [])
+        return any(self._arb_bound(lo, hi, x0, tau[0]) for x0 in points)
 
     def _net(self):
         if not hasattr(self, "_net_arb"):
@@ -277,44 +268,74 @@ class SecondOrder:
             self._net_arb = NetworkArb(self.factor)
         return self._net_arb
 
-    def proves_arb(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic."""
+    def _arb_goal(self, box, pbox):
+        """``(value, grad, hess, at_box, at_p)`` of the goal in arb (per mode), or ``None``
+        when a kink or jump may lie in the box."""
         from flint import arb
 
         from ..interval import rigorous as rg
-        n, m = self.n, len(self.kinds)
-        c = 0.5 * (lo + hi)
-        at_box, at_c, at_u, Ju, bad = self._arb_values(lo, hi, c)
-        if bad:
-            return False
-        grad = list(at_c[1])
-        if self.factor is not None:   # + the network's slope, as in the float form
+        n = self.n
+        if self.mode == "plain":
+            at_box, k1 = self.program.rigorous_kinks([box])
+            at_p, k2 = self.program.rigorous_kinks([pbox])
+            if k1 or k2:
+                return None
+            grad, H = list(at_p[1]), at_box[2]
+            return at_p[0][0], grad, [list(H[i * n:(i + 1) * n]) for i in range(n)], at_box, at_p
+        net, m = self._net(), self.m
+        up, Jp = net.enclose(pbox)
+        upb = [rg.from_arb(u) for u in up]
+        if self.mode == "split":
+            U, Ju, jump = net.enclose(box, jumps=True)
+            at_box, k1 = self.program.rigorous_kinks([box, upb])
+            at_u, k3 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
             gu = at_u[3]
-            grad = [grad[i] + sum((gu[k] * Ju[k][i] for k in range(self.m)), arb(0))
+        else:
+            U, Ju, Tu = network_hessian.enclose2_arb(net, box)
+            jump, k3 = False, False
+            at_box, k1 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
+            gu = at_box[3]
+        at_p, k2 = self.program.rigorous_kinks([pbox, upb])
+        if k1 or k2 or k3 or jump:
+            return None
+        H = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
+        if self.mode == "split":   # network slope over the box
+            grad = [at_p[1][i] + sum((gu[k] * Ju[k][i] for k in range(m)), arb(0))
                     for i in range(n)]
-        # the multipliers from the same float search, on the balls' double bounds
-        parts = []
-        for f in range(m + 1):
-            k = 0 if f == 0 else self.head + 3 * (f - 1)
-            v = np.array([rg.from_arb(b) for b in at_c[k]]).T[:, :1]
-            g = np.array([rg.from_arb(b) for b in (grad if f == 0 else at_c[k + 1])])
-            H = np.array([rg.from_arb(b) for b in at_box[k + 2]])
-            parts.append(((v[0], v[1]), (g[None, :, 0], g[None, :, 1]),
-                          (H[:, 0].reshape(1, n, n), H[:, 1].reshape(1, n, n))))
-        tau = choose_multipliers(self.kinds, parts, (lo - c)[None], (hi - c)[None])[0]
-        value = at_c[0][0]
-        hess = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
-        for j in range(m):
+            return at_p[0][0], grad, H, at_box, at_p
+        grad = [at_p[1][i] + sum((at_p[3][k] * Jp[k][i] for k in range(m)), arb(0))
+                for i in range(n)]
+        gxu, guu = at_box[4], at_box[5]     # gxu[i + n k] = d2 g/dx_i du_k
+        for i in range(n):
+            for j in range(n):
+                h = H[i][j]
+                for k in range(m):
+                    h += gxu[i + n * k] * Ju[k][j] + gxu[j + n * k] * Ju[k][i] \
+                        + gu[k] * Tu[k][i][j]
+                    for q in range(m):
+                        h += guu[k + m * q] * Ju[k][i] * Ju[q][j]
+                H[i][j] = h
+        return at_p[0][0], grad, H, at_box, at_p
+
+    def _arb_bound(self, lo, hi, x0, tau) -> bool:
+        """The arb quadratic bound of ``G`` expanded at ``x0`` is certainly negative."""
+        from flint import arb
+        n = self.n
+        got = self._arb_goal(list(zip(lo, hi)), list(zip(x0, x0)))
+        if got is None:
+            return False
+        value, grad, hess, at_box, at_p = got
+        for j in range(len(self.kinds)):
             k = self.head + 3 * j
             t = arb(float(tau[j]))
-            value = value - t * at_c[k][0]
-            grad = [gi - t * ci for gi, ci in zip(grad, at_c[k + 1])]
+            value = value - t * at_p[k][0]
+            grad = [gi - t * ci for gi, ci in zip(grad, at_p[k + 1])]
             cH = at_box[k + 2]
             hess = [[hess[i][q] - t * cH[i * n + q] for q in range(n)] for i in range(n)]
         if not (value.is_finite() and all(gi.is_finite() for gi in grad)):
             return False
         lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
-        return bool(quadratic_bound_arb(value, grad, lo, hi, c, lam) < 0)
+        return bool(quadratic_bound_arb(value, grad, lo, hi, x0, lam) < 0)
 
 
 def _newton(g, H, lo, hi, c) -> np.ndarray:
