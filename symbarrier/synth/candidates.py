@@ -52,7 +52,8 @@ log = logging.getLogger(__name__)
 MIN_RATIO = 1.0         # the cone LP must separate the samples by at least this ratio
 CONE_ROUNDS = 100       # cutting-plane rounds of each phase of the cone LP
 PHASE1_TOL = 1e-3       # phase 1 stops when max eig(A^T P + P A) <= this * max |entry|
-CONE_SECONDS = 1.5      # and at most this long per phase (the verifier checks P anyway)
+CONE_SECONDS = 1.5      # and at most this long per phase and state beyond 3 (the verifier
+                        # checks P anyway): 1.5 s for n <= 4, 4.5 s for 6, 7.5 s for 8
 SAMPLE_ROUNDS = 4       # cone LP re-solves with the worst left-out samples added
 CONE_POINTS = 600       # sample points of each side kept as LP rows
 ROOT_TOL = 1e-9          # accepted |f(x*)|, relative to 1 + the scale of f on the domain
@@ -168,7 +169,8 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
     decrease directions make the band Lie query needlessly hard).  ``ratio`` is
     ``min W(outer) / max W(inner)`` of the final ``P``; ``t*`` must exceed :data:`MIN_RATIO`.
     Phase 1 stops at a loose tolerance (:data:`PHASE1_TOL`), phase 2 as soon as
-    ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS`).
+    ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS` per state
+    beyond 3).
     The LP sees :data:`CONE_POINTS` of each side; when the ratio on *all* samples is not
     above :data:`MIN_RATIO`, the worst left-out samples join and it is solved again (up to
     :data:`SAMPLE_ROUNDS` times); with ``box`` (the domain) the face minimisers of each
@@ -203,7 +205,7 @@ def _cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray
     n = len(x_star)
     idx = _sym_index(n)
     Zi, Zo = inner - x_star, outer - x_star
-    t_end = time.perf_counter() + CONE_SECONDS
+    t_end = time.perf_counter() + CONE_SECONDS * max(1, n - 3)
     Ri, Ro = _quad_rows(Zi, idx), _quad_rows(Zo, idx)
     m = len(idx)
 

@@ -114,7 +114,15 @@ class _Rigorous:
         u, _ = self.net.enclose(box, jacobian=False)
         return self.g.rigorous([box, [rg.from_arb(x) for x in u]])[0][0]
 
-    def proves(self, lo, hi) -> tuple[bool, np.ndarray]:
+    def hints(self, batch: list[tuple[np.ndarray, np.ndarray]]) -> list:
+        """The second-order test's float hints for a batch of boxes (``None`` each without
+        the test): computed a batch at a time, the float overhead per box is small."""
+        test = self.second()
+        if test is None or not batch:
+            return [None] * len(batch)
+        return test.hints(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]))
+
+    def proves(self, lo, hi, hint=None) -> tuple[bool, np.ndarray]:
         """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
         g, J, jump = self._goal_and_gradient(list(zip(lo, hi)))
         sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
@@ -129,7 +137,11 @@ class _Rigorous:
                 return True, sens
         # the second-order test (with the region's multipliers) checks its own smoothness
         test = self.second()
-        return (test is not None and test.proves_arb(lo, hi)), sens
+        return (test is not None and test.proves_arb(lo, hi, hint)), sens
+
+
+#: boxes taken from the stack at once for the second-order test's float hints
+HINT_BATCH = 64
 
 
 def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-12,
@@ -143,8 +155,12 @@ def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-
     span = np.max([hi - lo for lo, hi in stack], axis=0)
     scale = np.where(span > 0, span, 1.0)
     boxes = 0
-    while stack:
-        lo, hi = stack.pop()
+    pending: list = []
+    while stack or pending:
+        if not pending:   # a batch from the top of the stack, with the float hints
+            batch = [stack.pop() for _ in range(min(len(stack), HINT_BATCH))]
+            pending = list(zip(batch, rig.hints(batch)))[::-1]
+        (lo, hi), hint = pending.pop()
         boxes += 1
         if boxes > max_boxes:
             return RecheckResult(query.name, False, boxes, time.perf_counter() - t0,
@@ -155,7 +171,7 @@ def recheck_query(query: Query, max_boxes: int = 200_000, min_width: float = 1e-
                                  "--seconds)")
         if rig.outside_region(lo, hi):
             continue
-        ok, sens = rig.proves(lo, hi)
+        ok, sens = rig.proves(lo, hi, hint)
         if ok:
             continue
         width = hi - lo

@@ -5,38 +5,55 @@ For a query "goal < 0 on the region" and a box ``B``, :class:`SecondOrder` bound
     G(x) = goal(x) - sum_j tau_j c_j(x)
 
 on ``B`` by :func:`symbarrier.interval.quadratic.quadratic_bound`: ``G(x0)`` and ``G'(x0)``
-at the centre ``x0`` (intervals), and ``lam >= lambda_max`` of every Hessian in the interval
-Hessian enclosure ``[G''](B)`` (certified, :func:`~symbarrier.interval.quadratic.lambda_upper`).
-The constraints ``c_j`` come from :meth:`Query.constraints`: the band ``W - l = 0`` (any
-real ``tau``) and ``c <= 0`` from the include sets and the complements of the exclude sets
-(``tau >= 0``), so ``G >= goal`` on the region and ``G < 0`` on ``B`` proves ``goal < 0`` on
-``B ∩ region``, whatever ``tau`` is (it is chosen by a cheap float search,
-:func:`choose_multipliers`; only its sign class matters for soundness).  Affine constraints
-(the faces of box sets) are left out: their Hessian is zero, and near a face the search box
-already does their job.
+at an expansion point ``x0`` of ``B`` (intervals), and per-coordinate curvatures
+``lam_i = lambda_max(S [G''](B) S) / s_i^2`` (``s``: the half widths) certified by an
+interval LDL^T (:func:`~symbarrier.interval.quadratic.scaled_lambdas`).  The constraints
+``c_j`` come from :meth:`Query.constraints`: the band ``W - l = 0`` (any real ``tau``) and
+``c <= 0`` from the include sets and the complements of the exclude sets (``tau >= 0``), so
+``G >= goal`` on the region and ``G < 0`` on ``B`` proves ``goal < 0`` on ``B ∩ region``,
+whatever ``tau`` is (chosen by a cheap float search, :func:`choose_multipliers`; only its
+sign class matters for soundness).  Affine constraints (the faces of box sets) are left
+out: their Hessian is zero, and the search boxes already bound ``x``.
 
-The test needs ``G`` to be C^2 on ``B``: it is skipped (bound ``+inf``) on a box where a
-point at which some op of the goal, its gradient or its Hessian graph is not C^1 may lie
-(:meth:`Program.interval_kinks`: jumps, ``fabs`` at 0, ``fmin``/``fmax`` ties ...); every
-other op of the op table is analytic where it is defined, and an unbounded derivative gives
-an infinite enclosure, hence no proof.
+Expansion points: the centre, then (where that bound is not negative and the model is
+concave) the float maximiser of the quadratic model on the box (clamped Newton step and
+coordinate ascent, :func:`_newton`), with the same multipliers and the box terms reused;
+both bounds are valid, the smaller counts.  At the model's maximiser on the box the slope
+points out of the box, so a concave quadratic goal is bounded exactly whatever its
+conditioning (the faces query ``l - W`` of hi_ord_6: 12 boxes, was 44 392 from the centre).
 
-The Hessian is CasADi's ``hessian`` of the full ``goal_sx`` graph (the truth of the query,
-also for a factored network), compiled by :func:`~symbarrier.graph.program.compile_function`
-once per query; the same program gives the arb balls of the re-check
-(:meth:`SecondOrder.proves_arb`).
+The Hessian, by query kind (``mode``):
 
-What was tried, and what each bought (measured, see ``docs/verifier.md`` for the numbers):
+* ``plain`` (no network factor): CasADi's ``hessian`` of ``goal_sx``;
+* ``chain`` (a factored network whose activations have an ``act''`` rule, tanh/linear, and
+  affine inputs): ``H = g_xx + g_xu Ju + (g_xu Ju)^T + Ju^T g_uu Ju + sum_k g_uk Tu_k`` with
+  ``g = goal_xu`` over ``(B, U(B))`` and the network's ``u, Ju, Tu`` in matrix form
+  (:mod:`.network_hessian`); the slope at ``x0`` is ``g_x + Ju(x0)^T g_u``;
+* ``split`` (other factored networks, e.g. relu): second order in ``x`` at fixed
+  ``u0 = u(x0)`` and first order in the network, ``goal(x) <= q(x) + sum_i
+  [g_u](B, U(B)) [Ju_i](B) d_i`` (Lebourg's mean-value theorem, valid with Clarke
+  Jacobians), which is still separable.
 
-* first-order forms only (the naive and mean-value bounds of :mod:`.search`): on the
-  level-set band the number of boxes grows like ``(n cond)^(n-1)``: no benchmark of
-  ``models/benchmarks/`` certified within 2 million boxes;
-* the quadratic bound without multipliers (``tau = 0``): valid but weak on the band, where the
-  Lie derivative is indefinite across the band's thickness;
+The test needs ``G`` to be C^2 on ``B`` (C^2 in ``x`` at fixed ``u`` in ``split`` mode): it
+is skipped (bound ``+inf``) on a box where a point at which some op of the program (goal,
+gradient, Hessian, constraints) is not C^1 may lie (:meth:`Program.interval_kinks`:
+jumps, ``fabs`` at 0, ``fmin``/``fmax`` ties ...); every other op is analytic where it is
+defined, and an unbounded derivative gives an infinite enclosure, hence no proof.  The
+re-check runs the same forms in arb (:meth:`SecondOrder.proves_arb`).
+
+What was tried, and what each bought (the numbers are in ``docs/verifier.md``):
+
+* first-order forms only: on the level-set band the number of boxes grows like
+  ``(n cond)^(n-1)``: no benchmark of ``models/benchmarks/`` certified;
 * with the band multiplier: a stable linear chain's band query ``L + gamma - tau (W - l)`` is
-  a concave quadratic for a suitable ``tau``, so the whole domain is one box;
-* the initial query ``W - l`` on an ``X0`` ball gets ``tau >= lambda_max(P)`` from the ball
-  and is concave (one box); the faces query ``l - W`` is concave without a multiplier.
+  a concave quadratic for a suitable ``tau``, so the whole domain is one box (hi_ord_4/6);
+  the ``X0``-ball query ``W - l`` gets ``tau >= lambda_max(P)`` from the ball (one box);
+* the Hessian of the expanded network graph (CasADi) was 15-34 times wider than the sampled
+  Hessian range on the cart-pole; its mean-value form with third derivatives helped only on
+  small boxes (5.8x at 1/64 of the domain) for 4.5x the program size (dropped); the ``split``
+  and then the ``chain`` forms made the cart-pole's band query provable (49 163 boxes);
+* a fixed multiplier grid missed ``tau ~ -gamma/l``; a golden-section search on a log-like
+  scale spanning the value/gradient/Hessian ratios finds it and costs 3x less ``eigvalsh``.
 """
 
 from __future__ import annotations
@@ -252,15 +269,23 @@ class SecondOrder:
         return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
 
     # -- arb --------------------------------------------------------------------------------
-    def proves_arb(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
-        centre or at the float path's second expansion point, with the float path's
-        multipliers (any multipliers are sound; only the arb bound decides)."""
+    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
+        many boxes at once (the arb re-check asks for them a batch at a time)."""
         c = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
-            _, tau, x1, _ = self._bound_at(lo[None], hi[None], c[None], None)
-        points = [c] + ([x1[0]] if np.any(x1[0] != c) else [])
-        return any(self._arb_bound(lo, hi, x0, tau[0]) for x0 in points)
+            _, tau, x1, _ = self._bound_at(lo, hi, c, None)
+        return list(zip(tau, x1))
+
+    def proves_arb(self, lo: np.ndarray, hi: np.ndarray, hint=None) -> bool:
+        """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
+        centre or at the float path's second expansion point, with the float path's
+        multipliers (``hint``, from :meth:`hints`; any multipliers are sound, only the arb
+        bound decides)."""
+        c = 0.5 * (lo + hi)
+        tau, x1 = hint if hint is not None else self.hints(lo[None], hi[None])[0]
+        points = [c] + ([x1] if np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)) else [])
+        return any(self._arb_bound(lo, hi, x0, tau) for x0 in points)
 
     def _net(self):
         if not hasattr(self, "_net_arb"):
@@ -275,11 +300,12 @@ class SecondOrder:
 
         from ..interval import rigorous as rg
         n = self.n
+        # the point lies in the box: the box's kink test covers it
         if self.mode == "plain":
             at_box, k1 = self.program.rigorous_kinks([box])
-            at_p, k2 = self.program.rigorous_kinks([pbox])
-            if k1 or k2:
+            if k1:
                 return None
+            at_p = self.program.rigorous([pbox])
             grad, H = list(at_p[1]), at_box[2]
             return at_p[0][0], grad, [list(H[i * n:(i + 1) * n]) for i in range(n)], at_box, at_p
         net, m = self._net(), self.m
@@ -295,9 +321,9 @@ class SecondOrder:
             jump, k3 = False, False
             at_box, k1 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
             gu = at_box[3]
-        at_p, k2 = self.program.rigorous_kinks([pbox, upb])
-        if k1 or k2 or k3 or jump:
+        if k1 or k3 or jump:
             return None
+        at_p = self.program.rigorous([pbox, upb])
         H = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
         if self.mode == "split":   # network slope over the box
             grad = [at_p[1][i] + sum((gu[k] * Ju[k][i] for k in range(m)), arb(0))
