@@ -15,9 +15,10 @@ from symbarrier.conditions.from_certificate import certificate_queries
 from symbarrier.verifiers.recheck import recheck_certificate
 
 ROOT = Path(__file__).resolve().parents[1]
-#: the benchmarks that certify with the second-order test (measured; hi_ord_6/8, the
-#: cart-pole and the quadrotor do not yet, see docs/verifier.md)
-CERTIFIED = ("hi_ord_4",)
+#: the benchmarks that certify with the second-order test and re-check in seconds (measured;
+#: the cart-pole certifies but its arb re-check takes minutes; hi_ord_8 and the quadrotor do
+#: not certify yet, see docs/verifier.md)
+CERTIFIED = ("hi_ord_4", "hi_ord_6")
 
 
 def _sample_region(q, rng, count=20000):

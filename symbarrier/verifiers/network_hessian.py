@@ -4,7 +4,8 @@ matrix form (for the second-order test of :mod:`symbarrier.verifiers.second_orde
 For ``u = g_out * net(g_in * (y(x) - y_off)) + u_off`` with ``y`` affine in ``x``, each layer
 ``z = W v + b``, ``v' = act(z)`` propagates (``J = dv/dx``, ``T = d^2 v/dx^2``)::
 
-    Jz = W J,  Tz = W T,  J' = act'(z) Jz,  T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j} + act'(z_k) Tz_{k,ij}
+    Jz = W J,  Tz = W T,  J' = act'(z) Jz,
+    T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j} + act'(z_k) Tz_{k,ij}
 
 in outward-rounded interval arithmetic (``affine`` / ``affine_jacobian`` of
 :mod:`symbarrier.system.enclosures`).  Per neuron the curvature ``act''(z_k)`` is one interval
