@@ -303,3 +303,15 @@ def test_search_path_uses_the_test(n):
     q = Query("lie", x, lie, ((-3.0 * np.ones(n), 3.0 * np.ones(n)),), band_sx=W - 1.0)
     r = BranchAndPrune().check(q, VerifierBudget(max_boxes=1000))
     assert r.verdict is Verdict.PROVED and r.boxes <= 50
+
+
+def test_ball_rigorous_classification_is_as_tight_as_the_float_one():
+    """A box that straddles the centre in one coordinate and is far away in another is
+    outside the ball in arb too (``x**2`` of a ball straddling 0 had a negative lower end,
+    so the re-check explored 300x the float verifier's boxes on hi_ord_6's unsafe query)."""
+    b = Ball(np.zeros(3), 0.4)
+    lo, hi = np.array([-1.0, 2.0, -1.0]), np.array([1.0, 3.0, 1.0])
+    assert b.classify(lo[None], hi[None])[1][0]
+    assert b.classify_rigorous(lo, hi) == (False, True)
+    inside = (np.array([-0.1, -0.1, -0.1]), np.array([0.1, 0.1, 0.1]))
+    assert b.classify_rigorous(*inside) == (True, False)

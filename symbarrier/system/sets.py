@@ -252,11 +252,12 @@ class Ball(StateSet):
         return s[1] <= r2[0], s[0] > r2[1]
 
     def classify_rigorous(self, lo, hi):
-        """``sum (x_i - c_i)^2`` against ``r^2`` in arb."""
+        """``sum (x_i - c_i)^2`` against ``r^2`` in arb (``rg.sq``: a square is ``>= 0`` even
+        where ``x_i - c_i`` straddles 0; arb's ``**`` of a ball gives a negative lower end)."""
         rg = _rg()
         d = rg.const(0.0)
         for a, b, c in zip(lo, hi, self.center):
-            d = d + (rg.to_arb(a, b) - rg.const(c)) ** 2
+            d = d + rg.sq(rg.to_arb(a, b) - rg.const(c))
         r2 = rg.const(self.radius) ** 2
         return bool(d <= r2), bool(d > r2)
 
