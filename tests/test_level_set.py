@@ -103,7 +103,10 @@ def test_example_is_not_certified_under_domain(model):
     method = "rk4" if model.endswith("vanderpol_roa.yaml") else "cvodes"
     cert = symbarrier.verify(MODELS / model, seed=0, lie_region="domain", method=method)
     assert not cert.safe and cert.level is None
-    assert cert.reason in ("lp_infeasible", "max_iterations"), cert.reason
+    # lp_failed: with the second-order test the domain query finds the same counterexamples
+    # (the origin and points 5e-4 from it) in 13x fewer boxes, and after 9 such rows HiGHS
+    # answers "Unknown" on linear4_offset: not certified either way
+    assert cert.reason in ("lp_infeasible", "max_iterations", "lp_failed"), cert.reason
     if "lie" in cert.conditions and model.endswith("linear4_offset.yaml"):
         # the equilibrium lies in domain \ (X0 ∪ U): grad W . f = 0 > -gamma there
         np.testing.assert_allclose(cert.conditions["lie"]["counterexample"], 0, atol=1e-6)
