@@ -12,13 +12,14 @@ import symbarrier
 from symbarrier.certificate import Certificate
 from symbarrier.conditions.band import band_and_gradient, sample_band
 from symbarrier.conditions.from_certificate import certificate_queries
+from symbarrier.system.sets import Box
 from symbarrier.verifiers.recheck import recheck_certificate
 
 ROOT = Path(__file__).resolve().parents[1]
-#: the benchmarks that certify with the second-order test and re-check in seconds (measured;
-#: the cart-pole certifies but its arb re-check takes minutes; hi_ord_8 and the quadrotor do
-#: not certify yet, see docs/verifier.md)
-CERTIFIED = ("hi_ord_4", "hi_ord_6")
+#: the benchmarks that certify with the second-order test (measured; hi_ord_8 and the
+#: quadrotor do not yet, see docs/verifier.md); the cart-pole's arb re-check of ~49 000
+#: boxes takes 4-5 minutes on the shared 2-core machine
+CERTIFIED = ("hi_ord_4", "hi_ord_6", "cartpole_tanh")
 
 
 def _sample_region(q, rng, count=20000):
@@ -28,6 +29,8 @@ def _sample_region(q, rng, count=20000):
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         if q.band_sx is not None:
             pts.append(sample_band(band_and_gradient(q.x, q.band_sx), lo, hi, rng, count))
+        elif q.include:    # e.g. U ∩ domain: sample the (small) set itself
+            pts.append(q.include[0].sample(rng, count, Box(lo, hi)))
         else:
             pts.append(rng.uniform(lo, hi, size=(count // len(q.search) + 1, lo.size)))
     X = np.concatenate(pts)
