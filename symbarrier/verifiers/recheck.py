@@ -7,7 +7,9 @@ is an ``arb`` ball (python-flint, 128-bit working precision) computed by
 doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
 proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
-:mod:`symbarrier.graph.continuity`).  It is slower than
+:mod:`symbarrier.graph.continuity`), or in the second-order form with the region's
+multipliers (:mod:`symbarrier.verifiers.second_order`, only where the goal is C^2, on
+queries of 3 or more states).  It is slower than
 the float verifier, and that is fine.
 
 Three outcomes, per condition and for the whole re-check (``symbarrier recheck`` exit
@@ -52,6 +54,7 @@ BOX_FALLBACK = 2_000_000
 #: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
 #: re-check when every box is tested; a violating region keeps being split, so it is found)
 POINT_EVERY = 4
+from .second_order import SecondOrder
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,13 @@ class _Rigorous:
             self.g = compile_function(query.goal())
         band = query.band()
         self.band = compile_function(band) if band is not None else None
+        self._second: list = []
+
+    def second(self) -> SecondOrder | None:
+        """The second-order test in arb (:meth:`SecondOrder.proves_arb`), built on first use."""
+        if not self._second:
+            self._second.append(SecondOrder.of(self.q))
+        return self._second[0]
 
     def outside_region(self, lo, hi) -> bool:
         for s in self.q.include:
@@ -184,19 +194,34 @@ class _Rigorous:
         u, _ = self.net.enclose(box, jacobian=False)
         return self.g.rigorous([box, [rg.from_arb(x) for x in u]])[0][0]
 
-    def proves(self, lo, hi) -> tuple[bool, np.ndarray]:
+    def hints(self, batch: list[tuple[np.ndarray, np.ndarray]]) -> list:
+        """The second-order test's float hints for a batch of boxes (``None`` each without
+        the test): computed a batch at a time, the float overhead per box is small."""
+        test = self.second()
+        if test is None or not batch:
+            return [None] * len(batch)
+        return test.hints(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]))
+
+    def proves(self, lo, hi, hint=None) -> tuple[bool, np.ndarray]:
         """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
         g, J, jump = self._goal_and_gradient(list(zip(lo, hi)))
         sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
         if g < 0:
             return True, sens
-        if jump:   # a jump may lie in the box: only the naive form is valid
-            return False, sens
-        c = 0.5 * (lo + hi)
-        acc = self._goal(list(zip(c, c)))
-        for j, x, ci in zip(J, _box_arb(lo, hi), c):
-            acc = acc + j * (x - rg.const(ci))
-        return bool(acc < 0), sens
+        if not jump:   # a jump may lie in the box: only the naive form is valid
+            c = 0.5 * (lo + hi)
+            acc = self._goal(list(zip(c, c)))
+            for j, x, ci in zip(J, _box_arb(lo, hi), c):
+                acc = acc + j * (x - rg.const(ci))
+            if acc < 0:
+                return True, sens
+        # the second-order test (with the region's multipliers) checks its own smoothness
+        test = self.second()
+        return (test is not None and test.proves_arb(lo, hi, hint)), sens
+
+
+#: boxes taken from the stack at once for the second-order test's float hints
+HINT_BATCH = 64
 
 
 class _PointCheck:
@@ -250,8 +275,12 @@ def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float 
                     np.array([b[1] for b in stack]), scale, t0)
     boxes = unproved = 0
     result = None
-    while stack and result is None:
-        lo, hi = stack.pop()
+    pending: list = []
+    while (stack or pending) and result is None:
+        if not pending:   # a batch from the top of the stack, with the float hints
+            batch = [stack.pop() for _ in range(min(len(stack), HINT_BATCH))]
+            pending = list(zip(batch, rig.hints(batch)))[::-1]
+        (lo, hi), hint = pending.pop()
         boxes += 1
         if ticker.due():
             ticker.tick(boxes, np.array([b[0] for b in stack] or np.zeros((0, lo.size))),
@@ -266,7 +295,7 @@ def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float 
             break
         if rig.outside_region(lo, hi):
             continue
-        ok, sens = rig.proves(lo, hi)
+        ok, sens = rig.proves(lo, hi, hint)
         if ok:
             continue
         unproved += 1

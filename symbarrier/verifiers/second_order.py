@@ -1,0 +1,387 @@
+"""The second-order (concave-quadratic) box test with multipliers for the region constraints.
+
+For a query "goal < 0 on the region" and a box ``B``, :class:`SecondOrder` bounds
+
+    G(x) = goal(x) - sum_j tau_j c_j(x)
+
+on ``B`` by :func:`symbarrier.interval.quadratic.quadratic_bound`: ``G(x0)`` and ``G'(x0)``
+at an expansion point ``x0`` of ``B`` (intervals), and per-coordinate curvatures
+``lam_i = lambda_max(S [G''](B) S) / s_i^2`` (``s``: the half widths) certified by an
+interval LDL^T (:func:`~symbarrier.interval.quadratic.scaled_lambdas`).  The constraints
+``c_j`` come from :meth:`Query.constraints`: the band ``W - l = 0`` (any real ``tau``) and
+``c <= 0`` from the include sets and the complements of the exclude sets (``tau >= 0``), so
+``G >= goal`` on the region and ``G < 0`` on ``B`` proves ``goal < 0`` on ``B ∩ region``,
+whatever ``tau`` is (chosen by a cheap float search, :func:`choose_multipliers`; only its
+sign class matters for soundness).  Affine constraints (the faces of box sets) are left
+out: their Hessian is zero, and the search boxes already bound ``x``.
+
+Expansion points: the centre, then (where that bound is not negative and the model is
+concave) the float maximiser of the quadratic model on the box (clamped Newton step and
+coordinate ascent, :func:`_newton`), with the same multipliers and the box terms reused;
+both bounds are valid, the smaller counts.  At the model's maximiser on the box the slope
+points out of the box, so a concave quadratic goal is bounded exactly whatever its
+conditioning (the faces query ``l - W`` of hi_ord_6: 12 boxes, was 44 392 from the centre).
+
+The Hessian, by query kind (``mode``):
+
+* ``plain`` (no network factor): CasADi's ``hessian`` of ``goal_sx``;
+* ``chain`` (a factored network whose activations have an ``act''`` rule, tanh/linear, and
+  affine inputs): ``H = g_xx + g_xu Ju + (g_xu Ju)^T + Ju^T g_uu Ju + sum_k g_uk Tu_k`` with
+  ``g = goal_xu`` over ``(B, U(B))`` and the network's ``u, Ju, Tu`` in matrix form
+  (:mod:`.network_hessian`); the slope at ``x0`` is ``g_x + Ju(x0)^T g_u``;
+* ``split`` (other factored networks, e.g. relu): second order in ``x`` at fixed
+  ``u0 = u(x0)`` and first order in the network, ``goal(x) <= q(x) + sum_i
+  [g_u](B, U(B)) [Ju_i](B) d_i`` (Lebourg's mean-value theorem, valid with Clarke
+  Jacobians), which is still separable.
+
+The test needs ``G`` to be C^2 on ``B`` (C^2 in ``x`` at fixed ``u`` in ``split`` mode): it
+is skipped (bound ``+inf``) on a box where a point at which some op of the program (goal,
+gradient, Hessian, constraints) is not C^1 may lie (:meth:`Program.interval_kinks`:
+jumps, ``fabs`` at 0, ``fmin``/``fmax`` ties ...); every other op is analytic where it is
+defined, and an unbounded derivative gives an infinite enclosure, hence no proof.  The
+re-check runs the same forms in arb (:meth:`SecondOrder.proves_arb`).
+
+What was tried, and what each bought (the numbers are in ``docs/verifier.md``):
+
+* first-order forms only: on the level-set band the number of boxes grows like
+  ``(n cond)^(n-1)``: no benchmark of ``models/benchmarks/`` certified;
+* with the band multiplier: a stable linear chain's band query ``L + gamma - tau (W - l)`` is
+  a concave quadratic for a suitable ``tau``, so the whole domain is one box (hi_ord_4/6);
+  the ``X0``-ball query ``W - l`` gets ``tau >= lambda_max(P)`` from the ball (one box);
+* the Hessian of the expanded network graph (CasADi) was 15-34 times wider than the sampled
+  Hessian range on the cart-pole; its mean-value form with third derivatives helped only on
+  small boxes (5.8x at 1/64 of the domain) for 4.5x the program size (dropped); the ``split``
+  and then the ``chain`` forms made the cart-pole's band query provable (49 163 boxes);
+* a fixed multiplier grid missed ``tau ~ -gamma/l``; a golden-section search on a log-like
+  scale spanning the value/gradient/Hessian ratios finds it and costs 3x less ``eigvalsh``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .. import interval as iv
+from ..conditions.query import Query
+from ..graph.program import Program, compile_function
+from ..interval.quadratic import (box_scales, quadratic_bound, quadratic_bound_arb,
+                                  scaled_lambdas, scaled_lambdas_arb)
+from . import network_hessian
+from .multipliers import choose_multipliers
+
+#: the test runs on queries with at least this many states (the 2-state Dubins models of
+#: Table 1 are proved fast by the first-order forms)
+MIN_STATES = 3
+#: coordinate-ascent sweeps towards the model's maximiser on the box (the expansion point)
+SWEEPS = 12
+
+
+def _is_affine(c: ca.SX, x: ca.SX) -> bool:
+    return ca.hessian(c, x)[0].nnz() == 0
+
+
+class SecondOrder:
+    """The second-order test of one query (module docstring); build with :meth:`of`.
+
+    Program outputs: for the goal ``value, grad, vec(Hessian)`` (factored network: of
+    ``goal_xu`` in ``x`` at fixed ``u``, then ``d goal_xu / du``), then the same three for each
+    constraint; inputs ``x`` (and ``u`` for a factored query)."""
+
+    def __init__(self, query: Query) -> None:
+        x, n = query.x, query.n
+        self.n, self.factor = n, query.factor
+        cons = [(k, c) for k, c in query.constraints() if not _is_affine(c, x)]
+        self.kinds = tuple(k for k, _ in cons)
+        goal = query.goal_sx if self.factor is None else query.goal_xu_sx
+        self.mode = "plain" if self.factor is None else \
+            "chain" if network_hessian.supported(self.factor) else "split"
+        outs = []
+        for e in (goal, *(c for _, c in cons)):
+            H, g = ca.hessian(e, x)
+            outs += [e, g, ca.reshape(ca.densify(H), n * n, 1)]
+        ins = [x]
+        if self.factor is not None:
+            u = query.u
+            self.m = m = int(u.numel())
+            gu = ca.gradient(goal, u)
+            extra = [gu]
+            if self.mode == "chain":
+                extra += [ca.reshape(ca.densify(ca.jacobian(outs[1], u)), n * m, 1),
+                          ca.reshape(ca.densify(ca.jacobian(gu, u)), m * m, 1)]
+            outs[3:3] = extra
+            ins.append(u)
+        self.head = 3 + (0 if self.factor is None else 1 if self.mode == "split" else 3)
+        self.program: Program = compile_function(ca.Function("second_order", ins, outs))
+
+    @classmethod
+    def of(cls, query: Query, min_states: int = MIN_STATES) -> SecondOrder | None:
+        """The test, or ``None`` for a query with fewer than ``min_states`` states (there the
+        first-order forms are fast and the test would only cost time)."""
+        return cls(query) if query.n >= max(min_states, 1) else None
+
+    # -- float ------------------------------------------------------------------------------
+    def _parts(self, outs, B: int, lo, hi, c, Ju):
+        """Per function (goal, then the constraints): ``(value, grad, Hessian)`` intervals,
+        value and gradient at the centres (columns ``[B, 2B)``), Hessian on the boxes
+        (columns ``[0, B)``).  Factored: the goal's gradient gets the network's slope
+        ``sum_k [d goal_xu/du_k](B, U(B)) [du_k/dx_i](B)`` (columns ``[2B, 3B)``)."""
+        n, parts = self.n, []
+        for f in range(len(self.kinds) + 1):
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            (vlo, vhi), (glo, ghi), (hlo, hhi) = outs[k: k + 3]
+            H = (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))
+            parts.append([(vlo[0, B:2 * B], vhi[0, B:2 * B]),
+                          (glo[:, B:2 * B].T, ghi[:, B:2 * B].T), H])
+        if self.factor is not None:
+            ulo, uhi = outs[3]
+            gu = (ulo[:, 2 * B:].T[:, :, None], uhi[:, 2 * B:].T[:, :, None])  # (B, m, 1)
+            slope = iv.mul(gu, Ju)                                             # (B, m, n)
+            total = parts[0][1]
+            for k in range(self.m):
+                total = iv.add(total, (slope[0][:, k], slope[1][:, k]))
+            parts[0][1] = total
+        return parts
+
+    def bound(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """``(B,)`` rigorous upper bounds of the goal on ``box ∩ region`` (``inf`` where
+        the test does not apply): the bound expanded at the centre, and again (same
+        multipliers) at the float Newton point of the model clamped into the box, where
+        the model is concave; the smaller one (both are valid)."""
+        c = 0.5 * (lo + hi)
+        ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
+        moved = np.any(x1 != c, axis=1) & ~(ub < 0)
+        if moved.any():
+            k = np.flatnonzero(moved)
+            if self.mode == "split":    # its Hessian is taken at u(x0): redo it all
+                ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
+            else:                       # the box terms stay; value and slope at x1
+                sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
+                ub2 = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
+                                   tau[k])[0]
+            ub[k] = np.where(np.isfinite(ub[k]), np.fmin(ub[k], ub2), ub[k])
+        return ub
+
+    def _at_points(self, x, parts):
+        """``parts`` with the values and gradients of every function taken at the points
+        ``x`` (plain and chain modes)."""
+        B, out = len(x), [list(p) for p in parts]
+        if self.mode == "plain":
+            outs = self.program.interval([x.T], [x.T])
+        else:
+            (ulo, uhi), Jx = self.factor.enclose(x, x)
+            outs = self.program.interval([x.T, ulo.T], [x.T, uhi.T])
+        for f in range(len(self.kinds) + 1):
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            out[f][0] = (outs[k][0][0], outs[k][1][0])
+            out[f][1] = (outs[k + 1][0].T, outs[k + 1][1].T)
+        if self.mode == "chain":
+            gu = (outs[3][0].T, outs[3][1].T)
+            for q in range(self.m):
+                out[0][1] = iv.add(out[0][1], iv.mul((gu[0][:, q, None], gu[1][:, q, None]),
+                                                     (Jx[0][:, q], Jx[1][:, q])))
+        return out
+
+    def _bound_at(self, lo, hi, c, tau):
+        """``(ub, tau, x1, parts)`` of the expansion at the points ``c`` of the boxes
+        (``x1``: the next expansion point, ``parts``: the function data)."""
+        B = len(lo)
+        Ju, bad = None, np.zeros(B, bool)
+        if self.mode == "chain":
+            return self._bound_chain(lo, hi, c, tau)
+        if self.factor is None:
+            X = ([np.concatenate([lo, c]).T], [np.concatenate([hi, c]).T])
+        else:   # columns: (box, u(c)) for the Hessian, (c, u(c)), (box, U(box)) for du
+            (Ulo, Uhi), Ju, bad = self.factor.enclose(lo, hi, jumps=True)
+            (uclo, uchi), _ = self.factor.enclose(c, c, jacobian=False)
+            X = ([np.concatenate([lo, c, lo]).T, np.concatenate([uclo, uclo, Ulo]).T],
+                 [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
+        outs, kink = self.program.interval_kinks(*X)
+        parts = self._parts(outs, B, lo, hi, c, Ju)
+        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
+        bad |= kink.reshape(-1, B).any(axis=0)
+        return np.where(bad, np.inf, ub), tau, x1, parts
+
+    def _bound_chain(self, lo, hi, c, tau):
+        """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
+        (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
+        Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
+        ``grad = g_x + Ju^T g_u``."""
+        B, n, m = len(lo), self.n, self.m
+        U, Ju, Tu = network_hessian.enclose2(self.factor, lo, hi)
+        (uc_lo, uc_hi), Jc = self.factor.enclose(c, c)
+        outs, kink = self.program.interval_kinks(
+            [np.concatenate([lo, c]).T, np.concatenate([U[0], uc_lo]).T],
+            [np.concatenate([hi, c]).T, np.concatenate([U[1], uc_hi]).T])
+        parts = self._parts_plain(outs, B)
+        col = lambda pair, a, b: (pair[0][:, a:b].T, pair[1][:, a:b].T)   # noqa: E731
+        gu_c, gu_b = col(outs[3], B, 2 * B), col(outs[3], 0, B)            # (B, m)
+        gxu = col(outs[4], 0, B)
+        gxu = (gxu[0].reshape(B, m, n), gxu[1].reshape(B, m, n))            # [b, k, i]
+        guu = col(outs[5], 0, B)
+        guu = (guu[0].reshape(B, m, m), guu[1].reshape(B, m, m))
+        grad = parts[0][1]
+        H = parts[0][2]
+        for k in range(m):
+            gk = (gu_c[0][:, k, None], gu_c[1][:, k, None])
+            grad = iv.add(grad, iv.mul(gk, (Jc[0][:, k], Jc[1][:, k])))
+            # g_xu Ju + its transpose: entry (i, j) = sum_k gxu[k, i] Ju[k, j] + (i <-> j)
+            a = (gxu[0][:, k, :, None], gxu[1][:, k, :, None])
+            b = (Ju[0][:, k, None, :], Ju[1][:, k, None, :])
+            P = iv.mul(a, b)
+            H = iv.add(H, iv.add(P, (np.swapaxes(P[0], 1, 2), np.swapaxes(P[1], 1, 2))))
+            for q in range(m):
+                w = iv.mul((guu[0][:, k, q, None, None], guu[1][:, k, q, None, None]),
+                           iv.mul((Ju[0][:, k, :, None], Ju[1][:, k, :, None]),
+                                  (Ju[0][:, q, None, :], Ju[1][:, q, None, :])))
+                H = iv.add(H, w)
+            gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
+            H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
+        parts[0] = [parts[0][0], grad, H]
+        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
+        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, parts
+
+    def _parts_plain(self, outs, B: int):
+        """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
+        box columns ``[0, B)``, value and gradient from the centre columns ``[B, 2B)``."""
+        n, parts = self.n, []
+        for f in range(len(self.kinds) + 1):
+            k = 0 if f == 0 else self.head + 3 * (f - 1)
+            (vlo, vhi), (glo, ghi), (hlo, hhi) = outs[k: k + 3]
+            parts.append([(vlo[0, B:], vhi[0, B:]), (glo[:, B:].T, ghi[:, B:].T),
+                          (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
+        return parts
+
+    def _finish(self, parts, lo, hi, c, tau=None):
+        """``(ub, tau, x1)``: the multipliers (chosen when ``tau`` is None), the quadratic
+        bound of ``G = goal - sum tau_j c_j`` expanded at ``c``, and the float Newton point
+        ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where the model's
+        Hessian centre is not negative definite)."""
+        if tau is None:
+            tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
+        (v, g, H) = parts[0]
+        for j, (cv, cg, cH) in enumerate(parts[1:]):
+            t = iv.const(tau[:, j])
+            v = iv.sub(v, iv.mul(t, cv))
+            g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
+            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+        lam = scaled_lambdas(*H, box_scales(lo, hi))
+        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
+
+    # -- arb --------------------------------------------------------------------------------
+    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
+        many boxes at once (the arb re-check asks for them a batch at a time)."""
+        c = 0.5 * (lo + hi)
+        with np.errstate(all="ignore"):
+            _, tau, x1, _ = self._bound_at(lo, hi, c, None)
+        return list(zip(tau, x1))
+
+    def proves_arb(self, lo: np.ndarray, hi: np.ndarray, hint=None) -> bool:
+        """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
+        centre or at the float path's second expansion point, with the float path's
+        multipliers (``hint``, from :meth:`hints`; any multipliers are sound, only the arb
+        bound decides)."""
+        c = 0.5 * (lo + hi)
+        tau, x1 = hint if hint is not None else self.hints(lo[None], hi[None])[0]
+        points = [c] + ([x1] if np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)) else [])
+        return any(self._arb_bound(lo, hi, x0, tau) for x0 in points)
+
+    def _net(self):
+        if not hasattr(self, "_net_arb"):
+            from ..system.enclosures_arb import NetworkArb
+            self._net_arb = NetworkArb(self.factor)
+        return self._net_arb
+
+    def _arb_goal(self, box, pbox):
+        """``(value, grad, hess, at_box, at_p)`` of the goal in arb (per mode), or ``None``
+        when a kink or jump may lie in the box."""
+        from flint import arb
+
+        from ..interval import rigorous as rg
+        n = self.n
+        # the point lies in the box: the box's kink test covers it
+        if self.mode == "plain":
+            at_box, k1 = self.program.rigorous_kinks([box])
+            if k1:
+                return None
+            at_p = self.program.rigorous([pbox])
+            grad, H = list(at_p[1]), at_box[2]
+            return at_p[0][0], grad, [list(H[i * n:(i + 1) * n]) for i in range(n)], at_box, at_p
+        net, m = self._net(), self.m
+        up, Jp = net.enclose(pbox)
+        upb = [rg.from_arb(u) for u in up]
+        if self.mode == "split":
+            U, Ju, jump = net.enclose(box, jumps=True)
+            at_box, k1 = self.program.rigorous_kinks([box, upb])
+            at_u, k3 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
+            gu = at_u[3]
+        else:
+            U, Ju, Tu = network_hessian.enclose2_arb(net, box)
+            jump, k3 = False, False
+            at_box, k1 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
+            gu = at_box[3]
+        if k1 or k3 or jump:
+            return None
+        at_p = self.program.rigorous([pbox, upb])
+        H = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
+        if self.mode == "split":   # network slope over the box
+            grad = [at_p[1][i] + sum((gu[k] * Ju[k][i] for k in range(m)), arb(0))
+                    for i in range(n)]
+            return at_p[0][0], grad, H, at_box, at_p
+        grad = [at_p[1][i] + sum((at_p[3][k] * Jp[k][i] for k in range(m)), arb(0))
+                for i in range(n)]
+        gxu, guu = at_box[4], at_box[5]     # gxu[i + n k] = d2 g/dx_i du_k
+        for i in range(n):
+            for j in range(n):
+                h = H[i][j]
+                for k in range(m):
+                    h += gxu[i + n * k] * Ju[k][j] + gxu[j + n * k] * Ju[k][i] \
+                        + gu[k] * Tu[k][i][j]
+                    for q in range(m):
+                        h += guu[k + m * q] * Ju[k][i] * Ju[q][j]
+                H[i][j] = h
+        return at_p[0][0], grad, H, at_box, at_p
+
+    def _arb_bound(self, lo, hi, x0, tau) -> bool:
+        """The arb quadratic bound of ``G`` expanded at ``x0`` is certainly negative."""
+        from flint import arb
+        n = self.n
+        got = self._arb_goal(list(zip(lo, hi)), list(zip(x0, x0)))
+        if got is None:
+            return False
+        value, grad, hess, at_box, at_p = got
+        for j in range(len(self.kinds)):
+            k = self.head + 3 * j
+            t = arb(float(tau[j]))
+            value = value - t * at_p[k][0]
+            grad = [gi - t * ci for gi, ci in zip(grad, at_p[k + 1])]
+            cH = at_box[k + 2]
+            hess = [[hess[i][q] - t * cH[i * n + q] for q in range(n)] for i in range(n)]
+        if not (value.is_finite() and all(gi.is_finite() for gi in grad)):
+            return False
+        lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
+        return bool(quadratic_bound_arb(value, grad, lo, hi, x0, lam) < 0)
+
+
+def _newton(g, H, lo, hi, c) -> np.ndarray:
+    """``clip(c - Hc^-1 gc, lo, hi)`` improved by :data:`SWEEPS` sweeps of coordinate ascent
+    on the model ``gc d + d^T Hc d / 2`` over the box, where the float centre ``Hc`` of ``H``
+    is negative definite (else ``c``); only an expansion point, so float is fine."""
+    with np.errstate(all="ignore"):
+        Hc = 0.5 * (H[0] + H[1])
+        gc = 0.5 * (g[0] + g[1])
+        ok = np.all(np.isfinite(Hc), axis=(1, 2)) & np.all(np.isfinite(gc), axis=1)
+        Hc = np.where(ok[:, None, None], 0.5 * (Hc + np.swapaxes(Hc, 1, 2)), -np.eye(Hc.shape[1]))
+        ok &= np.linalg.eigvalsh(Hc)[:, -1] < 0
+        Hc = np.where(ok[:, None, None], Hc, -np.eye(Hc.shape[1]))
+        gc = np.where(ok[:, None], gc, 0.0)
+        step = np.linalg.solve(Hc, gc[:, :, None])[:, :, 0]
+        x1 = np.clip(c - step, lo, hi)
+        # then coordinate ascent on the concave model, towards its maximiser on the box
+        # (where the bound is tight: there the model's slope points out of the box)
+        diag = np.einsum("bii->bi", Hc)
+        for _ in range(SWEEPS):
+            for i in range(x1.shape[1]):
+                slope = gc[:, i] + np.einsum("bj,bj->b", Hc[:, i], x1 - c)
+                x1[:, i] = np.clip(x1[:, i] - slope / diag[:, i], lo[:, i], hi[:, i])
+    return np.where(ok[:, None] & np.all(np.isfinite(x1), axis=1)[:, None], x1, c)
