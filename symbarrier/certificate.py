@@ -34,7 +34,11 @@ and where each is checked:
                          states or file name) is exit 2, and so is the same model edited.
                          The hash is of the model file's bytes, or, for a model given as a
                          Python mapping (``model`` is ``<dict>`` or its ``source=``), of the
-                         mapping's canonical JSON (:mod:`symbarrier.model.inmemory`)
+                         mapping's canonical JSON (:mod:`symbarrier.model.inmemory`); when
+                         the controller names a network file by path, it is the SHA-256 of
+                         ``b"symbarrier-model+network-v1\\n" + H_model + b"\\n" +
+                         H_network`` (hex digests), so an edited network file is exit 2 too
+                         (:func:`symbarrier.model.loader.model_sha256`)
 =======================  =====================================================================
 
 The other fields are reports and are type-checked only: ``reason`` (``null`` or one of

@@ -336,10 +336,12 @@ def _witness_pair(cert):
 
 def cmd_plot(args) -> int:
     from .certificate import Certificate
+    from .conditions.from_certificate import require_same_model
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.out, "--out", args.axes)
-    _plot_certificate(spec, Certificate.load(args.certificate), args.out, args.seed,
-                      args.method or "cvodes", dims)
+    cert = Certificate.load(args.certificate)
+    require_same_model(spec, cert)      # an edited model or network file: exit 2
+    _plot_certificate(spec, cert, args.out, args.seed, args.method or "cvodes", dims)
     print(f"plot written to {args.out}")
     return 0
 

@@ -151,8 +151,9 @@ def plain_words(cert, spec, jumps: list[str] | None = None) -> list[str]:
     lines += ["Assumptions:",
               f"  - the system is the model {Path(spec.path).name} as written: dx/dt = f(x) = "
               "f_p(x, h(g(x)))",
-              "    with its dynamics, parameters and controller (the certificate records the "
-              "file's sha256);"]
+              "    with its dynamics, parameters and controller (the certificate records a "
+              "sha256 of the",
+              "    model file and of the network file it names, if any);"]
     if jumps:
         lines += [f"  - NOT CHECKED: the closed loop uses operations that can jump "
                   f"({', '.join(jumps)}); the",

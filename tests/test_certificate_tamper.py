@@ -314,7 +314,7 @@ def test_certificate_of_another_model_is_a_wrong_pairing(certs, tmp_path, capsys
                       .replace("seed_traces: 100", "seed_traces: 101"))
     assert main(["recheck", str(edited), str(path)]) == 2
     err = capsys.readouterr().err
-    assert "model file changed" in err and "belongs to" not in err
+    assert "model file or its network file changed" in err and "belongs to" not in err
 
 
 def test_huge_coefficient_ends_within_the_time_limit(certs, tmp_path):

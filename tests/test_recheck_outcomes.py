@@ -164,6 +164,6 @@ def test_the_api_raises_for_an_edited_model(balls, tmp_path):
     path, _ = balls
     edited = tmp_path / "polynomial_balls.yaml"
     edited.write_text(BALLS.read_text().replace("seed_traces: 60", "seed_traces: 61"))
-    with pytest.raises(CertificateError, match="model file changed") as info:
+    with pytest.raises(CertificateError, match="model file or its network file changed") as info:
         symbarrier.recheck(edited, path)
     assert info.value.key == "model_sha256"

@@ -27,8 +27,9 @@ from .query import Query
 def check_pairing(spec: ModelSpec, cert: Certificate) -> bool:
     """Whether ``cert`` was made from exactly this model (equal ``model_sha256``: the SHA-256
     of a model file's bytes, or of the canonical JSON of a model given as a Python mapping,
-    :mod:`symbarrier.model.inmemory`; a mapping pairs with a mapping of the same content
-    whatever its ``source`` name, not with its file twin).
+    :mod:`symbarrier.model.inmemory`, extended over the bytes of a network file the
+    controller names by path, :func:`symbarrier.model.loader.model_sha256`; a mapping pairs
+    with a mapping of the same content whatever its ``source`` name, not with its file twin).
 
     Raises :class:`CertificateError` (exit 2) when it belongs to a *different* model: other
     ``states`` (names or order), or another model name (file name, ``<dict>`` or the
@@ -48,6 +49,21 @@ def check_pairing(spec: ModelSpec, cert: Certificate) -> bool:
                                "certificate verify wrote for this model", file=cert.source,
                                key="model")
     return False
+
+
+def require_same_model(spec: ModelSpec, cert: Certificate) -> None:
+    """:func:`check_pairing`, with an edited model (or an edited network file it names) also
+    a :class:`CertificateError` (exit 2): a certificate describes only the exact bytes it
+    was made from."""
+    if check_pairing(spec, cert):
+        return
+    where = ("" if Path(cert.model).resolve() == Path(spec.path).resolve() else
+             f"; it was made from {cert.model}, this is {spec.path}")
+    raise CertificateError(
+        f"the model changed since the certificate was made: the model file or its network "
+        f"file changed (same file name and states, but sha256 {spec.sha256[:12]}… != "
+        f"{cert.model_sha256[:12]}…{where}); the certificate does not describe this model; "
+        "run verify again", file=cert.source or cert.model, key="model_sha256")
 
 
 def template_for_certificate(spec: ModelSpec, loop: ClosedLoop, cert: Certificate) -> Template:

@@ -97,6 +97,7 @@ class _Loader:
     def __init__(self, path: str | Path, doc: YamlDoc | None = None) -> None:
         self.doc = YamlDoc(path, "model file") if doc is None else doc
         self.errors = _Errors(self.doc.file)
+        self.network_bytes: bytes | None = None   # a network file's bytes, once read
         self.doc.version("symbarrier", 1)
 
     def top(self) -> None:
@@ -282,8 +283,14 @@ class _Loader:
         if not isinstance(raw, str) or not raw:
             raise self.doc.error("expected the network file's path (relative to this model "
                                  "file) or a network mapping {layers: [...], ...}", path)
+        file = Path(self.doc.file).parent / raw
         try:
-            return load_network(Path(self.doc.file).parent / raw, output_names, self.inputs)
+            net = load_network(file, output_names, self.inputs)
+            self.network_bytes = file.read_bytes()  # pinned by the model's sha256
+            return net
+        except OSError as err:
+            raise ModelFileError(f"cannot read the network file {str(file)!r} to hash it: "
+                                 f"{err}", **self.doc.where(path)) from err
         except ModelFileError as err:
             raise ModelFileError(f"{err} (referenced from controller.network)",
                                  **self.doc.where(path)) from err
@@ -379,6 +386,24 @@ class _Loader:
                                 n_states=len(self.states))
 
 
+NETWORK_HASH_TAG = b"symbarrier-model+network-v1\n"
+
+
+def model_sha256(own: str, network_bytes: bytes | None) -> str:
+    """The hash a certificate pins a model by (``model_sha256``).
+
+    Without a network file it is ``own`` (the SHA-256 of the model file's bytes, or of a
+    mapping's canonical JSON), unchanged, so certificates of such models still pair.  With a
+    network file referenced by path it is SHA-256 of the tagged concatenation
+    ``NETWORK_HASH_TAG + own (64 hex ASCII) + b"\\n" + SHA-256 hex of the network file's
+    bytes``, so an edit to either file changes it.
+    """
+    if network_bytes is None:
+        return own
+    net = hashlib.sha256(network_bytes).hexdigest()
+    return hashlib.sha256(NETWORK_HASH_TAG + own.encode() + b"\n" + net.encode()).hexdigest()
+
+
 def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = None) -> ModelSpec:
     """Read and validate a model file, or a mapping in the model-file schema; raises
     :class:`ModelFileError` on bad input.
@@ -387,8 +412,9 @@ def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = No
     and network weights, see :mod:`.inmemory`) gets the checks and messages of a file, named
     ``source`` (default ``<dict>``) with the same key paths and no line numbers.  Paths in it
     (a network or template file) are relative to the folder of ``source`` (default: the
-    current folder).  ``sha256`` is the SHA-256 of a file's bytes, and of a mapping's
-    canonical JSON (:func:`.inmemory.canonical_sha256`).
+    current folder).  ``sha256`` is :func:`model_sha256`: the SHA-256 of a file's bytes, or
+    of a mapping's canonical JSON (:func:`.inmemory.canonical_sha256`), extended to cover the
+    bytes of a network file that ``controller.network`` names by path.
 
     Independent errors are all reported (up to :data:`MAX_ERRORS`): several of them raise one
     :class:`~symbarrier.errors.ModelFileErrors` (a ``ModelFileError``) listing them.
@@ -415,8 +441,9 @@ def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = No
         initial, unsafe, domain = ld.sets()
         synthesis = ld.errors.attempt(ld.synthesis)
     raw_name = ld.data.get("name", Path(path).stem)
-    sha256 = (hashlib.sha256(ld.doc.text.encode()).hexdigest() if ld.doc.text is not None
-              else canonical_sha256(ld.doc.data))
+    own = (hashlib.sha256(ld.doc.text.encode()).hexdigest() if ld.doc.text is not None
+           else canonical_sha256(ld.doc.data))
+    sha256 = model_sha256(own, ld.network_bytes)
     return ModelSpec(
         path=path, sha256=sha256,
         name=str(raw_name), description=str(ld.data.get("description", "")),

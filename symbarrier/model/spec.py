@@ -32,8 +32,10 @@ class ModelSpec:
     """A validated model file, or a Python mapping in its schema.
 
     ``path`` is the file's path, or the mapping's name (``<dict>`` or its ``source=``);
-    ``sha256`` is the SHA-256 of the file's bytes, or of the mapping's canonical JSON
-    (:func:`symbarrier.model.inmemory.canonical_sha256`).
+    ``sha256`` pins the model (:func:`symbarrier.model.loader.model_sha256`): the SHA-256 of
+    the file's bytes, or of the mapping's canonical JSON
+    (:func:`symbarrier.model.inmemory.canonical_sha256`), extended over the bytes of a
+    network file that the controller names by path.
 
     ``symbols`` maps every declared name to its SX (states and inputs are symbols,
     parameters are their constant values), so that the closed loop, the templates and the

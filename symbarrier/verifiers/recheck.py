@@ -25,13 +25,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..certificate import Certificate
 from ..conditions.band import band_and_gradient, project_to_band
-from ..conditions.from_certificate import certificate_queries, check_pairing
+from ..conditions.from_certificate import certificate_queries, require_same_model
 from ..conditions.query import Query
 from ..errors import CertificateError
 from ..graph.program import compile_function
@@ -363,14 +362,7 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     """
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
-    if not check_pairing(spec, cert):
-        where = ("" if Path(cert.model).resolve() == Path(spec.path).resolve() else
-                 f"; it was made from {cert.model}, this is {spec.path}")
-        raise CertificateError(
-            f"the model file changed since the certificate was made (same file name and "
-            f"states, but sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…{where}): "
-            "the certificate does not describe this file; run verify again",
-            file=cert.source or cert.model, key="model_sha256")
+    require_same_model(spec, cert)     # edited model or network file: exit 2
     if cert.status == "unsafe" and cert.witness is not None:
         return _recheck_witness(spec, cert, t0)
     if not cert.safe or cert.generator is None or cert.level is None:
