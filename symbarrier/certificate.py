@@ -44,7 +44,9 @@ and where each is checked:
 The other fields are reports and are type-checked only: ``reason`` (``null`` or one of
 :data:`symbarrier.verdicts.REASONS`; a safe certificate has none), ``message``,
 ``verifier`` (a registered verifier name), ``seed`` (an integer), ``iterations`` (an
-integer >= 0), ``conditions``, ``timings`` (finite numbers), ``versions`` (strings).
+integer >= 0), ``conditions`` (objects; their ``boxes`` and ``seconds``, from which
+``recheck`` derives its default budgets, must be finite numbers >= 0), ``timings`` (finite
+numbers), ``versions`` (strings).
 """
 
 from __future__ import annotations
@@ -190,6 +192,14 @@ class _Reader:
             raise self.fail(key, f"must be > 0, got {x!r}: a gamma <= 0 would weaken the Lie "
                             "condition grad W · f < -gamma; use the value verify wrote (1e-06)")
         return x
+
+    def budget(self, key: str, v: Any) -> float | int:
+        """A recorded proof cost (boxes, seconds): a finite number >= 0."""
+        x = self.number(key, v)
+        if x < 0:
+            raise self.fail(key, f"must be >= 0, got {v!r}: it records what verify's proof "
+                            "used; use the value verify wrote")
+        return v if isinstance(v, int) else x
 
     def integer(self, key: str, v: Any, minimum: int | None = None) -> int:
         if isinstance(v, bool) or not isinstance(v, int):
@@ -366,6 +376,9 @@ class _Reader:
             self.mapping(k, d.setdefault(k, {}))
         for k, v in d["conditions"].items():
             self.mapping(f"conditions.{k}", v)
+            for budget in ("boxes", "seconds"):      # recheck's default budgets come from these
+                if budget in v:
+                    v[budget] = self.budget(f"conditions.{k}.{budget}", v[budget])
         for k, v in d["timings"].items():
             self.number(f"timings.{k}", v)
         for k, v in d["versions"].items():

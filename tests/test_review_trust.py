@@ -104,3 +104,42 @@ def test_an_edited_network_file_is_exit_2_for_recheck_and_plot(pinned, command, 
 def test_batch_resume_and_recheck_use_the_same_hash(pinned):
     model, cert = pinned
     assert json.loads(cert.read_text())["model_sha256"] == load_model(model).sha256
+
+
+# --- 3. recheck's default budgets: validated and capped ----------------------------------------
+
+def _tampered(pinned, tmp_path, text_from: str, text_to: str) -> Path:
+    _, cert = pinned
+    doc = json.loads(cert.read_text())
+    text = json.dumps(doc).replace(text_from, text_to)
+    assert text != json.dumps(doc)
+    out = tmp_path / "c.json"
+    out.write_text(text)
+    return out
+
+
+@pytest.mark.parametrize("value", ["Infinity", "NaN", "-1", '"55"', "true", "1e999"])
+@pytest.mark.parametrize("key", ["boxes", "seconds"])
+def test_a_recorded_cost_that_is_not_finite_is_exit_2_naming_it(pinned, tmp_path, key, value):
+    model, cert = pinned
+    doc = json.loads(cert.read_text())
+    doc["conditions"]["lie"][key] = 0
+    text = json.dumps(doc).replace(f'"{key}": 0', f'"{key}": {value}', 1)
+    (tmp_path / "c.json").write_text(text)
+    rc, out, err = _run(["recheck", str(model), str(tmp_path / "c.json")])
+    assert rc == 2, (out, err)
+    assert f"conditions.lie.{key}" in err and "Traceback" not in err
+
+
+def test_the_derived_defaults_are_capped(pinned):
+    from symbarrier.certificate import Certificate
+    from symbarrier.verifiers.recheck import (BOX_CAP, SECONDS_CAP, default_boxes,
+                                              default_seconds)
+    _, cert = pinned
+    c = Certificate.load(cert)
+    for cond in c.conditions.values():
+        cond["boxes"], cond["seconds"] = 1e300, 1e300
+    assert default_boxes(c, "lie") == BOX_CAP == 40_000_000
+    assert default_seconds(c) == SECONDS_CAP == 86_400.0
+    c.conditions["lie"]["boxes"] = 1000
+    assert default_boxes(c, "lie") == 200_000            # the floor, below the cap

@@ -47,6 +47,10 @@ PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
 BOX_FACTOR = 20
 BOX_FLOOR = 200_000
 BOX_FALLBACK = 2_000_000
+#: the derived defaults never exceed these (a certificate's recorded costs are reports, not
+#: trusted): ``BOX_FACTOR`` times verify's own default budget, and one day
+BOX_CAP = BOX_FACTOR * BOX_FALLBACK
+SECONDS_CAP = 86_400.0
 #: the centre of every POINT_EVERY-th box that is not proved is tested as a counterexample
 #: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
 #: re-check when every box is tested; a violating region keeps being split, so it is found)
@@ -311,10 +315,18 @@ def default_seconds(cert: Certificate, factor: float = 300.0, floor: float = 60.
     own proofs took (its ``conditions.*.seconds``), and at least ``floor``.  The arb
     re-check is much slower than the float proofs: measured 3.5x (dubins_tansig_10), 13x
     (dubins_tansig_100), 62x-94x (vanderpol_roa), 78x (linear4_offset's Lie condition) and
-    101x (vanderpol_cycle's), so a factor of 100 could cut a re-check that would succeed."""
-    recorded = sum(float(c.get("seconds", 0.0)) for c in cert.conditions.values()
-                   if isinstance(c, dict) and isinstance(c.get("seconds"), int | float))
-    return max(floor, factor * recorded)
+    101x (vanderpol_cycle's), so a factor of 100 could cut a re-check that would succeed.
+    Capped at :data:`SECONDS_CAP` (one day); a recorded value that is not a finite number
+    >= 0 counts as 0 (the certificate reader already refuses one)."""
+    recorded = sum(float(c["seconds"]) for c in cert.conditions.values()
+                   if isinstance(c, dict) and _finite_cost(c.get("seconds")))
+    return min(SECONDS_CAP, max(floor, factor * recorded))
+
+
+def _finite_cost(v) -> bool:
+    """``v`` is a finite number >= 0 (not a bool)."""
+    return (not isinstance(v, bool) and isinstance(v, int | float)
+            and 0 <= v < float("inf"))
 
 
 def _overflow(spec: ModelSpec, queries: list[Query], points: int = 2000) -> str | None:
@@ -337,12 +349,13 @@ def default_boxes(cert: Certificate, query: str) -> int:
     certificate's own proof of it used (``conditions.<query>.boxes``), at least
     ``BOX_FLOOR``; ``BOX_FALLBACK`` (verify's default) when the certificate does not record
     it.  Measured ratio of recheck boxes to verify boxes: 1.0 on 20 of 22 conditions of
-    7 shipped runs, 1.1 and 3.3 on the others (README "recheck")."""
+    7 shipped runs, 1.1 and 3.3 on the others (README "recheck").  Capped at
+    :data:`BOX_CAP` (``BOX_FACTOR * BOX_FALLBACK``, 40 million boxes)."""
     c = cert.conditions.get(query)
     boxes = c.get("boxes") if isinstance(c, dict) else None
-    if isinstance(boxes, bool) or not isinstance(boxes, int | float) or not boxes > 0:
+    if not _finite_cost(boxes) or not boxes > 0:
         return BOX_FALLBACK
-    return int(max(BOX_FLOOR, BOX_FACTOR * boxes))
+    return int(min(BOX_CAP, max(BOX_FLOOR, BOX_FACTOR * float(boxes))))
 
 
 def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | None = None,
