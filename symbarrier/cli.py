@@ -1,7 +1,7 @@
 """The ``symbarrier`` command.  The only module that configures logging.
 
 Exit codes (the one map is :mod:`symbarrier.exitcodes`): 0 success / certified safe, 1 ran
-but not certified (recheck: a real counterexample), 2 bad input or usage, 3 requested backend
+but not certified (recheck: a counterexample), 2 bad input or usage, 3 requested backend
 unavailable, 4 unsafe (verify: a confirmed witness), 5 undecided (recheck), 70 internal
 error (a bug: the traceback is printed), 130 interrupted.  Commands
 raise on bad input; only :func:`main` turns an exception into a code.
@@ -238,7 +238,8 @@ def print_certificate(cert, spec=None) -> None:
     plain-words block (:func:`plain_words`)."""
     t = cert.timings
     verdict = ("SAFE: barrier certificate proved" if cert.safe else
-               f"UNSAFE ({cert.reason}): a trajectory from X0 reaches U" if
+               f"UNSAFE ({cert.reason}): a trajectory from X0 reaches U, numerically "
+               "confirmed (two integrators agree)" if
                cert.status == "unsafe" else f"NOT CERTIFIED ({cert.reason})")
     print(f"{Path(cert.model).name}: {verdict}")
     if cert.message:
@@ -379,14 +380,18 @@ def cmd_recheck(args) -> int:
 VERIFY_EPILOG = """\
 exit codes: 0 safe (a barrier certificate was proved), 1 not certified (a budget ran out or
 no certificate was found: nothing is claimed), 2 bad input, 3 backend unavailable,
-4 UNSAFE: a trajectory from X0 reaches U (confirmed by a re-integration at rtol 1e-10; the
-certificate has "status": "unsafe" and a "witness" with the trajectory); also with --json."""
+4 UNSAFE: a trajectory from X0 reaches U, numerically confirmed (two integrators agree:
+CVODES at rtol 1e-10 and 1e-12; a numerical argument, not a proof: the vector field is
+evaluated in floats); the certificate has "status": "unsafe" and a "witness" with the
+trajectory; also with --json."""
 
 RECHECK_EPILOG = """\
-exit codes: 0 every condition re-proved, 1 a real counterexample (a point that violates a
-condition; for an unsafe certificate: its witness re-integrated and confirmed), 2 bad input
-(another model's certificate, or this model file edited since), 5 undecided within the
-budget (not a counterexample: raise --max-boxes or --seconds)."""
+exit codes: 0 every condition re-proved, 1 a counterexample (a point that violates a
+condition; for an unsafe certificate: its witness numerically confirmed (two integrators
+agree), a numerical argument, not a proof), 2 bad input (another model's certificate, or
+the model file or its network file changed since), 5 undecided within the budget (not a
+counterexample: raise --max-boxes or --seconds; an unsafe certificate's witness not
+confirmed)."""
 
 
 DESCRIPTION = """\

@@ -8,13 +8,16 @@ plug-in command modules) turns an exception into a code and a message on stderr.
 code   meaning
 =====  ==============================================================================
 0      success / certified safe (``recheck``: every condition re-proved)
-1      ran but not certified, or a batch job failed; ``recheck``: a real counterexample
-       (a point that violates a condition, or an unsafe certificate's witness confirmed)
+1      ran but not certified, or a batch job failed; ``recheck``: a counterexample (a
+       point that violates a condition), or an unsafe certificate's witness numerically
+       confirmed (two integrators agree; a numerical argument, not a proof)
 2      bad input or usage: every :class:`~symbarrier.errors.SymbarrierError` not listed
        below (ModelFileError, CertificateError, ExpressionError, UsageError,
        SamplingError, ...) and ``OSError`` (a file that cannot be read or written)
 3      the requested backend is unavailable (:class:`BackendUnavailableError`)
-4      falsified: a trajectory from X0 reaches U, confirmed by a tight re-integration
+4      falsified: a trajectory from X0 reaches U, numerically confirmed (two integrators
+       agree, :mod:`symbarrier.witness`; a numerical argument, not a proof: the vector
+       field is evaluated in floating point)
        (``verify``, also with ``--json``; the certificate has ``"status": "unsafe"`` and a
        ``witness``); ``batch``: every job ran and some job is unsafe
 5      undecided within the budget (``recheck``): neither re-proved nor a counterexample;

@@ -25,7 +25,7 @@ class Status(str, enum.Enum):
     """What a synthesis run concludes (a certificate's ``"status"``)."""
 
     SAFE = "safe"         # a barrier certificate is proved
-    UNSAFE = "unsafe"     # a trajectory from X0 reaches U (a witness, confirmed by re-integration)
+    UNSAFE = "unsafe"     # a trajectory from X0 reaches U (a witness, numerically confirmed)
     UNKNOWN = "unknown"   # neither: the ``reason`` says why
 
 

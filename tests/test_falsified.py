@@ -101,7 +101,7 @@ def test_a_witness_the_re_check_does_not_confirm_stays_unknown(monkeypatch, caps
 def test_recheck_confirms_the_witness(spikes, capsys):
     path, _, _ = spikes
     assert main(["recheck", str(SPIKES), str(path)]) == 1
-    assert "a real counterexample" in capsys.readouterr().out
+    assert "numerically confirmed (two integrators agree)" in capsys.readouterr().out
     assert main(["recheck", str(SPIKES), str(path), "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     assert report["outcome"] == "counterexample" and report["status"] == "unsafe"

@@ -143,3 +143,102 @@ def test_the_derived_defaults_are_capped(pinned):
     assert default_seconds(c) == SECONDS_CAP == 86_400.0
     c.conditions["lie"]["boxes"] = 1000
     assert default_boxes(c, "lie") == 200_000            # the floor, below the cap
+
+
+# --- 2. a witness is confirmed only when two integrators agree --------------------------------
+
+SADDLE = """symbarrier: 1
+name: saddle
+states: [x1, x2]
+dynamics:
+  x1: -3*x2
+  x2: -x1/3
+sets:
+  initial: {inequalities: ["x1 - 3*x2 <= 0", "x1 - 3*x2 >= 0", "x1 >= 1.4", "x1 <= 1.6"]}
+  unsafe:  {outside_box: {x1: [-10, 10], x2: [-10, 10]}}
+  domain:  {box: {x1: [-10, 10], x2: [-10, 10]}}
+"""
+
+GROWTH = """symbarrier: 1
+name: growth
+states: [x]
+dynamics:
+  x: x
+sets:
+  initial: {box: {x: [1, 1.1]}}
+  unsafe:  {box: {x: [5, 100]}}
+  domain:  {box: {x: [-200, 200]}}
+"""
+
+
+def _loop(tmp_path, text, name):
+    from symbarrier.system.closed_loop import build_closed_loop
+    (tmp_path / name).write_text(text)
+    spec = load_model(tmp_path / name)
+    return spec, build_closed_loop(spec)
+
+
+def test_a_trajectory_on_a_saddles_stable_manifold_is_not_confirmed(tmp_path):
+    """x0 = (1.5, 0.5) is on the stable manifold: x(t) = x0 e^-t never leaves the box, but
+    one CVODES run diverges along the unstable direction and leaves it near t = 39."""
+    import numpy as np
+
+    from symbarrier import witness as W
+    from symbarrier.certificate import Witness
+    spec, loop = _loop(tmp_path, SADDLE, "saddle.yaml")
+    x0 = np.array([1.5, 0.5])
+    times = np.linspace(0.0, 60.0, 601)
+    S = W.integrate(loop, x0, times)                 # one run: it "escapes"
+    j = int(np.flatnonzero(np.max(np.abs(S), axis=1) > 10.5)[0])
+    assert W.in_unsafe(spec, S[j], float(times[j]))
+    forged = Witness(tuple(x0), float(times[j]), tuple(S[j]), tuple(times[: j + 1]),
+                     tuple(map(tuple, S[: j + 1])), "one cvodes run")
+    r = W.recheck(spec, loop, forged)
+    assert not r.confirmed and "disagree" in r.message
+    c = W.confirm(spec, loop, x0, float(times[j]), 0.1)
+    assert not c.confirmed and "not confirmed" in c.message
+
+
+def test_a_well_conditioned_exponential_escape_is_still_confirmed(tmp_path):
+    import numpy as np
+
+    from symbarrier import witness as W
+    spec, loop = _loop(tmp_path, GROWTH, "growth.yaml")
+    c = W.confirm(spec, loop, np.array([1.0]), 1.7, 0.01)
+    assert c.confirmed, c.message
+    assert "numerically confirmed (two integrators agree" in c.message
+    assert abs(c.witness.time - np.log(5.0)) < 0.01         # x = e^t enters U at t = ln 5
+    r = W.recheck(spec, loop, c.witness)                     # the same procedure, same times
+    assert r.confirmed and r.message == c.message
+
+
+def test_recheck_of_the_forged_saddle_certificate_is_undecided(tmp_path):
+    """The review's repro: a certificate whose witness is one CVODES run on the saddle."""
+    import numpy as np
+
+    from symbarrier import witness as W
+    spec, loop = _loop(tmp_path, SADDLE, "saddle.yaml")
+    times = np.linspace(0.0, 60.0, 601)
+    S = W.integrate(loop, np.array([1.5, 0.5]), times)
+    j = int(np.flatnonzero(np.max(np.abs(S), axis=1) > 10.5)[0])
+    cert = {"symbarrier-certificate": 1, "model": str(tmp_path / "saddle.yaml"),
+            "model_sha256": spec.sha256, "status": "unsafe",
+            "reason": "trajectory_reaches_unsafe", "states": ["x1", "x2"],
+            "generator": None, "level": None, "gamma": 1e-6, "lie_region": "level_set",
+            "witness": {"initial": [1.5, 0.5], "time": float(times[j]),
+                        "point": S[j].tolist(), "times": times[: j + 1].tolist(),
+                        "states": S[: j + 1].tolist(), "integrator": "forged"}}
+    (tmp_path / "c.json").write_text(json.dumps(cert))
+    rc, out, err = _run(["recheck", str(tmp_path / "saddle.yaml"), str(tmp_path / "c.json")])
+    assert rc == 5, (out, err)
+    assert "NOT confirmed" in out and "counterexample" not in out
+
+
+def test_the_wording_says_numerically_confirmed_not_a_real_counterexample():
+    from symbarrier import cli, exitcodes
+    for text in (cli.VERIFY_EPILOG, cli.RECHECK_EPILOG, exitcodes.__doc__,
+                 Path("README.md").read_text()):
+        assert "real counterexample" not in text
+    for text in (cli.VERIFY_EPILOG, cli.RECHECK_EPILOG, exitcodes.__doc__):
+        assert "numerically confirmed (two integrators" in " ".join(text.split())
+        assert "not a proof" in text

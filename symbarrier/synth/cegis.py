@@ -136,8 +136,8 @@ class Synthesizer:
     def falsify(self, out: LoopOutcome) -> LoopOutcome:
         """An outcome whose loop suggested a witness (``record.falsifier``, reasons
         ``trajectory_reaches_unsafe`` / ``initial_set_meets_unsafe``) becomes ``unsafe``
-        when :func:`symbarrier.witness.confirm` confirms it (tight re-integration, the
-        margin rule); otherwise it stays ``unknown`` and the message says why."""
+        when :func:`symbarrier.witness.confirm` numerically confirms it (two integrators
+        agree, the margin rule); otherwise it stays ``unknown`` and the message says why."""
         found = out.record.falsifier
         if found is None or out.reason not in (Reason.TRAJECTORY_REACHES_UNSAFE,
                                                Reason.INITIAL_SET_MEETS_UNSAFE):
@@ -151,4 +151,4 @@ class Synthesizer:
         log.info("witness confirmed: %s", check.message)
         return replace(out, status=Status.UNSAFE.value, witness=check.witness,
                        message=f"FALSIFIED: {out.message.split(': no barrier')[0]}; "
-                       f"confirmed: {check.message}")
+                       f"{check.message}; a numerical argument, not a proof")

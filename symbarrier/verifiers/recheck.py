@@ -105,8 +105,9 @@ class RecheckReport:
 
     def headline(self) -> str:
         if self.status == "unsafe":
-            return ("the witness is confirmed: a real counterexample (a trajectory from X0 "
-                    "reaches U)" if self.outcome == COUNTEREXAMPLE else
+            return ("the witness is numerically confirmed (two integrators agree): a "
+                    "trajectory from X0 reaches U; a numerical argument, not a proof"
+                    if self.outcome == COUNTEREXAMPLE else
                     "the witness is NOT confirmed (undecided)")
         return {PROVED: "all conditions re-proved",
                 COUNTEREXAMPLE: "a real counterexample: the certificate is wrong",
@@ -369,8 +370,9 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     ``X0 ⊂ domain`` must be proved.  A safe certificate's conditions are re-proved, each
     under ``max_boxes`` (default :func:`default_boxes`); ``seconds`` (default
     :func:`default_seconds`) bounds the whole re-check.  An unsafe certificate's witness is
-    integrated again (:func:`symbarrier.witness.recheck`): ``counterexample`` when it is
-    confirmed, else ``undecided``.  A certificate with status ``unknown`` holds nothing to
+    integrated again by two integrators (:func:`symbarrier.witness.recheck`, the procedure
+    verify confirmed it with): ``counterexample`` when it is numerically confirmed (a
+    numerical argument, not a proof), else ``undecided``.  A certificate with status ``unknown`` holds nothing to
     re-check: :class:`CertificateError`.
     """
     t0 = time.perf_counter()
