@@ -213,8 +213,9 @@ def confirm(spec: ModelSpec, loop: ClosedLoop, x0: np.ndarray, t_hit: float,
     if len(cand):
         return WitnessCheck(False, None, f"the re-integrated trajectory (rtol {RTOL:g}) "
                             f"touches U but never lies in it with margin {MARGIN:g}")
-    return WitnessCheck(False, None, f"the re-integrated trajectory (rtol {RTOL:g}) does not "
-                        f"reach U by t = {t_end:.6g}")
+    return WitnessCheck(False, None, f"no point of the re-integrated trajectory (rtol "
+                        f"{RTOL:g}) sampled every {t_end / k:.3g} s up to t = {t_end:.6g} is "
+                        "in U; a set thinner than that step can lie in between")
 
 
 def recheck(spec: ModelSpec, loop: ClosedLoop, w: Witness) -> WitnessCheck:

@@ -242,3 +242,48 @@ def test_the_wording_says_numerically_confirmed_not_a_real_counterexample():
     for text in (cli.VERIFY_EPILOG, cli.RECHECK_EPILOG, exitcodes.__doc__):
         assert "numerically confirmed (two integrators" in " ".join(text.split())
         assert "not a proof" in text
+
+
+# --- 7. an unconfirmed escape is not reported as entering U ------------------------------------
+
+GRAZE = """symbarrier: 1
+name: graze
+states: [x1, x2]
+dynamics:
+  x1: -x1 + 1.0000001
+  x2: 0
+sets:
+  initial: {box: {x1: [0, 1], x2: [-0.1, 0.1]}}
+  unsafe:  {inequalities: ["x1 > 1.0000001", "x1 <= 2", "x2 >= -1", "x2 <= 1"]}
+  domain:  {box: {x1: [-3, 3], x2: [-3, 3]}}
+"""
+
+THIN = """symbarrier: 1
+name: thin
+states: [x1, x2]
+dynamics:
+  x1: 1
+  x2: 0
+sets:
+  initial: {box: {x1: [0, 1], x2: [-0.1, 0.1]}}
+  unsafe:  {box: {x1: [1.5, 1.5000000001], x2: [-1, 1]}}
+  domain:  {box: {x1: [-3, 3], x2: [-3, 3]}}
+"""
+
+
+@pytest.mark.parametrize("text", [GRAZE, THIN], ids=["graze", "thin"])
+def test_an_unconfirmed_escape_does_not_claim_the_trajectory_enters_u(tmp_path, text):
+    (tmp_path / "m.yaml").write_text(text)
+    rc, out, err = _run(["verify", str(tmp_path / "m.yaml")])
+    assert rc == 1, (out, err)
+    assert "NOT CERTIFIED" in out
+    assert "enters the unsafe set" not in out and "does not reach U" not in out
+    assert "came within the sampling/integration tolerance of the unsafe set at t = " in out
+    assert "was not confirmed" in out and "nothing is claimed" in out
+
+
+def test_a_confirmed_escape_still_says_it_enters_u(tmp_path):
+    (tmp_path / "m.yaml").write_text(THIN.replace("1.5000000001", "1.6"))
+    rc, out, _ = _run(["verify", str(tmp_path / "m.yaml")])
+    assert rc == 4
+    assert "enters the unsafe set at t = " in out and "numerically confirmed" in out

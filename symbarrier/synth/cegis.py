@@ -38,6 +38,20 @@ FINAL_REASONS = frozenset({Reason.TRAJECTORY_REACHES_UNSAFE, Reason.TRAJECTORY_L
                            Reason.TIME_BUDGET})
 
 
+def near_unsafe_message(x0: list, t: float, time_step: float, why: str) -> str:
+    """The message of a run whose simulation met ``U`` at ``t > 0`` but whose witness was
+    not confirmed: it does not claim the trajectory enters ``U``.  The run still stops
+    (``unknown``, nothing claimed): a trace from X0 that ends in or within the tolerance of
+    U leaves no room the synthesis can use for a barrier, which would have to separate the
+    trajectory from U by less than that tolerance."""
+    return (f"the simulated trajectory from the initial state {x0} (the synthesis "
+            f"simulation, sampled every {time_step:g} s) came within the sampling/integration "
+            f"tolerance of the unsafe set at t = {t:.3g}; that it enters U was not confirmed "
+            f"({why}), so it is not reported as unsafe. A barrier would have to separate this "
+            "trajectory from U by less than that tolerance, so the search stops here on this "
+            "domain: nothing is claimed")
+
+
 class Synthesizer:
     """Runs the loop for one model with one verifier and seed.
 
@@ -144,11 +158,18 @@ class Synthesizer:
             return out
         from ..witness import confirm
         check = confirm(self.spec, self.loop, found[0], found[1], self.opts.time_step)
+        x0, t = np.round(np.asarray(found[0], float), 6).tolist(), float(found[1])
         if not check.confirmed:
             log.info("witness not confirmed: %s", check.message)
-            return replace(out, message=f"{out.message}; not reported as unsafe: the "
-                           f"re-check of this witness did not confirm it ({check.message})")
+            if t == 0:
+                return replace(out, message=f"{out.message}; not reported as unsafe: the "
+                               f"re-check of this witness did not confirm it ({check.message})")
+            return replace(out, message=near_unsafe_message(x0, t, self.opts.time_step,
+                                                            check.message))
         log.info("witness confirmed: %s", check.message)
+        what = (out.message.split(': no barrier')[0] if t == 0 else
+                f"the trajectory from the initial state {x0} enters the unsafe set at "
+                f"t = {check.witness.time:.3g}")
         return replace(out, status=Status.UNSAFE.value, witness=check.witness,
-                       message=f"FALSIFIED: {out.message.split(': no barrier')[0]}; "
-                       f"{check.message}; a numerical argument, not a proof")
+                       message=f"FALSIFIED: {what}; {check.message}; a numerical argument, "
+                       "not a proof")

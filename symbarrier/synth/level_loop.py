@@ -287,8 +287,11 @@ class _LevelLoop:
         what = "enters the unsafe set" if unsafe else "leaves the domain"
         reason = Reason.TRAJECTORY_REACHES_UNSAFE if unsafe else Reason.TRAJECTORY_LEAVES_DOMAIN
         t_hit = float(tr.timepts[min(k, len(tr.timepts) - 1)])
-        if unsafe:          # a suggested witness; the synthesizer re-checks it
+        if unsafe:          # a suggested witness; the synthesizer re-checks it and words it
             self.rec.falsifier = (np.array(x0, float), t_hit)
+            return reason, (f"the simulated trajectory from the initial state "
+                            f"{np.round(x0, 6).tolist()} has a sample in the unsafe set at "
+                            f"t = {t_hit:.3g}")
         return reason, (f"the trajectory from the initial state {np.round(x0, 6).tolist()} "
                         f"{what} at t = {t_hit:.3g}: no barrier certificate exists on this "
                         "domain")
