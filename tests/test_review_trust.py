@@ -287,3 +287,22 @@ def test_a_confirmed_escape_still_says_it_enters_u(tmp_path):
     rc, out, _ = _run(["verify", str(tmp_path / "m.yaml")])
     assert rc == 4
     assert "enters the unsafe set at t = " in out and "numerically confirmed" in out
+
+
+# --- 11. conditions the time limit never reached ----------------------------------------------
+
+def test_conditions_never_started_are_reported_as_not_started(pinned):
+    model, cert = pinned
+    rc, out, _ = _run(["recheck", str(model), str(cert), "--seconds", "1e-9"])
+    assert rc == 5
+    assert out.count("time limit") == 1 and "time limit 0 s" not in out
+    rows = [line for line in out.splitlines() if line.startswith("  ") and "(0 boxes)" in line]
+    n = len(json.loads(cert.read_text())["conditions"])
+    assert n >= 3 and len(rows) == n and all("not started" in row for row in rows)
+    assert "1 of " not in out
+    rc, out, _ = _run(["recheck", str(model), str(cert), "--seconds", "1e-9", "--json"])
+    doc = json.loads(out)
+    assert rc == 5 and doc["outcome"] == "undecided"
+    assert f"{n} of {n} conditions not started" in doc["message"]
+    assert [c["boxes"] for c in doc["conditions"]] == [0] * n
+    assert {c["message"] for c in doc["conditions"]} == {"not started"}

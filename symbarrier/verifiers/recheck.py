@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -116,6 +116,9 @@ class RecheckReport:
     def text(self) -> str:
         lines = [f"recheck: {self.headline()}" + (f" ({self.message})" if self.message else "")]
         for r in self.results:
+            if r.message == NOT_STARTED:
+                lines.append(f"  {r.query:8s} not started (0 boxes): no time left")
+                continue
             note = f" {r.message}" if r.message else ""
             word = {PROVED: "proved", COUNTEREXAMPLE: "COUNTEREXAMPLE",
                     UNDECIDED: "undecided"}[r.outcome]
@@ -225,6 +228,10 @@ class _PointCheck:
         with np.errstate(all="ignore"):
             g = float(np.asarray(self.goal(c[0])).ravel()[0])
         return (c[0], g) if not g < 0 else None
+
+
+#: the message of a condition the time limit left no time for (0 boxes, never started)
+NOT_STARTED = "not started"
 
 
 def _undecided(name, boxes, t0, max_boxes, why) -> RecheckResult:
@@ -372,8 +379,10 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     :func:`default_seconds`) bounds the whole re-check.  An unsafe certificate's witness is
     integrated again by two integrators (:func:`symbarrier.witness.recheck`, the procedure
     verify confirmed it with): ``counterexample`` when it is numerically confirmed (a
-    numerical argument, not a proof), else ``undecided``.  A certificate with status ``unknown`` holds nothing to
-    re-check: :class:`CertificateError`.
+    numerical argument, not a proof), else ``undecided``.  A certificate with status
+    ``unknown`` holds nothing to re-check: :class:`CertificateError`.  A condition that the
+    time limit leaves no time for is not started (:data:`NOT_STARTED`, 0 boxes), and the
+    report's message names the whole re-check's limit once.
     """
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
@@ -395,13 +404,25 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     for q in queries:
         left = seconds - (time.perf_counter() - t0)
         budget = default_boxes(cert, q.name) if max_boxes is None else max_boxes
-        r = recheck_query(q, budget, seconds=max(left, 0.0), progress=progress)
+        if left <= 0:
+            results.append(RecheckResult(q.name, UNDECIDED, 0, 0.0, NOT_STARTED,
+                                         max_boxes=budget))
+            continue
+        r = recheck_query(q, budget, seconds=left, progress=progress)
+        if r.outcome == UNDECIDED and time.perf_counter() - t0 >= seconds \
+                and r.message.startswith("time limit"):
+            r = replace(r, message="stopped by the time limit")   # said once, in the report
         results.append(r)
         if r.outcome == COUNTEREXAMPLE:
             break
     outcome = (COUNTEREXAMPLE if any(r.outcome == COUNTEREXAMPLE for r in results) else
                PROVED if all(r.ok for r in results) else UNDECIDED)
-    return RecheckReport(outcome, tuple(results))
+    timed_out = sum(r.message in (NOT_STARTED, "stopped by the time limit") for r in results)
+    message = "" if not timed_out else (
+        f"the re-check's time limit of {seconds:.3g} s was reached (raise --seconds); "
+        f"{sum(r.message == NOT_STARTED for r in results)} of {len(queries)} conditions "
+        "not started")
+    return RecheckReport(outcome, tuple(results), message)
 
 
 def _recheck_witness(spec: ModelSpec, cert: Certificate, t0: float) -> RecheckReport:
