@@ -94,7 +94,8 @@ def test_tampered_certificate_fails_recheck(tmp_path):
     data["level"] = cert.level
     data["model_sha256"] = "0" * 64
     out.write_text(json.dumps(data))
-    with pytest.raises(CertificateError, match="model file or its network file changed"):   # issue 17: exit 2
+    # issue 17: exit 2
+    with pytest.raises(CertificateError, match="model file or its network file changed"):
         symbarrier.recheck(model, out)
 
 
