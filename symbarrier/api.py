@@ -145,7 +145,8 @@ def verify(model: Model, *, seed: int = 0,
     model : ModelSpec, path or mapping
         A model file, or a mapping in its schema (numpy arrays allowed for numbers and
         network weights); the certificate's ``model_sha256`` is the SHA-256 of the file's
-        bytes or of the mapping's canonical JSON (:mod:`symbarrier.model.inmemory`).
+        bytes or of the mapping's canonical JSON (:mod:`symbarrier.model.inmemory`),
+        extended over a network file named by path (:func:`.model.loader.model_sha256`).
     seed : int
         Seed of the random initial states of the seed traces.
     verifier : str, Verifier subclass or instance, optional
