@@ -26,14 +26,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..certificate import Certificate
 from ..conditions.band import band_and_gradient, project_to_band
-from ..conditions.from_certificate import certificate_queries, check_pairing
+from ..conditions.from_certificate import certificate_queries, require_same_model
 from ..conditions.query import Query
 from ..errors import CertificateError
 from ..graph.program import compile_function
@@ -50,6 +49,10 @@ PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
 BOX_FACTOR = 20
 BOX_FLOOR = 200_000
 BOX_FALLBACK = 2_000_000
+#: the derived defaults never exceed these (a certificate's recorded costs are reports, not
+#: trusted): ``BOX_FACTOR`` times verify's own default budget, and one day
+BOX_CAP = BOX_FACTOR * BOX_FALLBACK
+SECONDS_CAP = 86_400.0
 #: the centre of every POINT_EVERY-th box that is not proved is tested as a counterexample
 #: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
 #: re-check when every box is tested; a violating region keeps being split, so it is found)
@@ -105,8 +108,9 @@ class RecheckReport:
 
     def headline(self) -> str:
         if self.status == "unsafe":
-            return ("the witness is confirmed: a real counterexample (a trajectory from X0 "
-                    "reaches U)" if self.outcome == COUNTEREXAMPLE else
+            return ("the witness is numerically confirmed (two integrators agree): a "
+                    "trajectory from X0 reaches U; a numerical argument, not a proof"
+                    if self.outcome == COUNTEREXAMPLE else
                     "the witness is NOT confirmed (undecided)")
         return {PROVED: "all conditions re-proved",
                 COUNTEREXAMPLE: "a real counterexample: the certificate is wrong",
@@ -115,6 +119,9 @@ class RecheckReport:
     def text(self) -> str:
         lines = [f"recheck: {self.headline()}" + (f" ({self.message})" if self.message else "")]
         for r in self.results:
+            if r.message == NOT_STARTED:
+                lines.append(f"  {r.query:8s} not started (0 boxes): no time left")
+                continue
             note = f" {r.message}" if r.message else ""
             word = {PROVED: "proved", COUNTEREXAMPLE: "COUNTEREXAMPLE",
                     UNDECIDED: "undecided"}[r.outcome]
@@ -248,6 +255,10 @@ class _PointCheck:
         return (c[0], g) if not g < 0 else None
 
 
+#: the message of a condition the time limit left no time for (0 boxes, never started)
+NOT_STARTED = "not started"
+
+
 def _undecided(name, boxes, t0, max_boxes, why) -> RecheckResult:
     return RecheckResult(name, UNDECIDED, boxes, time.perf_counter() - t0, why,
                          max_boxes=max_boxes)
@@ -341,10 +352,18 @@ def default_seconds(cert: Certificate, factor: float = 300.0, floor: float = 60.
     own proofs took (its ``conditions.*.seconds``), and at least ``floor``.  The arb
     re-check is much slower than the float proofs: measured 3.5x (dubins_tansig_10), 13x
     (dubins_tansig_100), 62x-94x (vanderpol_roa), 78x (linear4_offset's Lie condition) and
-    101x (vanderpol_cycle's), so a factor of 100 could cut a re-check that would succeed."""
-    recorded = sum(float(c.get("seconds", 0.0)) for c in cert.conditions.values()
-                   if isinstance(c, dict) and isinstance(c.get("seconds"), int | float))
-    return max(floor, factor * recorded)
+    101x (vanderpol_cycle's), so a factor of 100 could cut a re-check that would succeed.
+    Capped at :data:`SECONDS_CAP` (one day); a recorded value that is not a finite number
+    >= 0 counts as 0 (the certificate reader already refuses one)."""
+    recorded = sum(float(c["seconds"]) for c in cert.conditions.values()
+                   if isinstance(c, dict) and _finite_cost(c.get("seconds")))
+    return min(SECONDS_CAP, max(floor, factor * recorded))
+
+
+def _finite_cost(v) -> bool:
+    """``v`` is a finite number >= 0 (not a bool)."""
+    return (not isinstance(v, bool) and isinstance(v, int | float)
+            and 0 <= v < float("inf"))
 
 
 def _overflow(spec: ModelSpec, queries: list[Query], points: int = 2000) -> str | None:
@@ -367,12 +386,13 @@ def default_boxes(cert: Certificate, query: str) -> int:
     certificate's own proof of it used (``conditions.<query>.boxes``), at least
     ``BOX_FLOOR``; ``BOX_FALLBACK`` (verify's default) when the certificate does not record
     it.  Measured ratio of recheck boxes to verify boxes: 1.0 on 20 of 22 conditions of
-    7 shipped runs, 1.1 and 3.3 on the others (README "recheck")."""
+    7 shipped runs, 1.1 and 3.3 on the others (README "recheck").  Capped at
+    :data:`BOX_CAP` (``BOX_FACTOR * BOX_FALLBACK``, 40 million boxes)."""
     c = cert.conditions.get(query)
     boxes = c.get("boxes") if isinstance(c, dict) else None
-    if isinstance(boxes, bool) or not isinstance(boxes, int | float) or not boxes > 0:
+    if not _finite_cost(boxes) or not boxes > 0:
         return BOX_FALLBACK
-    return int(max(BOX_FLOOR, BOX_FACTOR * boxes))
+    return int(min(BOX_CAP, max(BOX_FLOOR, BOX_FACTOR * float(boxes))))
 
 
 def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | None = None,
@@ -386,20 +406,16 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     ``X0 ⊂ domain`` must be proved.  A safe certificate's conditions are re-proved, each
     under ``max_boxes`` (default :func:`default_boxes`); ``seconds`` (default
     :func:`default_seconds`) bounds the whole re-check.  An unsafe certificate's witness is
-    integrated again (:func:`symbarrier.witness.recheck`): ``counterexample`` when it is
-    confirmed, else ``undecided``.  A certificate with status ``unknown`` holds nothing to
-    re-check: :class:`CertificateError`.
+    integrated again by two integrators (:func:`symbarrier.witness.recheck`, the procedure
+    verify confirmed it with): ``counterexample`` when it is numerically confirmed (a
+    numerical argument, not a proof), else ``undecided``.  A certificate with status
+    ``unknown`` holds nothing to re-check: :class:`CertificateError`.  A condition that the
+    time limit leaves no time for is not started (:data:`NOT_STARTED`, 0 boxes), and the
+    report's message names the whole re-check's limit once.
     """
     t0 = time.perf_counter()
     seconds = default_seconds(cert) if seconds is None else seconds
-    if not check_pairing(spec, cert):
-        where = ("" if Path(cert.model).resolve() == Path(spec.path).resolve() else
-                 f"; it was made from {cert.model}, this is {spec.path}")
-        raise CertificateError(
-            f"the model file changed since the certificate was made (same file name and "
-            f"states, but sha256 {spec.sha256[:12]}… != {cert.model_sha256[:12]}…{where}): "
-            "the certificate does not describe this file; run verify again",
-            file=cert.source or cert.model, key="model_sha256")
+    require_same_model(spec, cert)     # edited model or network file: exit 2
     if cert.status == "unsafe" and cert.witness is not None:
         return _recheck_witness(spec, cert, t0)
     if not cert.safe or cert.generator is None or cert.level is None:
@@ -417,13 +433,25 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     for q in queries:
         left = seconds - (time.perf_counter() - t0)
         budget = default_boxes(cert, q.name) if max_boxes is None else max_boxes
-        r = recheck_query(q, budget, seconds=max(left, 0.0), progress=progress)
+        if left <= 0:
+            results.append(RecheckResult(q.name, UNDECIDED, 0, 0.0, NOT_STARTED,
+                                         max_boxes=budget))
+            continue
+        r = recheck_query(q, budget, seconds=left, progress=progress)
+        if r.outcome == UNDECIDED and time.perf_counter() - t0 >= seconds \
+                and r.message.startswith("time limit"):
+            r = replace(r, message="stopped by the time limit")   # said once, in the report
         results.append(r)
         if r.outcome == COUNTEREXAMPLE:
             break
     outcome = (COUNTEREXAMPLE if any(r.outcome == COUNTEREXAMPLE for r in results) else
                PROVED if all(r.ok for r in results) else UNDECIDED)
-    return RecheckReport(outcome, tuple(results))
+    timed_out = sum(r.message in (NOT_STARTED, "stopped by the time limit") for r in results)
+    message = "" if not timed_out else (
+        f"the re-check's time limit of {seconds:.3g} s was reached (raise --seconds); "
+        f"{sum(r.message == NOT_STARTED for r in results)} of {len(queries)} conditions "
+        "not started")
+    return RecheckReport(outcome, tuple(results), message)
 
 
 def _recheck_witness(spec: ModelSpec, cert: Certificate, t0: float) -> RecheckReport:
