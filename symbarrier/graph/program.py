@@ -25,6 +25,7 @@ and outputs are cleaned like rule results: NaN is the whole line.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -376,15 +377,7 @@ class Program:
 
     def _affine_arb(self, f: _Affine, vals: list, rg):
         """``sum a_j v_j + c0`` in arb, plus the exact coefficient errors as balls."""
-        from flint import arb
-        acc = rg.const(f.c0) + arb(0, f.e0)
-        for d, a in f.terms.items():
-            v = vals[self.index[d]]
-            acc = acc + rg.const(a) * v
-            e = f.errs.get(d, 0.0)
-            if e:
-                acc = acc + arb(0, e) * v
-        return acc
+        return _affine_plan_eval(_affine_plan(self, f, rg), vals)
 
     @staticmethod
     def _collect(out, LO, HI, B):
@@ -429,21 +422,67 @@ class Program:
         return outs, jump
 
     def _rigorous_values(self, boxes) -> list:
+        """Every row's arb ball over ONE box (the steps of :func:`_arb_plan`, in order)."""
         from ..interval import rigorous as rg
-        vals: list = [None] * self.n_rows
+        consts, steps = _arb_plan(self)
+        vals: list = list(consts)
         for row, i, e in self.inputs:
             vals[row] = rg.to_arb(*boxes[i][e])
-        for row, value in self.consts:
-            vals[row] = rg.const(value)
-        for step in self.steps:
-            if isinstance(step, _OpGroup):
-                rule = rg.RULES[step.rule]
-                for k, row in enumerate(step.out):
-                    vals[row] = rule(*[vals[a] for a in step.args[:, k]])
+        for rule, items in steps:
+            if rule is None:
+                for row, plan in items:
+                    vals[row] = _affine_plan_eval(plan, vals)
             else:
-                for row in step.out:
-                    vals[row] = self._affine_arb(self.forms[row], vals, rg)
+                for row, args in items:
+                    vals[row] = rule(*[vals[a] for a in args])
         return vals
+
+
+#: Program -> its compiled arb steps (arbs do not pickle, so they are kept out of Program)
+_ARB_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _affine_plan(prog: Program, f: _Affine, rg) -> tuple:
+    """``(c0 + [+/- e0], [(row, a_j, e_j ball or None)])``: the arb constants of one form."""
+    from flint import arb
+    terms = []
+    for d, a in f.terms.items():
+        e = f.errs.get(d, 0.0)
+        terms.append((prog.index[d], rg.const(a), arb(0, e) if e else None))
+    return rg.const(f.c0) + arb(0, f.e0), terms
+
+
+def _affine_plan_eval(plan: tuple, vals: list):
+    """``c0 + sum_j (a_j v_j + [+/- e_j] v_j)`` in arb ball arithmetic (rigorous)."""
+    acc, terms = plan
+    for row, a, e in terms:
+        v = vals[row]
+        acc = acc + a * v
+        if e is not None:
+            acc = acc + e * v
+    return acc
+
+
+def _arb_plan(prog: Program) -> tuple[list, list]:
+    """Compiled once per Program: the row values with constants filled in, and per step
+    ``(rule, [(row, arg rows)])`` or ``(None, [(row, affine plan)])``."""
+    plan = _ARB_PLANS.get(prog)
+    if plan is not None:
+        return plan
+    from ..interval import rigorous as rg
+    consts: list = [None] * prog.n_rows
+    for row, value in prog.consts:
+        consts[row] = rg.const(value)
+    steps: list = []
+    for step in prog.steps:
+        if isinstance(step, _OpGroup):
+            args = step.args.T.tolist()
+            steps.append((rg.RULES[step.rule], list(zip(step.out.tolist(), args))))
+        else:
+            steps.append((None, [(int(row), _affine_plan(prog, prog.forms[row], rg))
+                                 for row in step.out]))
+    _ARB_PLANS[prog] = plan = (consts, steps)
+    return plan
 
 
 #: inputs are scaled by 2^-600 when a sum overflowed: values up to DBL_MAX become ~4e127

@@ -48,12 +48,48 @@ def _corners(ea, eb, op) -> arb:
     return pack(amin(*[p.lower() for p in ps]), amax(*[p.upper() for p in ps]))
 
 
-def mul(a: BallLike, b: BallLike) -> arb:
-    """Min/max of the four endpoint products."""
+def _mul_ref(a: BallLike, b: BallLike) -> arb:
+    """Min/max of the four endpoint products (the reference :func:`mul` is tested against)."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
     return _corners(ea, eb, lambda x, y: x * y)
+
+
+def _mul_ends(al: arb, ah: arb, bl: arb, bh: arb) -> tuple[arb, arb]:
+    """Exact bounds of ``[al, ah] * [bl, bh]`` from the products that can be extreme.
+
+    By signs: the min and max of ``x y`` over the box are attained at corners, and when
+    ``a >= 0`` the min is ``al * bl`` if ``bl >= 0`` else ``ah * bl`` (the largest ``x``
+    times the most negative ``y``), and so on; only when both straddle 0 are all four
+    products needed (min of the cross products, max of the same-sign ones).
+    """
+    if al >= 0:
+        if bl >= 0:
+            return (al * bl).lower(), (ah * bh).upper()
+        if bh <= 0:
+            return (ah * bl).lower(), (al * bh).upper()
+        return (ah * bl).lower(), (ah * bh).upper()
+    if ah <= 0:
+        if bl >= 0:
+            return (al * bh).lower(), (ah * bl).upper()
+        if bh <= 0:
+            return (ah * bh).lower(), (al * bl).upper()
+        return (al * bh).lower(), (al * bl).upper()
+    if bl >= 0:
+        return (al * bh).lower(), (ah * bh).upper()
+    if bh <= 0:
+        return (ah * bl).lower(), (al * bl).upper()
+    lo = (al * bh).lower().min((ah * bl).lower())
+    return lo, (al * bl).upper().max((ah * bh).upper())
+
+
+def mul(a: BallLike, b: BallLike) -> arb:
+    """``[a.lo, a.hi] * [b.lo, b.hi]`` by sign cases (two products unless both straddle 0)."""
+    ea, eb = ends(a), ends(b)
+    if ea is None or eb is None:
+        return WHOLE
+    return pack(*_mul_ends(ea[0], ea[1], eb[0], eb[1]))
 
 
 def div(a: BallLike, b: BallLike) -> arb:

@@ -51,10 +51,14 @@ def as_arb(x: BallLike) -> arb:
 
 def ends(x: BallLike) -> tuple[arb, arb] | None:
     """Exact ``(lower, upper)`` of ``x`` as arbs, or ``None`` when ``x`` is whole."""
-    x = as_arb(x)
-    if is_whole(x):
+    if not isinstance(x, arb):
+        x = const(x)
+    if not x.is_finite():
         return None
-    return x.lower(), x.upper()
+    lo, hi = x.lower(), x.upper()                   # each computed once (see is_whole)
+    if lo < -MAX or hi > MAX:
+        return None
+    return lo, hi
 
 
 _EDGES = (-1.0, 0.0, 1.0)
@@ -63,8 +67,25 @@ _EDGES = (-1.0, 0.0, 1.0)
 def _room(v: arb, below: bool) -> float:
     """Distance from ``v`` to the nearest domain edge (-1, 0, 1) at or below/above it."""
     f = float(v)
-    d = [f - e for e in _EDGES if e <= f] if below else [e - f for e in _EDGES if e >= f]
-    return min(d, default=math.inf)
+    return _room_below(f) if below else _room_above(f)
+
+
+def _room_below(f: float) -> float:
+    """``f - max{e in (-1, 0, 1) : e <= f}`` (inf if none): the same as :func:`_room`."""
+    if f >= 1.0:
+        return f - 1.0
+    if f >= 0.0:
+        return f
+    return f + 1.0 if f >= -1.0 else math.inf
+
+
+def _room_above(f: float) -> float:
+    """``min{e in (-1, 0, 1) : e >= f} - f`` (inf if none)."""
+    if f <= -1.0:
+        return -1.0 - f
+    if f <= 0.0:
+        return -f
+    return 1.0 - f if f <= 1.0 else math.inf
 
 
 def _span(*xs: arb) -> int:
@@ -76,6 +97,42 @@ def _span(*xs: arb) -> int:
             lows.append(int(exp))
             tops.append(int(exp) + int(man).bit_length())
     return max(tops) - min(lows) + 2 if tops else 2
+
+
+def _span2(x: arb, y: arb) -> int:
+    """:func:`_span` of two exact arbs, without the lists (``pack``'s hot path)."""
+    mx, ex = x.man_exp()
+    my, ey = y.man_exp()
+    if mx == 0:
+        return int(my).bit_length() + 2 if my != 0 else 2
+    if my == 0:
+        return int(mx).bit_length() + 2
+    ex, ey = int(ex), int(ey)
+    return max(ex + int(mx).bit_length(), ey + int(my).bit_length()) - min(ex, ey) + 2
+
+
+#: extra bits of :func:`_exact_sum`'s first try (an exact sum of an exact 128-bit endpoint
+#: and ``pack``'s radius rarely needs more than a few bits beyond ``ctx.prec``)
+_TRY_BITS = 64
+
+
+def _exact_sum(end: arb, r: arb, negate: bool) -> arb | None:
+    """``end + r`` (``-(end + r)`` if ``negate``) at ``ctx.prec + _TRY_BITS`` bits if that
+    is exact, else ``None``.
+
+    ``end`` is exact, so arb's sum has radius ``rad(r)`` plus a rounding term that is
+    positive exactly when the midpoint sum was rounded (radii round upward), and likewise
+    for the negation (python-flint rounds ``-x`` to ``ctx.prec``): an unchanged radius
+    proves the midpoint exact, i.e. the same ball as :func:`pack`'s sum at the precision
+    :func:`_span` asks for.
+    """
+    old = ctx.prec
+    ctx.prec = old + _TRY_BITS
+    try:
+        s = -(end + r) if negate else end + r
+    finally:
+        ctx.prec = old
+    return s if s.rad() == r.rad() else None
 
 
 def pack(lo: arb, hi: arb) -> arb:
@@ -96,9 +153,12 @@ def pack(lo: arb, hi: arb) -> arb:
     if lo == hi:
         return lo
     r = arb(0, (hi - lo).upper()).nonnegative_part()
-    keep_lo = _room(lo, below=True) <= _room(hi, below=False)
+    keep_lo = _room_below(float(lo)) <= _room_above(float(hi))
     end = lo if keep_lo else -hi
-    bits = _span(end, r.mid())
+    s = _exact_sum(end, r, not keep_lo)
+    if s is not None:
+        return s
+    bits = _span2(end, r.mid())
     if bits > MAX_PACK_BITS:
         if lo >= 0:
             return arb(0, hi).nonnegative_part()
