@@ -9,13 +9,16 @@ The certificates are written once by ``symbarrier verify --certificate`` into ``
 (kept between runs, so a before/after comparison re-checks the same proofs). Each recheck
 runs as ``python -m symbarrier.cli recheck --json`` from the current directory, so the
 ``symbarrier`` package of the cwd is timed. Prints ``model, condition, boxes, before_s,
-after_s`` (``before_s`` only with ``--before``, a file written by an earlier ``--save``).
+after_s`` (``before_s`` only with ``--before``, a file written by an earlier ``--save``):
+the wall seconds each condition reports, and in the row ``process_cpu`` the CPU seconds of
+the whole ``recheck`` process (start-up included; less sensitive to a busy machine).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -43,13 +46,23 @@ def _certificate(name: str, model: str, extra: list[str], certs: Path) -> Path:
     return cert
 
 
+def _cpu() -> float:
+    u = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return u.ru_utime + u.ru_stime
+
+
 def _recheck(model: str, cert: Path) -> dict[str, tuple[int, float]]:
+    """Per condition ``(boxes, wall seconds)``, and ``"cpu"``: the process's CPU seconds."""
+    t0 = _cpu()
     r = _cli("recheck", model, str(cert), "--json", "--no-progress")
+    cpu = _cpu() - t0
     if r.returncode != 0:
         raise SystemExit(f"recheck {model} failed ({r.returncode}): {r.stdout[-2000:]}"
                          f"{r.stderr[-2000:]}")
     rep = json.loads(r.stdout)
-    return {c["query"]: (c["boxes"], c["seconds"]) for c in rep["conditions"]}
+    out = {c["query"]: (c["boxes"], c["seconds"]) for c in rep["conditions"]}
+    out["process_cpu"] = (0, cpu)
+    return out
 
 
 def main() -> None:
