@@ -223,3 +223,26 @@ def test_plan_compiled_once_and_program_still_pickles():
     q = pickle.loads(pickle.dumps(p))            # arbs do not pickle: the plan stays outside
     assert q not in prog_mod._ARB_PLANS
     assert _same(q.rigorous([[(0.0, 1.0)] * 3])[0][1], p.rigorous([[(0.0, 1.0)] * 3])[0][1])
+
+
+@SETTINGS
+@given(exact_pairs(), exact_pairs())
+def test_add_sub_sq_via_pack_exact_equal_pack(pa, pb):
+    """``pack_exact`` in add/sub/sq gives the balls ``pack`` gives, containing the exact
+    rational sums, differences and squares at sample points."""
+    a, b = B.pack(*pa), B.pack(*pb)
+    ea, eb = B.ends(a), B.ends(b)
+    if ea is None or eb is None:
+        assert not A.add(a, b).is_finite() and not A.sub(a, b).is_finite()
+        assert A.sq(a).is_finite() == (ea is not None)
+        return
+    assert _same(A.add(a, b), B.pack((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper()))
+    assert _same(A.sub(a, b), B.pack((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper()))
+    mig, mag = A._mig_mag(*ea)
+    assert _same(A.sq(a), B.pack((mig * mig).lower().max(B.ZERO), (mag * mag).upper()))
+    for f, op in ((A.add, lambda x, y: x + y), (A.sub, lambda x, y: x - y),
+                  (lambda x, _: A.sq(x), lambda x, _: x * x)):
+        r = f(a, b)
+        if r.is_finite():
+            lo, hi = _frac(r.lower()), _frac(r.upper())
+            assert all(lo <= op(x, y) <= hi for x in _points(*ea) for y in _points(*eb))

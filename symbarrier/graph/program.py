@@ -432,6 +432,9 @@ class Program:
             if rule is None:
                 for row, plan in items:
                     vals[row] = _affine_plan_eval(plan, vals)
+            elif len(items[0][1]) == 2:
+                for row, (a, b) in items:
+                    vals[row] = rule(vals[a], vals[b])
             else:
                 for row, args in items:
                     vals[row] = rule(*[vals[a] for a in args])

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from flint import arb
 
-from ._arb_base import ONE, WHOLE, ZERO, BallLike, amax, amin, as_arb, ends, pack
+from ._arb_base import (ONE, WHOLE, ZERO, BallLike, amax, amin, as_arb, ends, pack,
+                         pack_exact)
 
 
 def _mig_mag(lo: arb, hi: arb) -> tuple[arb, arb]:
@@ -30,7 +31,7 @@ def add(a: BallLike, b: BallLike) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
-    return pack((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper())
+    return pack_exact((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper())
 
 
 def sub(a: BallLike, b: BallLike) -> arb:
@@ -38,7 +39,7 @@ def sub(a: BallLike, b: BallLike) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
-    return pack((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper())
+    return pack_exact((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper())
 
 
 def _corners(ea, eb, op) -> arb:
@@ -89,7 +90,7 @@ def mul(a: BallLike, b: BallLike) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
-    return pack(*_mul_ends(ea[0], ea[1], eb[0], eb[1]))
+    return pack_exact(*_mul_ends(ea[0], ea[1], eb[0], eb[1]))
 
 
 def div(a: BallLike, b: BallLike) -> arb:
@@ -124,7 +125,7 @@ def sq(a: BallLike) -> arb:
     if e is None:
         return WHOLE
     mig, mag = _mig_mag(*e)
-    return pack((mig * mig).lower().max(ZERO), (mag * mag).upper())
+    return pack_exact((mig * mig).lower().max(ZERO), (mag * mag).upper())
 
 
 def pow_int(a: BallLike, n: int) -> arb:

@@ -147,7 +147,12 @@ def pack(lo: arb, hi: arb) -> arb:
     """
     if not (lo.is_finite() and hi.is_finite()):
         return WHOLE
-    lo, hi = lo.lower(), hi.upper()                 # no-ops for exact bounds
+    return pack_exact(lo.lower(), hi.upper())       # no-ops for exact bounds
+
+
+def pack_exact(lo: arb, hi: arb) -> arb:
+    """:func:`pack` of bounds known to be finite exact arbs (e.g. ``.lower()``/``.upper()``
+    results, or min/max of them): the same ball, without normalising them again."""
     if lo < -MAX or hi > MAX:
         return WHOLE
     if lo == hi:
