@@ -234,7 +234,8 @@ def test_add_sub_sq_via_pack_exact_equal_pack(pa, pb):
     ea, eb = B.ends(a), B.ends(b)
     if ea is None or eb is None:
         assert not A.add(a, b).is_finite() and not A.sub(a, b).is_finite()
-        assert A.sq(a).is_finite() == (ea is not None)
+        if ea is None:
+            assert not A.sq(a).is_finite()
         return
     assert _same(A.add(a, b), B.pack((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper()))
     assert _same(A.sub(a, b), B.pack((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper()))

@@ -61,9 +61,6 @@ def ends(x: BallLike) -> tuple[arb, arb] | None:
     return lo, hi
 
 
-_EDGES = (-1.0, 0.0, 1.0)
-
-
 def _room(v: arb, below: bool) -> float:
     """Distance from ``v`` to the nearest domain edge (-1, 0, 1) at or below/above it."""
     f = float(v)
@@ -143,7 +140,8 @@ def pack(lo: arb, hi: arb) -> arb:
     that endpoint exact.  If that needs more than :data:`MAX_PACK_BITS` bits (endpoints of
     astronomically different magnitudes), a nonnegative ``[lo, hi]`` becomes ``[0, hi']``
     (and a nonpositive one ``[lo', 0]``), which keeps the sign; otherwise the sum is rounded
-    at ``ctx.prec`` (the rounding error goes into the radius).
+    at ``ctx.prec`` (the rounding error goes into the radius).  The sum is first tried at
+    ``ctx.prec + 64`` bits (:func:`_exact_sum`), which is the same ball whenever it is exact.
     """
     if not (lo.is_finite() and hi.is_finite()):
         return WHOLE
