@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from flint import arb
 
-from ._arb_base import ONE, WHOLE, ZERO, BallLike, amax, amin, as_arb, ends, pack
+from ._arb_base import (ONE, WHOLE, ZERO, BallLike, amax, amin, as_arb, ends, pack,
+                         pack_exact)
 
 
 def _mig_mag(lo: arb, hi: arb) -> tuple[arb, arb]:
@@ -30,7 +31,7 @@ def add(a: BallLike, b: BallLike) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
-    return pack((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper())
+    return pack_exact((ea[0] + eb[0]).lower(), (ea[1] + eb[1]).upper())
 
 
 def sub(a: BallLike, b: BallLike) -> arb:
@@ -38,7 +39,7 @@ def sub(a: BallLike, b: BallLike) -> arb:
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
-    return pack((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper())
+    return pack_exact((ea[0] - eb[1]).lower(), (ea[1] - eb[0]).upper())
 
 
 def _corners(ea, eb, op) -> arb:
@@ -48,12 +49,48 @@ def _corners(ea, eb, op) -> arb:
     return pack(amin(*[p.lower() for p in ps]), amax(*[p.upper() for p in ps]))
 
 
-def mul(a: BallLike, b: BallLike) -> arb:
-    """Min/max of the four endpoint products."""
+def _mul_ref(a: BallLike, b: BallLike) -> arb:
+    """Min/max of the four endpoint products (the reference :func:`mul` is tested against)."""
     ea, eb = ends(a), ends(b)
     if ea is None or eb is None:
         return WHOLE
     return _corners(ea, eb, lambda x, y: x * y)
+
+
+def _mul_ends(al: arb, ah: arb, bl: arb, bh: arb) -> tuple[arb, arb]:
+    """Exact bounds of ``[al, ah] * [bl, bh]`` from the products that can be extreme.
+
+    By signs: the min and max of ``x y`` over the box are attained at corners, and when
+    ``a >= 0`` the min is ``al * bl`` if ``bl >= 0`` else ``ah * bl`` (the largest ``x``
+    times the most negative ``y``), and so on; only when both straddle 0 are all four
+    products needed (min of the cross products, max of the same-sign ones).
+    """
+    if al >= 0:
+        if bl >= 0:
+            return (al * bl).lower(), (ah * bh).upper()
+        if bh <= 0:
+            return (ah * bl).lower(), (al * bh).upper()
+        return (ah * bl).lower(), (ah * bh).upper()
+    if ah <= 0:
+        if bl >= 0:
+            return (al * bh).lower(), (ah * bl).upper()
+        if bh <= 0:
+            return (ah * bh).lower(), (al * bl).upper()
+        return (al * bh).lower(), (al * bl).upper()
+    if bl >= 0:
+        return (al * bh).lower(), (ah * bh).upper()
+    if bh <= 0:
+        return (ah * bl).lower(), (al * bl).upper()
+    lo = (al * bh).lower().min((ah * bl).lower())
+    return lo, (al * bl).upper().max((ah * bh).upper())
+
+
+def mul(a: BallLike, b: BallLike) -> arb:
+    """``[a.lo, a.hi] * [b.lo, b.hi]`` by sign cases (two products unless both straddle 0)."""
+    ea, eb = ends(a), ends(b)
+    if ea is None or eb is None:
+        return WHOLE
+    return pack_exact(*_mul_ends(ea[0], ea[1], eb[0], eb[1]))
 
 
 def div(a: BallLike, b: BallLike) -> arb:
@@ -88,7 +125,7 @@ def sq(a: BallLike) -> arb:
     if e is None:
         return WHOLE
     mig, mag = _mig_mag(*e)
-    return pack((mig * mig).lower().max(ZERO), (mag * mag).upper())
+    return pack_exact((mig * mig).lower().max(ZERO), (mag * mag).upper())
 
 
 def pow_int(a: BallLike, n: int) -> arb:
