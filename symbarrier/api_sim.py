@@ -72,7 +72,8 @@ def simulate(model: Model, *, seed: int = 0, x0: Any = None, method: str = "cvod
         The initial states instead (then ``seed_traces`` is not given).
     method : ``"cvodes"`` (adaptive, default) or ``"rk4"``
     out : path, optional
-        Also save the traces (``.npz``: ``timepts``, ``states``, ``labels``, ``failed``).
+        Also save the traces (``.npz``: ``timepts``, ``states``, ``labels``, ``failed``); the
+        name must end in ``.npz`` and its folder exist (checked before any work).
     **options
         ``seed_traces``, ``horizon``, ``time_step``: synthesis options, checked like
         :func:`symbarrier.verify`'s (default: the model's ``synthesis:`` block).
@@ -91,6 +92,9 @@ def simulate(model: Model, *, seed: int = 0, x0: Any = None, method: str = "cvod
     if method not in METHODS:
         raise UsageError(f"keyword argument 'method': expected one of {', '.join(METHODS)}, "
                          f"got {method!r}{did_you_mean(str(method), METHODS)}", key="method")
+    if out is not None:
+        from .outpaths import check_output_file
+        check_output_file(out, "keyword argument 'out'", ".npz", key="out")
     spec = model_spec(model)
     if x0 is not None and "seed_traces" in options:
         raise UsageError("keyword arguments 'x0' and 'seed_traces': give one of them (x0 "

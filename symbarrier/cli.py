@@ -63,9 +63,13 @@ def cmd_simulate(args) -> int:
     from .simulation import simulate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
+    from .options import check_run_length
+    from .outpaths import check_output_file
     spec = _load_model(args.model)
-    if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
-        raise UsageError("--traces must be >= 1, --horizon and --time-step > 0")
+    check_run_length(args.traces, args.horizon, args.time_step, spec.n_states,
+                     {"traces": "--traces", "horizon": "--horizon", "time_step": "--time-step"})
+    if args.out is not None:
+        check_output_file(args.out, "--out", ".npz")
     dims = _plot_request(spec, args.plot, "--plot", args.axes)
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
@@ -273,6 +277,9 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
+    if args.certificate is not None:
+        from .outpaths import check_output_file
+        check_output_file(args.certificate, "--certificate")
     options = _verify_options(spec, args)
     scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,

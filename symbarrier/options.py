@@ -442,3 +442,34 @@ def check_values(raw: Mapping[str, Any], *, source: OptionSource | str = "keywor
                             f"options are {', '.join(table)}", (key,))
         out[key] = _parse(value, table[key], src, (key,), budget)
     return out
+
+
+def check_run_length(traces: Any, horizon: Any, time_step: Any, n_states: int,
+                     names: Mapping[str, str]) -> None:
+    """The simulation bounds of :func:`validate_options` for a run that is not given as
+    synthesis options (``symbarrier simulate --traces --horizon --time-step``): ``traces``
+    an integer >= 1, ``horizon`` and ``time_step`` finite and > 0, ``time_step <= horizon``,
+    ``horizon / time_step <= MAX_STEPS`` and ``traces * (steps + 1) * states <=
+    MAX_TRACE_VALUES``.  ``names`` maps ``traces``, ``horizon``, ``time_step`` to the names the
+    user wrote (``--time-step``); a break is a :class:`UsageError` naming one of them."""
+    def fail(which: str, text: str) -> None:
+        raise UsageError(f"{names[which]}: {text}", key=names[which].lstrip("-"))
+    if isinstance(traces, bool) or not isinstance(traces, int) or traces < 1:
+        fail("traces", f"expected an integer >= 1, got {traces!r}")
+    for which, value in (("horizon", horizon), ("time_step", time_step)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value <= 0:
+            fail(which, f"expected a finite number > 0, got {value!r}")
+    if time_step > horizon:
+        fail("time_step", f"{time_step:g} is longer than the horizon {horizon:g}")
+    steps = horizon / time_step
+    if steps > MAX_STEPS:
+        fail("time_step", f"{names['horizon']} / {names['time_step']} = {steps:.3g} time "
+                          f"points per trace; at most {MAX_STEPS:g}: raise "
+                          f"{names['time_step']} or lower {names['horizon']}")
+    values = traces * (int(round(steps)) + 1) * max(int(n_states), 1)
+    if values > MAX_TRACE_VALUES:
+        fail("traces", f"the traces would hold traces x (horizon/time_step + 1) x states = "
+                       f"{values:.3g} numbers, over the limit of {MAX_TRACE_VALUES:g} "
+                       f"({8 * MAX_TRACE_VALUES / 1e6:g} MB): lower {names['traces']} or "
+                       f"{names['horizon']}, or raise {names['time_step']}")

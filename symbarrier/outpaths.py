@@ -1,0 +1,34 @@
+"""Checks of the files symbarrier writes, made before any work: a path that ends in a
+separator or names a folder, a missing parent folder, or (for numpy archives) a name that
+numpy would silently extend is a :class:`~symbarrier.errors.UsageError` naming the option."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .errors import UsageError
+
+
+def check_output_file(path: str | Path, option: str, suffix: str | None = None,
+                      key: str | None = None) -> Path:
+    """``path`` as a :class:`Path` that a file can be written to: not ending in a separator,
+    not an existing folder, its parent folder existing, and ending in ``suffix`` (exactly:
+    ``numpy.savez`` appends ``.npz`` to any other name) when one is given."""
+    key = key or option.lstrip("-")
+    if not isinstance(path, (str, os.PathLike)):
+        raise UsageError(f"{option}: expected a file path, got {type(path).__name__}", key=key)
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        raise UsageError(f"{option}: expected a str or Path, got bytes", key=key)
+    if not text or text.endswith(("/", os.sep)) or Path(text).is_dir():
+        raise UsageError(f"{option} {text}: names a folder; give a file name"
+                         + (f" ending in {suffix}" if suffix else ""), key=key)
+    if suffix is not None and not text.endswith(suffix):
+        raise UsageError(f"{option} {text}: the file name must end in {suffix} (numpy "
+                         f"would write {text}{suffix} instead)", key=key)
+    parent = Path(text).parent
+    if not parent.is_dir():
+        raise UsageError(f"{option} {text}: the folder {parent} does not exist; create it "
+                         "first", key=key)
+    return Path(text)
