@@ -5,11 +5,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import symbarrier
 from symbarrier.cli import main
 from symbarrier.errors import UsageError
 from symbarrier.options import MAX_STEPS, MAX_TRACE_VALUES
+
+from .conftest import ROOT
+
+GOLDEN = ROOT / "tests" / "golden"
 
 DRIFT = """\
 symbarrier: 1
@@ -109,3 +115,59 @@ def test_verify_certificate_path_checked_first(drift, tmp_path, capsys, name):
     assert "--certificate" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drift.yaml", "sub"]
     assert not any((tmp_path / "sub").iterdir())
+
+
+# --- SMT-LIB literals beyond the double range ----------------------------------------------
+
+SMT_MIN = ("(set-logic QF_NRA)\n(declare-fun x () Real)\n(assert (<= x {}))\n"
+           "(assert (>= x 0))\n(check-sat)\n")
+
+
+@pytest.mark.parametrize("literal, words", [
+    ("1e400", "the literal 1e400"), ("-1e400", "the literal -1e400"),
+    ("1e99999999999", "exponent"), ("1e-99999999", "exponent"),
+    ("(* 1e300 1e300)", "literal arithmetic (*"), ("(/ 1 1e-320)", "literal arithmetic (/"),
+    ("(- 1e308 (- 1e308))", "literal arithmetic (-"),
+])
+def test_smt2_literal_beyond_double_is_refused(tmp_path, capsys, literal, words):
+    """Was an OverflowError (exit 70) in the reader; now exit 2 naming the literal and line."""
+    path = tmp_path / "min.smt2"
+    path.write_text(SMT_MIN.format(literal))
+    assert main(["solve-smt2", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "line 3:" in err and words in err and "range of a double" in err
+
+
+def test_smt2_largest_double_literal_is_read():
+    from symbarrier.export.reader import read_smt2
+    big = f"{np.finfo(float).max:.17g}"           # exactly the largest double (round trip)
+    problem = read_smt2(SMT_MIN.format(big))
+    assert problem.queries()                     # reads and splits without error
+
+
+ODD_NUMERALS = ["1e400", "-1e400", "1e-400", "0x1F", "#x1F", "#b101", "1/0", "(/ 1 0)",
+                "(/ 1 1e-400)", "(* 1e200 1e200)", "1e-99999", "1e1001", "1.", ".5", "-0",
+                "(- (- (- (- (- (- (- (- 1))))))))", "00012", "1e+3", "(/ 0 0.0)"]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_smt2_odd_numerals_in_exported_queries_never_crash(data):
+    """Numerals of an exported lie.smt2 replaced by huge, tiny and malformed ones: reading
+    and splitting into queries gives a Problem or an Smt2Error, never another exception."""
+    import re
+
+    from symbarrier.export.reader import Smt2Error, read_smt2
+    text = (GOLDEN / data.draw(st.sampled_from(["poly_balls", "linear_tanh"])) /
+            "lie.smt2").read_text()
+    spots = [m.span() for m in re.finditer(r"(?<![\w.])-?[0-9][0-9.e+-]*", text)]
+    picks = data.draw(st.lists(st.sampled_from(range(len(spots))), min_size=1, max_size=4,
+                               unique=True))
+    for k in sorted(picks, reverse=True):
+        a, b = spots[k]
+        text = text[:a] + data.draw(st.sampled_from(ODD_NUMERALS)) + text[b:]
+    try:
+        read_smt2(text).queries()
+    except Smt2Error:
+        pass

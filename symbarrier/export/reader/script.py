@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from ..dialects import ARITH, READ_WORDS, RELATIONS
 from .lexer import Smt2Error, Sym
-from .terms import FALSE, TRUE, App, Ite, Num, Var, combine, fold, is_formula, number
+from .terms import (FALSE, TRUE, App, Ite, Num, Var, combine, fold, in_double_range, is_formula,
+                    number)
 
 
 class Script:
@@ -160,7 +161,8 @@ class Script:
             if len(terms) == 1 and word != "-":
                 return terms[0]
             if all(isinstance(t, Num) for t in terms):
-                return Num(fold(word, [t.value for t in terms]))
+                return Num(in_double_range(fold(word, [t.value for t in terms]),
+                                           f"the value of the literal arithmetic ({word} ...)"))
             return App(word, tuple(terms))
         if word in READ_WORDS:
             name, arity = READ_WORDS[word]

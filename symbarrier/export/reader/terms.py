@@ -9,6 +9,8 @@ terms) and :class:`Ite`.  Formulas are tuples: ``("atom", rel, a, b)`` with ``re
 
 from __future__ import annotations
 
+import re
+import sys
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -70,15 +72,38 @@ def fold(word: str, vals: list[Fraction]) -> Fraction:
     return acc
 
 
+#: the largest finite double, exactly; a literal beyond it cannot be an interval bound
+MAX_DOUBLE = Fraction(sys.float_info.max)
+#: exponents of ``1e400``-style literals beyond this are refused before the exact value is
+#: built (``Fraction("1e999999999")`` would build a billion-digit integer)
+MAX_EXPONENT = 1000
+
+
+def in_double_range(value: Fraction, what: str) -> Fraction:
+    """``value`` when ``|value| <= MAX_DOUBLE``, else an :class:`Smt2Error` naming ``what``
+    (the interval verifier works in doubles and cannot represent it: refused, not rounded
+    to infinity)."""
+    if abs(value) > MAX_DOUBLE:
+        raise Smt2Error(f"{what} is beyond the range of a double (|x| <= "
+                        f"{sys.float_info.max:.4g}); the interval verifier cannot represent it")
+    return value
+
+
 def number(text: str) -> Fraction | None:
-    """The exact value of a numeral or decimal token, else ``None``."""
+    """The exact value of a numeral or decimal token (at most :data:`MAX_DOUBLE` in
+    magnitude, else an :class:`Smt2Error`), else ``None``."""
+    if not (text[0].isdigit() or (len(text) > 1 and text[0] in "+-." and
+                                  (text[1].isdigit() or text[1] == "."))):
+        return None
+    exponent = re.search(r"[eE]([+-]?[0-9]+)$", text)
+    if exponent and abs(int(exponent.group(1))) > MAX_EXPONENT:
+        raise Smt2Error(f"the literal {text} is beyond the range of a double (exponent "
+                        f"{exponent.group(1)}, at most {MAX_EXPONENT} in magnitude accepted)")
     try:
-        if text[0].isdigit() or (len(text) > 1 and text[0] in "+-." and
-                                 (text[1].isdigit() or text[1] == ".")):
-            return Fraction(text)
+        value = Fraction(text)
     except (ValueError, ZeroDivisionError):
         return None
-    return None
+    return in_double_range(value, f"the literal {text}")
 
 
 def combine(kind: str, parts: list) -> tuple:
