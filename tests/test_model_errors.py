@@ -344,9 +344,12 @@ NPZ_CASES = [
      "'activations' must be a 1-D array of strings"),
     ({"W1": W1, "b1": B1, "W2": W2, "b2": B2, "activations": np.array(["tansig"])},
      "lists 1 names for 2 layers"),
-    ({"W1": W1.astype(complex), "b1": B1, "W2": W2, "b2": B2}, "numeric array"),
-    ({"W1": np.full((3, 2), np.inf), "b1": B1, "W2": W2, "b2": B2}, "finite"),
+    ({"W1": W1.astype(complex), "b1": B1, "W2": W2, "b2": B2,
+      "activations": np.array(["tansig", "purelin"])}, "numeric array"),
+    ({"W1": np.full((3, 2), np.inf), "b1": B1, "W2": W2, "b2": B2,
+      "activations": np.array(["tansig", "purelin"])}, "finite"),
     ({"W1": W1, "b1": B1, "W2": W2, "b2": B2, "junk": B1}, "unknown array 'junk'"),
+    ({"W1": W1, "b1": B1, "W2": W2, "b2": B2}, "no 'activations' array"),
 ]
 
 

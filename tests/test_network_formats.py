@@ -435,7 +435,7 @@ def test_output_size_mismatch_names_both_sizes(tmp_path, write_yaml):
     rng = np.random.default_rng(10)
     layers = random_layers(rng, [2, 4, 2], ["tanh", "linear"])
     np.savez(tmp_path / "net.npz", W1=layers[0][0], b1=layers[0][1], W2=layers[1][0],
-             b2=layers[1][1])
+             b2=layers[1][1], activations=np.array(["tanh", "linear"]))
     with pytest.raises(ModelFileError, match=r"2 outputs .* model has 1 inputs \['u'\]"):
         load_model(write_yaml(MODEL.replace("NETFILE", "net.npz")))
 
@@ -444,7 +444,7 @@ def test_transposed_weights_get_a_hint(tmp_path, write_yaml):
     rng = np.random.default_rng(11)
     layers = random_layers(rng, [2, 4, 1], ["tanh", "linear"])
     np.savez(tmp_path / "net.npz", W1=layers[0][0].T, b1=layers[0][1], W2=layers[1][0].T,
-             b2=layers[1][1])
+             b2=layers[1][1], activations=np.array(["tanh", "linear"]))
     with pytest.raises(ModelFileError, match=r"transposed \(Keras layout: inputs x neurons\)"):
         load_model(write_yaml(MODEL.replace("NETFILE", "net.npz")))
     square = {"layers": [{"weights": np.ones((3, 3)), "bias": np.zeros(3)}]}   # W.T: no fit

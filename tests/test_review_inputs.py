@@ -171,3 +171,45 @@ def test_smt2_odd_numerals_in_exported_queries_never_crash(data):
         read_smt2(text).queries()
     except Smt2Error:
         pass
+
+
+# --- NPZ networks: no default activation; (n, 1) biases as in .mat ------------------------
+
+def _npz(tmp_path, **arrays):
+    from symbarrier.system.network import load_network
+    path = tmp_path / "net.npz"
+    np.savez(path, **arrays)
+    return lambda: load_network(path)
+
+
+NPZ_W = dict(W1=np.arange(8.0).reshape(4, 2) / 8, b1=np.linspace(-1, 1, 4),
+             W2=np.ones((1, 4)), b2=np.array([0.25]))
+
+
+def test_npz_without_activations_is_refused(tmp_path):
+    """Was read as purelin, purelin: a tanh network saved without the array would be
+    certified as a different (linear) controller."""
+    from symbarrier.errors import ModelFileError
+    with pytest.raises(ModelFileError) as info:
+        _npz(tmp_path, **NPZ_W)()
+    assert info.value.key == "activations"
+    assert 'activations=np.array(["tansig", "purelin"])' in str(info.value)
+
+
+@pytest.mark.parametrize("shape", [(4, 1), (1, 4)])
+def test_npz_column_or_row_bias_reads_as_the_vector(tmp_path, shape):
+    acts = np.array(["tansig", "purelin"])
+    ref = _npz(tmp_path, **NPZ_W, activations=acts)()
+    got = _npz(tmp_path, **{**NPZ_W, "b1": NPZ_W["b1"].reshape(shape),
+                            "b2": NPZ_W["b2"].reshape(1, 1)}, activations=acts)()
+    Y = np.random.default_rng(0).uniform(-1, 1, (7, 2))
+    np.testing.assert_array_equal(got.forward(Y), ref.forward(Y))
+    assert np.tanh(NPZ_W["W1"] @ Y[0] + NPZ_W["b1"]).sum() + 0.25 == pytest.approx(
+        float(ref.forward(Y[:1])[0, 0]), rel=1e-12)
+
+
+def test_npz_bias_of_other_shapes_is_refused(tmp_path):
+    from symbarrier.errors import ModelFileError
+    with pytest.raises(ModelFileError, match="b1|bias"):
+        _npz(tmp_path, **{**NPZ_W, "b1": np.zeros((2, 2))},
+             activations=np.array(["tansig", "purelin"]))()

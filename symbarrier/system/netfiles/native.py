@@ -1,4 +1,6 @@
-"""The ``symbarrier-network: 1`` files: YAML, JSON, and ``.npz`` arrays ``W1 b1 W2 b2 ...``."""
+"""The ``symbarrier-network: 1`` files: YAML, JSON, and ``.npz`` arrays ``W1 b1 W2 b2 ...``
+with ``activations`` (required: there is no default activation, as in the ``.mat`` reader);
+a bias may be a vector or an ``(n, 1)``/``(1, n)`` matrix (read as a vector)."""
 
 from __future__ import annotations
 
@@ -87,14 +89,22 @@ def read_npz(path: Path, raw: bytes) -> YamlDoc:
         for name in (f"W{k}", f"b{k}"):
             if name not in data:
                 raise doc.error(f"layer {k} needs both W{k} and b{k}; {name} is missing", (name,))
-        layers.append({"weights": data[f"W{k}"], "bias": data[f"b{k}"],
-                       "activation": acts[k - 1] if acts and k <= len(acts) else "purelin"})
+        bias = data[f"b{k}"]
+        if bias.ndim == 2 and 1 in bias.shape:     # a column or row vector, as .mat allows
+            bias = bias.ravel()
+        layers.append({"weights": data[f"W{k}"], "bias": bias,
+                       "activation": acts[k - 1] if acts and k <= len(acts) else None})
         k += 1
     extra = [key for key in data if key[:1] in "Wb" and key[1:].isdigit() and int(key[1:]) >= k]
     if extra:
         raise doc.error(f"arrays {', '.join(sorted(extra))} do not follow W1 b1 ... W{k - 1} "
                         f"b{k - 1} without a gap", (extra[0],))
-    if acts is not None and len(acts) != len(layers):
+    if acts is None:     # no default: a tanh network must not be read as a linear one
+        names = ", ".join(f'"{a}"' for a in ["tansig"] * (len(layers) - 1) + ["purelin"])
+        raise doc.error(f"no 'activations' array: the .npz must name each layer's activation;"
+                        f" save it with activations=np.array([{names}]) (one per layer, e.g. "
+                        "tanh, relu, linear)", ("activations",))
+    if len(acts) != len(layers):
         raise doc.error(f"'activations' lists {len(acts)} names for {len(layers)} layers",
                         ("activations",))
     out: dict = {"symbarrier-network": 1, "layers": layers}
