@@ -27,7 +27,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
-from .errors import SymbarrierError, UsageError, did_you_mean
+from .errors import ModelFileError, ModelFileErrors, SymbarrierError, UsageError, did_you_mean
 
 __all__ = ["Rule", "VerifierBudget", "SynthesisOptions", "validate_options", "check_values",
            "InFile",
@@ -435,13 +435,39 @@ def check_values(raw: Mapping[str, Any], *, source: OptionSource | str = "keywor
                         ())
     table = rules()
     budget = base.verifier_budget if base is not None else None
-    out = {}
+    out, errors = {}, []
     for key, value in raw.items():
-        if key not in table:
-            raise src.error(f"unknown key '{key}'{did_you_mean(str(key), table)}; synthesis "
-                            f"options are {', '.join(table)}", (key,))
-        out[key] = _parse(value, table[key], src, (key,), budget)
+        try:
+            if key not in table:
+                raise src.error(f"unknown key '{key}'{did_you_mean(str(key), table)}; "
+                                f"synthesis options are {', '.join(table)}", (key,))
+            out[key] = _parse(value, table[key], src, (key,), budget)
+        except SymbarrierError as err:
+            errors.append(err)
+    if errors:
+        raise _together(errors)
     return out
+
+
+class UsageErrors(UsageError):
+    """Several options wrong at once (``errors``, each a :class:`UsageError` with its
+    ``key``); ``key`` is the first one's, the message lists them all."""
+
+    def __init__(self, errors: list[UsageError]) -> None:
+        self.errors = list(errors)
+        super().__init__("\n".join([f"{len(errors)} errors:",
+                                     *(f"  {i}. {e}" for i, e in enumerate(errors, 1))]),
+                         key=errors[0].key)
+
+
+def _together(errors: list[SymbarrierError]) -> SymbarrierError:
+    """One error for the independent errors of :func:`check_values`: the error itself, a
+    :class:`~symbarrier.errors.ModelFileErrors` for a file's, else :class:`UsageErrors`."""
+    if len(errors) == 1:
+        return errors[0]
+    if all(isinstance(e, ModelFileError) for e in errors):
+        return ModelFileErrors(errors, file=errors[0].file)
+    return UsageErrors(errors)
 
 
 def check_run_length(traces: Any, horizon: Any, time_step: Any, n_states: int,

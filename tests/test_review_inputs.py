@@ -213,3 +213,109 @@ def test_npz_bias_of_other_shapes_is_refused(tmp_path):
     with pytest.raises(ModelFileError, match="b1|bias"):
         _npz(tmp_path, **{**NPZ_W, "b1": np.zeros((2, 2))},
              activations=np.array(["tansig", "purelin"]))()
+
+
+# --- synthesis: every independent field error at once; no follow-on errors ---------------
+
+MANY = DRIFT + """\
+synthesis:
+  templat: quadratic
+  horizon: -1
+  seed_traces: x
+  time_step: 0
+  gamma: -1
+  degree: 100
+  max_iterations: -3
+  lie_region: foo
+  verifier: bar
+"""
+
+
+def test_synthesis_block_reports_every_field_error(tmp_path):
+    from symbarrier.errors import ModelFileErrors
+    from symbarrier.model.loader import load_model
+    path = tmp_path / "many.yaml"
+    path.write_text(MANY.replace("  x2: 0\n", "  x2: q\n"))      # and one dynamics error
+    with pytest.raises(ModelFileErrors) as info:
+        load_model(path)
+    keys = [e.key for e in info.value.errors]
+    assert keys == ["dynamics.x2", *(f"synthesis.{k}" for k in (
+        "templat", "horizon", "seed_traces", "time_step", "gamma", "degree",
+        "max_iterations", "lie_region", "verifier"))]
+    assert [e.line for e in info.value.errors] == [6, *range(12, 21)]
+
+
+def test_cross_field_rule_still_reported_alone(tmp_path, capsys):
+    path = tmp_path / "m.yaml"
+    path.write_text(DRIFT + "synthesis: {horizon: 1, time_step: 2}\n")
+    assert main(["check-model", str(path)]) == 2
+    assert "key 'synthesis.time_step': time_step 2 is longer" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("how", ["keyword", "cli"])
+def test_several_bad_options_one_message_naming_each(drift, capsys, how):
+    from symbarrier.options import UsageErrors, validate_options
+    with pytest.raises(UsageErrors) as info:
+        validate_options({"horizon": -1, "gama": 3, "degree": 2}, source=how)
+    assert [e.key for e in info.value.errors] == ["horizon", "gama"]
+    assert info.value.key == "horizon" and "2 errors" in str(info.value)
+    with pytest.raises(UsageError) as one:                    # one error: itself, as before
+        validate_options({"horizon": -1}, source=how)
+    assert type(one.value) is UsageError and one.value.key == "horizon"
+    if how == "cli":
+        assert main(["verify", str(drift), "--set", "horizon=-1", "--set", "gama=3"]) == 2
+        err = capsys.readouterr().err
+        assert "--set horizon:" in err and "--set gama:" in err
+
+
+def test_bad_parameter_is_reported_once(tmp_path):
+    """'c: 1/0' is reported; its uses (a ball centre) are not reported again."""
+    from symbarrier.errors import ModelFileError
+    from symbarrier.model.loader import load_model
+    path = tmp_path / "p.yaml"
+    path.write_text(DRIFT.replace("name: drift\n", "name: drift\nparameters: {c: 1/0, r: 0.5}\n")
+                    .replace("unsafe:  {box: {x1: [0.5, 0.6], x2: [-1, 1]}}",
+                             "unsafe:  {ball: {center: [c, c], radius: r}}"))
+    with pytest.raises(ModelFileError) as info:
+        load_model(path)
+    assert info.value.key == "parameters.c" and "expected a constant" not in str(info.value)
+    path.write_text(path.read_text().replace("x1: [-2, 2]", "x1: [-2, zz]"))
+    with pytest.raises(ModelFileError) as info:          # an unrelated error is still reported
+        load_model(path)
+    assert [e.key for e in info.value.errors] == ["parameters.c", "sets.domain.box.x1.1"]
+
+
+# --- small ones: names, load_model(source=), network path hint ------------------------------
+
+@pytest.mark.parametrize("name", ["sin", "sigmoid", "atan2", "max"])
+def test_parameter_named_like_a_function_is_refused(tmp_path, name):
+    from symbarrier.errors import ModelFileError
+    from symbarrier.model.loader import load_model
+    path = tmp_path / "m.yaml"
+    path.write_text(DRIFT.replace("name: drift\n", f"name: drift\nparameters: {{{name}: 2}}\n"))
+    with pytest.raises(ModelFileError, match=f"'{name}' is a function"):
+        load_model(path)
+
+
+def test_load_model_source_must_be_a_name():
+    import yaml
+
+    from symbarrier.model.loader import load_model
+    with pytest.raises(UsageError) as info:
+        load_model(yaml.safe_load(DRIFT), source=5)
+    assert info.value.key == "source"
+
+
+def test_missing_network_of_a_mapping_says_where_it_looked(tmp_path, monkeypatch):
+    import yaml
+
+    from symbarrier.errors import ModelFileError
+    from symbarrier.model.loader import load_model
+    monkeypatch.chdir(tmp_path)
+    model = yaml.safe_load(DRIFT.replace("  x2: 0\n", "  x2: u\n")
+                           .replace("states: [x1, x2]\n", "states: [x1, x2]\ninputs: [u]\n"))
+    model["controller"] = {"network": "nets/none.npz"}
+    with pytest.raises(ModelFileError) as info:
+        load_model(model)
+    assert f"looked for {tmp_path / 'nets' / 'none.npz'}" in str(info.value)
+    assert "relative to the model file" not in str(info.value)

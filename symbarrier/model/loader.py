@@ -24,7 +24,7 @@ from ..errors import ModelFileError, ModelFileErrors, UsageError
 from ..options import InFile, validate_options
 from ..system.network import load_network, network_from_doc
 from ..system.sets import Ball, Box, Inequalities, OutsideBox, StateSet, Union
-from .expr import to_number, to_relation, to_sx
+from .expr import FUNCTIONS, to_number, to_relation, to_sx
 from .inmemory import canonical_sha256, plain_document
 from .names import describe, lookalike_pairs, normalize
 from .spec import ControllerSpec, ModelSpec, SynthesisOptions
@@ -56,6 +56,8 @@ class _Errors:
     def add(self, err: ModelFileError) -> None:
         if isinstance(err, ModelFileErrors):
             raise err
+        if getattr(err, "follow_on", False) and self.items:   # caused by a reported error
+            return
         if any(str(e) == str(err) for e in self.items):
             return
         self.items.append(err)
@@ -168,6 +170,10 @@ class _Loader:
             if name in ("pi", "e"):
                 self.errors.add(d.error(f"the name '{name}' is the constant {name}; choose "
                                         "another name", (where.get(name, "parameters"),)))
+            elif name in FUNCTIONS:      # 'sin(x1)' would call the function, not use it
+                self.errors.add(d.error(f"the name '{name}' is a function of the expression "
+                                        "language; choose another name",
+                                        (where.get(name, "parameters"),)))
         self.errors.attempt(self._distinct, [("states", self.states), ("inputs", self.inputs),
                                              ("parameters", tuple(values))])
         self.x = ca.SX.sym("x", len(self.states))
@@ -178,6 +184,23 @@ class _Loader:
         self.constants = {p: ca.SX(v) if v is not None else ca.SX.sym(p)
                           for p, v in values.items()}
         self.symbols.update(self.constants)
+
+    def _number(self, value: Any, path: KeyPath) -> float:
+        """``value`` as a constant (:func:`to_number` with the parameters).  When it is not a
+        constant only because it uses parameters whose own values were already reported as
+        errors, its error is marked ``follow_on`` (not reported again; the load fails)."""
+        where = self.doc.where(path)
+        try:
+            return to_number(value, self.constants, **where)
+        except ModelFileError as err:
+            try:
+                free = {str(v) for v in ca.symvar(to_sx(value, self.constants, **where))}
+            except ModelFileError:
+                raise err from None
+            bad = {p for p, v in self.constants.items() if not v.is_constant()}
+            if free and free <= bad:
+                err.follow_on = True
+            raise
 
     def _distinct(self, groups: list[tuple[str, tuple[str, ...]]]) -> None:
         """No name in two groups; warn about declared names that only look alike."""
@@ -301,7 +324,7 @@ class _Loader:
         d = self.doc
         if not isinstance(pair, list) or len(pair) != 2:
             raise d.error("expected [lower, upper]", path)
-        a, b = (to_number(v, self.constants, **d.where((*path, j))) for j, v in enumerate(pair))
+        a, b = (self._number(v, (*path, j)) for j, v in enumerate(pair))
         if not a < b:
             raise d.error(f"empty or inverted bounds [{pair[0]}, {pair[1]}]: the lower bound "
                           "must be smaller than the upper bound", path)
@@ -335,9 +358,9 @@ class _Loader:
         if not isinstance(center, list) or len(center) != len(self.states):
             raise d.error(f"center must list {len(self.states)} numbers, one per state",
                           (*path, "center"))
-        c = np.array([to_number(v, self.constants, **d.where((*path, "center", i)))
+        c = np.array([self._number(v, (*path, "center", i))
                       for i, v in enumerate(center)])
-        r = to_number(body["radius"], self.constants, **d.where((*path, "radius")))
+        r = self._number(body["radius"], (*path, "radius"))
         if not r > 0:
             raise d.error("radius must be positive", (*path, "radius"))
         return Ball(c, r)
@@ -373,10 +396,16 @@ class _Loader:
         return self.bounds(dom["box"], ("sets", "domain", "box"), need_all=True)
 
     def synthesis(self) -> SynthesisOptions:
-        """The ``synthesis:`` block, checked by :func:`symbarrier.options.validate_options`."""
-        return validate_options(self.data.get("synthesis"),
-                                source=InFile(self.doc, ("synthesis",)),
-                                n_states=len(self.states))
+        """The ``synthesis:`` block, checked by :func:`symbarrier.options.validate_options`
+        (its several independent errors are recorded one by one; then ``None``)."""
+        try:
+            return validate_options(self.data.get("synthesis"),
+                                    source=InFile(self.doc, ("synthesis",)),
+                                    n_states=len(self.states))
+        except ModelFileErrors as errs:
+            for err in errs.errors:
+                self.errors.add(err)
+            return None
 
 
 def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = None) -> ModelSpec:
@@ -393,6 +422,9 @@ def load_model(model: str | Path | Mapping[str, Any], *, source: str | None = No
     Independent errors are all reported (up to :data:`MAX_ERRORS`): several of them raise one
     :class:`~symbarrier.errors.ModelFileErrors` (a ``ModelFileError``) listing them.
     """
+    if source is not None and not isinstance(source, str | Path):
+        raise UsageError(f"keyword argument 'source': expected a file name (str or Path), got "
+                         f"{type(source).__name__}", key="source")
     if isinstance(model, Mapping):
         path = "<dict>" if source is None else str(source)
         plain = plain_document(model, path)

@@ -28,7 +28,12 @@ _BINARY = {".npz": "not a valid .npz file (numpy.savez writes a zip archive of .
                    "with save(FILE, ..., '-v7'))",
            ".onnx": "not a valid ONNX model (a protobuf ModelProto; export with "
                     "torch.onnx.export or tf2onnx)"}
-_HINT = " (the path is relative to the model file)"
+
+
+def _hint(path: Path) -> str:
+    """Where the file was looked for (a relative path in a model file is read from the model
+    file's folder; in a mapping without ``source``, from the current folder)."""
+    return f" (looked for {path.absolute()})"
 
 
 def detect(raw: bytes, suffix: str = "") -> str:
@@ -53,7 +58,7 @@ def read_network_file(path: str | Path) -> tuple[YamlDoc, str]:
     """The network file ``path`` as a document holding a ``symbarrier-network: 1`` mapping,
     and its format name."""
     path = Path(path)
-    raw = read_file_bytes(path, "network file", MAX_BINARY_BYTES, _HINT)
+    raw = read_file_bytes(path, "network file", MAX_BINARY_BYTES, _hint(path))
     kind = detect(raw, path.suffix.lower())
     if kind == "npz":
         return read_npz(path, raw), "NPZ"
@@ -79,4 +84,4 @@ def read_network_file(path: str | Path) -> tuple[YamlDoc, str]:
         doc = read_json(path, text)
         if doc is not None:
             return doc, "JSON"
-    return YamlDoc(path, "network file", MAX_NETWORK_TEXT_BYTES, _HINT), "YAML"
+    return YamlDoc(path, "network file", MAX_NETWORK_TEXT_BYTES, _hint(path)), "YAML"
