@@ -74,20 +74,34 @@ def cmd_simulate(args) -> int:
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
     tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
+    final = tr.states[~tr.escaped(), :, -1]
+    norm = np.linalg.norm(final, axis=1)
+    if args.out:
+        tr.save(args.out)
+    plot = None
+    if args.plot:
+        from .plotting import plot_phase
+        plot = str(plot_phase(spec, tr, args.plot, dims=dims))
+    if args.json:
+        print(json.dumps({
+            "model": spec.path, "name": spec.name, "traces": len(x0), "horizon": args.horizon,
+            "time_step": args.time_step, "time_points": len(tr.timepts), "method": tr.method,
+            "left_domain": int(tr.left_box(spec.domain.lo, spec.domain.hi).sum()),
+            "escaped": int(tr.escaped().sum()),
+            "final_norm_median": float(np.median(norm)) if len(norm) else None,
+            "final_norm_max": float(np.max(norm)) if len(norm) else None,
+            "out": args.out, "plot": plot}))
+        return 0
     print(f"simulated {len(x0)} trajectories of {spec.name} for {args.horizon:g} s "
           f"({len(tr.timepts)} time points, {tr.method})")
-    final = tr.states[~tr.escaped(), :, -1]
     if len(final):
-        norm = np.linalg.norm(final, axis=1)
         print(f"Euclidean norm of the final state over the {len(final)} trajectories that "
               f"stayed finite: median {np.median(norm):.4g}, max {np.max(norm):.4g}")
     print(escape_summary(tr, spec.domain))
     if args.out:
-        tr.save(args.out)
         print(f"trajectories written to {args.out}")
-    if args.plot:
-        from .plotting import plot_phase
-        print(f"plot written to {plot_phase(spec, tr, args.plot, dims=dims)}")
+    if plot:
+        print(f"plot written to {plot}")
     return 0
 
 
@@ -457,8 +471,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also draw the traces with X0, U and the domain into this image "
                         "(default: no plot)")
     s.add_argument("--out", metavar="NPZ",
-                   help="also save the traces (times and states) as a numpy .npz file "
-                        "(default: not saved)")
+                   help="also save the traces (times and states) as a numpy .npz file; the "
+                        "name must end in .npz (default: not saved)")
+    s.add_argument("--json", action="store_true",
+                   help="print the summary as one JSON object (counts of traces that left "
+                        "the domain or escaped, final-state norms, files written)")
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("verify", help="synthesize and prove a barrier certificate",
                        description="Search for a barrier certificate B(x) = W(x) - l of the "
@@ -572,7 +589,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                             format="%(levelname)s %(name)s: %(message)s")
-        return run_command(lambda: args.func(args), f"symbarrier {args.command}")
+        # --json commands also print an error as JSON on stdout (check-model prints its own)
+        as_json = getattr(args, "json", False) and args.command != "check-model"
+        return run_command(lambda: args.func(args), f"symbarrier {args.command}",
+                           json_out=sys.stdout if as_json else None)
 
 
 if __name__ == "__main__":

@@ -75,18 +75,38 @@ def error_message(err: BaseException) -> str:
     return str(err).strip() or type(err).__name__
 
 
+def error_json(err: BaseException, code: int) -> dict:
+    """The error as the one JSON object a ``--json`` command prints on stdout:
+    ``{"ok": false, "exit_code", "error": {"file", "line", "key", "message"}}``, and
+    ``errors`` (the same fields for each) when ``err`` lists several."""
+    def fields(e: BaseException) -> dict:
+        message = error_message(e) if code != INTERNAL_ERROR else \
+            f"internal error ({type(e).__name__}): {e}"
+        return {"file": getattr(e, "file", None), "line": getattr(e, "line", None),
+                "key": getattr(e, "key", None),
+                "message": getattr(e, "detail", None) or message}
+    out = {"ok": False, "exit_code": code, "error": fields(err)}
+    if getattr(err, "errors", None):
+        out["errors"] = [fields(e) for e in err.errors]
+    return out
+
+
 def run_command(func: Callable[[], int | None], prog: str = "symbarrier",
-                stderr: TextIO | None = None) -> int:
+                stderr: TextIO | None = None, json_out: TextIO | None = None) -> int:
     """Run ``func()`` and return its exit code; an exception becomes the code of
     :func:`exit_code` and a message on ``stderr`` prefixed with ``prog`` (the command name,
     such as ``symbarrier verify``).  User errors get their message, internal errors the
-    traceback."""
+    traceback.  With ``json_out`` (a ``--json`` command's stdout) the error is also written
+    there as one JSON line (:func:`error_json`)."""
     try:
         return int(func() or 0)
     except BaseException as err:      # noqa: BLE001  (SystemExit is re-raised below)
         if isinstance(err, SystemExit):
             raise
         code = exit_code(err)
+        if json_out is not None:
+            import json
+            print(json.dumps(error_json(err, code), default=str), file=json_out, flush=True)
         stream = stderr if stderr is not None else sys.stderr
         if code == INTERRUPTED:
             print(f"{prog}: interrupted", file=stream)

@@ -319,3 +319,39 @@ def test_missing_network_of_a_mapping_says_where_it_looked(tmp_path, monkeypatch
         load_model(model)
     assert f"looked for {tmp_path / 'nets' / 'none.npz'}" in str(info.value)
     assert "relative to the model file" not in str(info.value)
+
+
+# --- --json commands print an error as JSON on stdout too ---------------------------------
+
+def _json_run(capsys, *argv):
+    import json
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    lines = out.strip().splitlines()
+    assert len(lines) == 1, out
+    return rc, json.loads(lines[0]), err
+
+
+def test_verify_json_bad_model_prints_json_error(tmp_path, capsys):
+    path = tmp_path / "m.yaml"
+    path.write_text(DRIFT + "synthesis: {horizon: -1, gamma: x}\n")
+    rc, obj, err = _json_run(capsys, "verify", str(path), "--json")
+    assert rc == 2 and obj["ok"] is False and obj["exit_code"] == 2
+    assert [e["key"] for e in obj["errors"]] == ["synthesis.horizon", "synthesis.gamma"]
+    assert obj["errors"][0]["line"] == 11 and obj["error"]["file"] == str(path)
+    assert "2 errors" in err                                  # stderr keeps its message
+
+
+def test_recheck_json_missing_certificate_prints_json_error(drift, tmp_path, capsys):
+    rc, obj, err = _json_run(capsys, "recheck", str(drift), str(tmp_path / "none.json"),
+                             "--json")
+    assert rc == 2 and obj["exit_code"] == 2
+    assert obj["error"]["file"] == str(tmp_path / "none.json") and "not found" in err
+
+
+def test_simulate_json_summary_and_error(drift, capsys):
+    rc, obj, _ = _json_run(capsys, "simulate", str(drift), "--traces", "3", "--json")
+    assert rc == 0 and obj["traces"] == 3 and obj["time_points"] == 101
+    assert obj["left_domain"] == 3 and obj["escaped"] == 0        # x1' = 1 for 10 s
+    rc, obj, _ = _json_run(capsys, "simulate", str(drift), "--traces", "0", "--json")
+    assert rc == 2 and obj["error"]["key"] == "traces"
