@@ -42,6 +42,14 @@ def _unknown(function: str, given: dict[str, Any], accepted: tuple[str, ...]) ->
                          key=key)
 
 
+def _keyed(check, key: str, *args: Any) -> Any:
+    """``check(*args)`` with its :class:`UsageError` given the keyword's name as key."""
+    try:
+        return check(*args)
+    except UsageError as err:
+        raise UsageError(str(err), key=key) from None
+
+
 def _initial_states(spec, x0: Any) -> np.ndarray:
     """``x0`` as a finite ``(N, n)`` float array (one row per trace)."""
     try:
@@ -115,28 +123,48 @@ def simulate(model: Model, *, seed: int = 0, x0: Any = None, method: str = "cvod
 
 def plot(model: Model, certificate: Certificate | str | Path | None = None, *,
          out: str | Path, seed: int = 0, traces: int | Traces = 40, title: str | None = None,
+         axes: str | tuple[str | int, str | int] | None = None, method: str = "cvodes",
          **unknown: Any) -> Path:
-    """Draw the phase portrait (domain, X0, U, traces, and the certificate's level set
-    ``{W = level}``) as ``symbarrier plot`` does; returns the PNG's path.
+    """Draw the phase portrait (domain, X0, U, traces, the certificate's level set
+    ``{W = level}`` and, for an unsafe certificate, its witness trajectory) as ``symbarrier
+    plot`` does; returns the image's path (its suffix chooses the format: ``.png``,
+    ``.pdf``, ``.svg``).
 
     ``certificate`` (a :class:`Certificate` or its file) must belong to the model (a
     certificate of another model is a :class:`~symbarrier.errors.CertificateError`; of
-    the same model edited, a warning).  ``traces`` is the number of simulated traces (from
-    ``seed``, with the model's horizon and time step) or a :class:`Traces` to draw, e.g.
-    from :func:`simulate`.  Models with more than two states are drawn as the slice through
-    the other states at 0.
+    the same model edited, a warning).  The title says ``safe``, ``UNSAFE`` (a confirmed
+    witness) or ``not certified``.  ``traces`` is the number of simulated traces (from
+    ``seed``, with the model's horizon and time step, integrated with ``method``:
+    ``"cvodes"`` or ``"rk4"``) or a :class:`Traces` to draw, e.g. from :func:`simulate`.
+    ``axes`` picks the two states drawn (``"x1,x3"`` or a pair of names or 0-based indices;
+    default the first two); the other states are sliced through a point of ``X0`` (the
+    centre of ``X0`` when it lies in ``X0``, else a member's centre or a random point of
+    ``X0``; the caption says which) and the trajectories are projected.
     """
-    from .conditions.barrier import w_function
-    from .conditions.from_certificate import check_pairing, template_for_certificate
-    from .plotting import plot_phase
-    from .system.closed_loop import build_closed_loop
-    _unknown("plot", unknown, ("certificate", "out", "seed", "traces", "title"))
+    from .conditions.from_certificate import check_pairing
+    from .plotting import check_output, parse_axes
+    from .plotting.portrait import plot_certificate
+    _unknown("plot", unknown, ("certificate", "out", "seed", "traces", "title", "axes",
+                               "method"))
     check_seed(seed)
     if not isinstance(traces, Traces) and (isinstance(traces, bool) or not isinstance(
             traces, numbers.Integral) or traces < 1):
         raise UsageError(f"keyword argument 'traces': expected an integer >= 1 or a Traces, "
                          f"got {traces!r}", key="traces")
+    if method not in METHODS:
+        raise UsageError(f"keyword argument 'method': expected one of {', '.join(METHODS)}, "
+                         f"got {method!r}{did_you_mean(str(method), METHODS)}", key="method")
+    if not isinstance(out, (str, Path)):
+        raise UsageError(f"keyword argument 'out': expected a file path, got "
+                         f"{type(out).__name__}", key="out")
+    _keyed(check_output, "out", out, "keyword argument 'out'")
     spec = model_spec(model)
+    if axes is not None and not isinstance(axes, str):
+        if not isinstance(axes, (tuple, list)) or len(axes) != 2:
+            raise UsageError(f"keyword argument 'axes': expected 'a,b' or a pair of state "
+                             f"names or indices, got {axes!r}", key="axes")
+        axes = ",".join(str(a) for a in axes)
+    dims = _keyed(parse_axes, "axes", spec.states, axes, "keyword argument 'axes'")
     cert = certificate if certificate is None or isinstance(certificate, Certificate) \
         else Certificate.load(certificate)
     if isinstance(traces, Traces):
@@ -144,19 +172,9 @@ def plot(model: Model, certificate: Certificate | str | Path | None = None, *,
             raise UsageError(f"keyword argument 'traces': these traces have "
                              f"{traces.states.shape[1:2]} states, the model {spec.n_states}",
                              key="traces")
-        tr = traces
     else:
-        tr = simulate(spec, seed=seed, seed_traces=int(traces))
-    W = level = None
-    if cert is not None:
-        if not check_pairing(spec, cert):
-            log.warning("the certificate was made for a different version of %s (sha256 "
-                        "differs)", spec.path)
-        if cert.generator is not None:
-            loop = build_closed_loop(spec)
-            W = w_function(template_for_certificate(spec, loop, cert),
-                           np.array(cert.generator.coefficients))
-            level = cert.level
-        if title is None:
-            title = f"{spec.name}: {'safe' if cert.safe else 'not certified'}"
-    return plot_phase(spec, tr, out, w_function=W, level=level, title=title)
+        traces = int(traces)
+    if cert is not None and not check_pairing(spec, cert):
+        log.warning("the certificate was made for a different version of %s (sha256 "
+                    "differs)", spec.path)
+    return plot_certificate(spec, cert, out, seed, method, dims, traces, title)

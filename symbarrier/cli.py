@@ -315,44 +315,17 @@ def cmd_verify(args) -> int:
 
 
 def _plot_certificate(spec, cert, out, seed, method="cvodes", dims=(0, 1), traces=40) -> None:
-    """The certificate's phase portrait: ``traces`` seed trajectories (``method``), the sets,
-    ``{W <= l}`` and, for a falsified run, the witness trajectory."""
-    import numpy as np
-
-    from .conditions.barrier import w_function
-    from .conditions.from_certificate import template_for_certificate
-    from .plotting import plot_phase
-    from .simulation import simulate
-    from .synth.samplers import seed_states
-    from .system.closed_loop import build_closed_loop
-    loop = build_closed_loop(spec)
-    x0 = seed_states(spec, traces, np.random.default_rng(seed))
-    tr = simulate(loop, x0, spec.synthesis.horizon, spec.synthesis.time_step, method)
-    W = None
-    if cert.generator is not None:
-        W = w_function(template_for_certificate(spec, loop, cert),
-                       np.array(cert.generator.coefficients))
-    status = getattr(cert, "status", None)
-    verdict = "safe" if cert.safe else "UNSAFE" if status == "unsafe" else "not certified"
-    plot_phase(spec, tr, out, w_function=W, level=cert.level, dims=dims,
-               title=f"{spec.name}: {verdict}", witness=_witness_pair(cert))
+    """The certificate's phase portrait (:func:`symbarrier.plotting.portrait.plot_certificate`:
+    seed trajectories, the sets, ``{W <= l}`` and a falsified run's witness)."""
+    from .plotting.portrait import plot_certificate
+    plot_certificate(spec, cert, out, seed, method, dims, traces)
 
 
 def _witness_pair(cert):
-    """``(times, states (T, n))`` of the certificate's witness trajectory, or ``None``.
-
-    The hook for falsified runs: a ``witness`` attribute with ``times`` and ``states``
-    (or ``trajectory``) fields, as an object or a mapping."""
-    import numpy as np
-    w = getattr(cert, "witness", None)
-    if w is None:
-        return None
-    get = w.get if isinstance(w, dict) else lambda k, d=None: getattr(w, k, d)
-    times, states = get("times"), get("states", get("trajectory"))
-    if times is None or states is None:
-        return None
-    return np.asarray(times, float), np.atleast_2d(np.asarray(states, float))
-
+    """``(times, states (T, n))`` of the certificate's witness, or ``None`` (see
+    :func:`symbarrier.plotting.portrait.witness_pair`)."""
+    from .plotting.portrait import witness_pair
+    return witness_pair(cert)
 
 
 def cmd_plot(args) -> int:
@@ -372,8 +345,9 @@ def _plot_arguments(commands: dict) -> None:
         s = commands[name]
         s.add_argument("--axes", metavar="A,B", default=None,
                        help="the two states the plot shows, by name or 0-based index "
-                            "(default: the first two); the other states are sliced at the "
-                            "centre of X0")
+                            "(default: the first two); the other states are sliced through a "
+                            "point of X0 (the centre of X0 when it lies in X0; the caption "
+                            "says which)")
         if name != "simulate":
             s.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                            help="integrator of the plotted trajectories (default: cvodes)")

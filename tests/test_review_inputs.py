@@ -355,3 +355,75 @@ def test_simulate_json_summary_and_error(drift, capsys):
     assert obj["left_domain"] == 3 and obj["escaped"] == 0        # x1' = 1 for 10 s
     rc, obj, _ = _json_run(capsys, "simulate", str(drift), "--traces", "0", "--json")
     assert rc == 2 and obj["error"]["key"] == "traces"
+
+
+# --- plots: slice through a point of X0; the API draws as the CLI does ---------------------
+
+THREE = """\
+symbarrier: 1
+name: three
+states: [x1, x2, x3]
+dynamics: {x1: -x1 + x2, x2: -x2, x3: -2*x3}
+sets:
+  initial: INITIAL
+  unsafe:  {ball: {center: [2, -2, 2], radius: 0.3}}
+  domain:  {box: {x1: [-3, 3], x2: [-3, 3], x3: [-3, 3]}}
+"""
+
+
+@pytest.mark.parametrize("initial, where", [
+    ("{union: [{ball: {center: [-1, -1, -1], radius: 0.1}}, "
+     "{ball: {center: [1, 1, 1], radius: 0.1}}]}", "the centre of X0's member 1"),
+    ("{union: [{inequalities: ['x1^2 + x2^2 + x3^2 <= 0.04', 'x3 >= 0.5']}, "
+     "{ball: {center: [1, 1, 1], radius: 0.1}}]}", "the centre of X0's member 2"),
+    ("{inequalities: ['(x1 - 1)^2 + x2^2 + x3^2 <= 0.04', '(x1 + 1)^2 + x2^2 <= 9']}",
+     "a random point of X0"),
+    ("{box: {x1: [0, 1], x2: [0, 1], x3: [0, 1]}}", "the centre of X0"),
+])
+def test_slice_point_lies_in_x0(tmp_path, initial, where):
+    """The centre of a union's bounding box (0, 0, 0) misses both balls: the slice goes
+    through a point of X0 instead, and says which."""
+    from symbarrier.model.loader import load_model
+    from symbarrier.plotting.axes import slice_point
+    path = tmp_path / "m.yaml"
+    path.write_text(THREE.replace("INITIAL", initial))
+    spec = load_model(path)
+    point, text = slice_point(spec)
+    assert text == where and spec.initial.contains(point[None, :])[0]
+
+
+def test_plot_caption_names_the_slice(tmp_path):
+    from symbarrier.model.loader import load_model
+    from symbarrier.plotting import phase_figure
+    path = tmp_path / "m.yaml"
+    path.write_text(THREE.replace("INITIAL", "{union: [{ball: {center: [-1, -1, -1], "
+                                  "radius: 0.1}}, {ball: {center: [1, 1, 1], radius: 0.1}}]}"))
+    fig = phase_figure(load_model(path), None, dims=(0, 2), grid=40)
+    text = " ".join(t.get_text() for t in fig.texts)
+    assert "Slice at x2 = -1 (the centre of X0's member 1)" in text
+
+
+def test_api_plot_of_unsafe_certificate_draws_the_witness(drift, tmp_path, monkeypatch):
+    from symbarrier import plotting
+    cert = tmp_path / "u.json"
+    assert main(["verify", str(drift), "--certificate", str(cert)]) == 4
+    seen = {}
+    real = plotting.plot_phase
+    monkeypatch.setattr(plotting, "plot_phase",
+                        lambda spec, tr, out, **kw: seen.update(kw, method=tr.method)
+                        or real(spec, tr, out, **kw))
+    out = symbarrier.plot(drift, cert, out=tmp_path / "u.png", traces=3, axes=("x2", "x1"),
+                          method="rk4")
+    assert out.stat().st_size > 1000
+    assert seen["title"] == "drift: UNSAFE" and seen["dims"] == (1, 0)
+    assert seen["method"] == "rk4" and seen["witness"][1].shape[1] == 2
+
+
+@pytest.mark.parametrize("kw, key", [({"axes": "x1,zz"}, "axes"), ({"axes": 3}, "axes"),
+                                     ({"method": "euler"}, "method"),
+                                     ({"out_": 1}, "out_")])
+def test_api_plot_checks_its_keywords(drift, tmp_path, kw, key):
+    with pytest.raises(UsageError) as info:
+        symbarrier.plot(drift, **{"out": tmp_path / "p.png", **kw})
+    assert info.value.key == key
+    assert not (tmp_path / "p.png").exists()

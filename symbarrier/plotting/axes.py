@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UsageError
+from ..errors import SymbarrierError, UsageError
 from ..model.spec import ModelSpec
+from ..system.sets import rejection_sample
 
 #: the output formats, chosen by the suffix of the file name (vector: .svg, .pdf)
 FORMATS = (".png", ".svg", ".pdf")
@@ -55,13 +56,31 @@ def check_output(path: str | Path | None, option: str) -> None:
                          f"{', '.join(FORMATS)}", key=option.lstrip("-"))
 
 
-def slice_point(spec: ModelSpec) -> np.ndarray:
-    """The full state at which the other states are fixed: the centre of ``X0``'s enclosing
-    box (the domain's centre when ``X0`` has none), inside the domain."""
+def slice_point(spec: ModelSpec) -> tuple[np.ndarray, str]:
+    """``(point, what it is)``: the full state at which the other states are fixed, a point of
+    ``X0`` when one is found, so that the slice cuts ``X0``: the centre of ``X0``'s enclosing
+    box when it lies in ``X0``, else the first union member's centre that does, else a
+    random point of ``X0`` (seed 0), else the domain's centre."""
     D = spec.domain
-    box = spec.initial.enclosure(D.lo.size)
-    centre = 0.5 * (box[0] + box[1]) if box is not None else 0.5 * (D.lo + D.hi)
-    return np.clip(centre, D.lo, D.hi)
+    n = D.lo.size
+    X0 = spec.initial
+
+    def inside(p: np.ndarray) -> bool:
+        return bool(np.all(p >= D.lo) and np.all(p <= D.hi) and X0.contains(p[None, :])[0])
+    box = X0.enclosure(n)
+    if box is not None and inside(0.5 * (box[0] + box[1])):
+        return 0.5 * (box[0] + box[1]), "the centre of X0"
+    for k, member in enumerate(getattr(X0, "members", ())):
+        sub = member.enclosure(n)
+        if sub is not None and inside(0.5 * (sub[0] + sub[1])):
+            return 0.5 * (sub[0] + sub[1]), f"the centre of X0's member {k + 1}"
+    lo, hi = (D.lo, D.hi) if box is None else (np.maximum(D.lo, box[0]),
+                                                np.minimum(D.hi, box[1]))
+    try:                                           # at most 100 000 tries
+        return rejection_sample(np.random.default_rng(0), 1, lo, hi, X0.contains, "X0", 25,
+                                batch=4096)[0], "a random point of X0"
+    except SymbarrierError:
+        return 0.5 * (D.lo + D.hi), "the centre of the domain (no point of X0 found)"
 
 
 def view(spec: ModelSpec, dims: tuple[int, int], pad: float = 0.08) \

@@ -53,7 +53,7 @@ def phase_figure(spec: ModelSpec, traces: Traces | None, *,
     """
     fig = Figure(figsize=(9.0, 5.8))
     ax = fig.add_axes((0.08, 0.22, 0.60, 0.70))
-    point = slice_point(spec)
+    point, where = slice_point(spec)
     lo, hi = view(spec, dims)
     A, B, X = _grid(point, dims, lo, hi, grid)
     handles = _sets(ax, spec, dims, point, (lo, hi), A, B, X)
@@ -73,21 +73,21 @@ def phase_figure(spec: ModelSpec, traces: Traces | None, *,
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.03, 1.0),
               borderaxespad=0.0, fontsize=8)
     text = caption(spec, dims, point, traces, level if w_function is not None else None,
-                   witness is not None)
+                   witness is not None, where)
     fig.text(0.02, 0.02, text, fontsize=7.5, ha="left", va="bottom")
     return fig
 
 
 def caption(spec: ModelSpec, dims: tuple[int, int], point: np.ndarray,
-            traces: Traces | None, level: float | None, witness: bool) -> str:
+            traces: Traces | None, level: float | None, witness: bool,
+            where: str = "the centre of X0") -> str:
     """What the figure shows, in words, wrapped to lines of at most 120 characters."""
     names = spec.states
     parts = []
     others = [k for k in range(len(names)) if k not in dims]
     if others:
         values = ", ".join(f"{names[k]} = {point[k]:.4g}" for k in others)
-        where = "X0" if spec.initial.enclosure(len(names)) is not None else "the domain"
-        parts.append(f"Slice at {values} (the centre of {where}): the sets"
+        parts.append(f"Slice at {values} ({where}): the sets"
                      + (" and {W ≤ l}" if level is not None else "")
                      + f" are cut there; the trajectories move in all {len(names)} states "
                      f"and are projected onto ({names[dims[0]]}, {names[dims[1]]}).")
