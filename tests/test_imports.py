@@ -21,8 +21,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "symbarrier"
 
 #: (module prefix, layer): 0 is the bottom
 LAYERS: dict[str, int] = {
-    # leaves: errors, verdicts, bounded file reading, the verifier names as data
-    "errors": 0, "verdicts": 0, "fileio": 0, "cli_pipes": 0, "verifiers.names": 0,
+    # leaves: errors, verdicts, bounded file reading, output-path checks, the verifier names
+    "errors": 0, "verdicts": 0, "fileio": 0, "outpaths": 0, "cli_pipes": 0, "verifiers.names": 0,
     # the one options validator and the model-file text layer (YAML, grammar, names)
     "options": 1, "model.yamlio": 1, "model.grammar": 1, "model.expr": 1, "model.names": 1,
     # numerics: the CasADi graph walker and the op table; interval arithmetic
