@@ -63,27 +63,45 @@ def cmd_simulate(args) -> int:
     from .simulation import simulate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
+    from .options import check_run_length
+    from .outpaths import check_output_file
     spec = _load_model(args.model)
-    if args.traces < 1 or args.horizon <= 0 or args.time_step <= 0:
-        raise UsageError("--traces must be >= 1, --horizon and --time-step > 0")
+    check_run_length(args.traces, args.horizon, args.time_step, spec.n_states,
+                     {"traces": "--traces", "horizon": "--horizon", "time_step": "--time-step"})
+    if args.out is not None:
+        check_output_file(args.out, "--out", ".npz")
     dims = _plot_request(spec, args.plot, "--plot", args.axes)
     loop = build_closed_loop(spec)
     x0 = seed_states(spec, args.traces, np.random.default_rng(args.seed))
     tr = simulate(loop, x0, args.horizon, args.time_step, args.method)
+    final = tr.states[~tr.escaped(), :, -1]
+    norm = np.linalg.norm(final, axis=1)
+    if args.out:
+        tr.save(args.out)
+    plot = None
+    if args.plot:
+        from .plotting import plot_phase
+        plot = str(plot_phase(spec, tr, args.plot, dims=dims))
+    if args.json:
+        print(json.dumps({
+            "model": spec.path, "name": spec.name, "traces": len(x0), "horizon": args.horizon,
+            "time_step": args.time_step, "time_points": len(tr.timepts), "method": tr.method,
+            "left_domain": int(tr.left_box(spec.domain.lo, spec.domain.hi).sum()),
+            "escaped": int(tr.escaped().sum()),
+            "final_norm_median": float(np.median(norm)) if len(norm) else None,
+            "final_norm_max": float(np.max(norm)) if len(norm) else None,
+            "out": args.out, "plot": plot}))
+        return 0
     print(f"simulated {len(x0)} trajectories of {spec.name} for {args.horizon:g} s "
           f"({len(tr.timepts)} time points, {tr.method})")
-    final = tr.states[~tr.escaped(), :, -1]
     if len(final):
-        norm = np.linalg.norm(final, axis=1)
         print(f"Euclidean norm of the final state over the {len(final)} trajectories that "
               f"stayed finite: median {np.median(norm):.4g}, max {np.max(norm):.4g}")
     print(escape_summary(tr, spec.domain))
     if args.out:
-        tr.save(args.out)
         print(f"trajectories written to {args.out}")
-    if args.plot:
-        from .plotting import plot_phase
-        print(f"plot written to {plot_phase(spec, tr, args.plot, dims=dims)}")
+    if plot:
+        print(f"plot written to {plot}")
     return 0
 
 
@@ -274,6 +292,9 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
+    if args.certificate is not None:
+        from .outpaths import check_output_file
+        check_output_file(args.certificate, "--certificate")
     options = _verify_options(spec, args)
     scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,
@@ -295,44 +316,17 @@ def cmd_verify(args) -> int:
 
 
 def _plot_certificate(spec, cert, out, seed, method="cvodes", dims=(0, 1), traces=40) -> None:
-    """The certificate's phase portrait: ``traces`` seed trajectories (``method``), the sets,
-    ``{W <= l}`` and, for a falsified run, the witness trajectory."""
-    import numpy as np
-
-    from .conditions.barrier import w_function
-    from .conditions.from_certificate import template_for_certificate
-    from .plotting import plot_phase
-    from .simulation import simulate
-    from .synth.samplers import seed_states
-    from .system.closed_loop import build_closed_loop
-    loop = build_closed_loop(spec)
-    x0 = seed_states(spec, traces, np.random.default_rng(seed))
-    tr = simulate(loop, x0, spec.synthesis.horizon, spec.synthesis.time_step, method)
-    W = None
-    if cert.generator is not None:
-        W = w_function(template_for_certificate(spec, loop, cert),
-                       np.array(cert.generator.coefficients))
-    status = getattr(cert, "status", None)
-    verdict = "safe" if cert.safe else "UNSAFE" if status == "unsafe" else "not certified"
-    plot_phase(spec, tr, out, w_function=W, level=cert.level, dims=dims,
-               title=f"{spec.name}: {verdict}", witness=_witness_pair(cert))
+    """The certificate's phase portrait (:func:`symbarrier.plotting.portrait.plot_certificate`:
+    seed trajectories, the sets, ``{W <= l}`` and a falsified run's witness)."""
+    from .plotting.portrait import plot_certificate
+    plot_certificate(spec, cert, out, seed, method, dims, traces)
 
 
 def _witness_pair(cert):
-    """``(times, states (T, n))`` of the certificate's witness trajectory, or ``None``.
-
-    The hook for falsified runs: a ``witness`` attribute with ``times`` and ``states``
-    (or ``trajectory``) fields, as an object or a mapping."""
-    import numpy as np
-    w = getattr(cert, "witness", None)
-    if w is None:
-        return None
-    get = w.get if isinstance(w, dict) else lambda k, d=None: getattr(w, k, d)
-    times, states = get("times"), get("states", get("trajectory"))
-    if times is None or states is None:
-        return None
-    return np.asarray(times, float), np.atleast_2d(np.asarray(states, float))
-
+    """``(times, states (T, n))`` of the certificate's witness, or ``None`` (see
+    :func:`symbarrier.plotting.portrait.witness_pair`)."""
+    from .plotting.portrait import witness_pair
+    return witness_pair(cert)
 
 
 def cmd_plot(args) -> int:
@@ -354,8 +348,9 @@ def _plot_arguments(commands: dict) -> None:
         s = commands[name]
         s.add_argument("--axes", metavar="A,B", default=None,
                        help="the two states the plot shows, by name or 0-based index "
-                            "(default: the first two); the other states are sliced at the "
-                            "centre of X0")
+                            "(default: the first two); the other states are sliced through a "
+                            "point of X0 (the centre of X0 when it lies in X0; the caption "
+                            "says which)")
         if name != "simulate":
             s.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                            help="integrator of the plotted trajectories (default: cvodes)")
@@ -457,8 +452,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also draw the traces with X0, U and the domain into this image "
                         "(default: no plot)")
     s.add_argument("--out", metavar="NPZ",
-                   help="also save the traces (times and states) as a numpy .npz file "
-                        "(default: not saved)")
+                   help="also save the traces (times and states) as a numpy .npz file; the "
+                        "name must end in .npz (default: not saved)")
+    s.add_argument("--json", action="store_true",
+                   help="print the summary as one JSON object (counts of traces that left "
+                        "the domain or escaped, final-state norms, files written)")
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("verify", help="synthesize and prove a barrier certificate",
                        description="Search for a barrier certificate B(x) = W(x) - l of the "
@@ -572,7 +570,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                             format="%(levelname)s %(name)s: %(message)s")
-        return run_command(lambda: args.func(args), f"symbarrier {args.command}")
+        # --json commands also print an error as JSON on stdout (check-model prints its own)
+        as_json = getattr(args, "json", False) and args.command != "check-model"
+        return run_command(lambda: args.func(args), f"symbarrier {args.command}",
+                           json_out=sys.stdout if as_json else None)
 
 
 if __name__ == "__main__":
