@@ -100,7 +100,19 @@ def test_a_wrong_level_is_a_real_counterexample_exit_1(balls, tmp_path):
     W = evaluate(data["generator"]["expression"], {"x1": p[0], "x2": p[1]})
     assert W <= 30 * data["level"]
     rc, out, _ = _run(["recheck", str(BALLS), str(bad)])
-    assert rc == 1 and "a real counterexample" in out and "COUNTEREXAMPLE" in out
+    assert rc == 1 and "a counterexample, confirmed in arb" in out and "COUNTEREXAMPLE" in out
+
+
+def test_a_float_only_counterexample_does_not_claim_arb():
+    """The headline says "confirmed in arb" only when arb confirms every counterexample."""
+    from symbarrier.verifiers.recheck import COUNTEREXAMPLE, RecheckReport, RecheckResult
+    sure = RecheckResult("lie", COUNTEREXAMPLE, 3, 0.1, "", (0.0,), 0.5, True)
+    float_only = RecheckResult("unsafe", COUNTEREXAMPLE, 3, 0.1, "", (1.0,), 0.0, False)
+    assert "confirmed in arb" in RecheckReport(COUNTEREXAMPLE, (sure,)).headline()
+    text = RecheckReport(COUNTEREXAMPLE, (sure, float_only)).text()
+    assert "confirmed in arb" not in text.splitlines()[0]
+    assert "in floating point (arb could not confirm" in text
+    assert "(in floats)" in text and "(in arb and in floats)" in text
 
 
 def test_nothing_to_recheck_is_bad_input(balls, tmp_path):

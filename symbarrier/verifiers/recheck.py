@@ -112,8 +112,12 @@ class RecheckReport:
                     "trajectory from X0 reaches U; a numerical argument, not a proof"
                     if self.outcome == COUNTEREXAMPLE else
                     "the witness is NOT confirmed (undecided)")
+        if self.outcome == COUNTEREXAMPLE:
+            sure = all(r.rigorous for r in self.results if r.outcome == COUNTEREXAMPLE)
+            return ("a counterexample, confirmed in arb: the certificate is wrong" if sure else
+                    "a counterexample in floating point (arb could not confirm the sign at "
+                    "the point): the certificate does not hold as computed")
         return {PROVED: "all conditions re-proved",
-                COUNTEREXAMPLE: "a real counterexample: the certificate is wrong",
                 UNDECIDED: "undecided within the budget (not a counterexample)"}[self.outcome]
 
     def text(self) -> str:
