@@ -46,6 +46,7 @@ import scipy.optimize
 
 from ..system.closed_loop import ClosedLoop
 from ..template.basis import Template
+from .dd_lyapunov import dd_lyapunov
 
 log = logging.getLogger(__name__)
 
@@ -236,6 +237,8 @@ def _cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray
                 bounds=[(None, None)] * m + [(lo_t, None), (0, None if phase == 2 else 0)],
                 method="highs")
             if res.status != 0:
+                log.info("linearisation cone LP: phase %d LP status %d (%s)", phase,
+                         res.status, res.message)
                 return None
             P = _unpack(res.x[:m], n, idx)
             mu = res.x[m + 1]
@@ -253,7 +256,11 @@ def _cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray
             if not t > MIN_RATIO:
                 log.info("linearisation cone LP: sampled separation ratio %.4g", t)
                 return None
-    if np.max(np.linalg.eigvalsh(A.T @ P + P @ A)) >= 0 or np.min(np.linalg.eigvalsh(P)) <= 0:
+    lie_max = float(np.max(np.linalg.eigvalsh(A.T @ P + P @ A)))
+    p_min = float(np.min(np.linalg.eigvalsh(P)))
+    if lie_max >= 0 or p_min <= 0:   # the cuts did not converge (round or time cap)
+        log.info("linearisation cone LP: no Lyapunov P after %d cuts (max eig(A^T P + P A) "
+                 "%.3g, min eig P %.3g)", len(cuts), lie_max, p_min)
         return None
     p = np.array([P[i, j] for i, j in idx])
     ratio = float(np.min(Ro @ p) / np.max(Ri @ p))
@@ -312,7 +319,11 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
     found = lyapunov_matrices(A, r)
     if inner is not None and outer is not None:
         cone = cone_lp(A, x_star, r, inner, outer, box=(D.lo, D.hi))
-        if cone is not None:
+        if cone is None:   # the cuts do not converge in 8 states: the cut-free DD LP
+            cone = dd_lyapunov(A, x_star, r, inner, outer, (D.lo, D.hi), MIN_RATIO)
+            if cone is not None:
+                found.insert(0, ("DD Lyapunov LP", cone[0]))
+        else:
             found.insert(0, ("cone LP", cone[0]))
     for label, P in found:
         c = template_coefficients(template, P, x_star)
