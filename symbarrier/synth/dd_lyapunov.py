@@ -9,7 +9,7 @@ matrices), and ``Q' = sum_k q_k E_k`` diagonally dominant with nonnegative diago
 (``q'_ii >= sum_j |q'_ij| + mu``) is positive semidefinite, so ``Q = L Q' L^T`` is too and
 every LP point is a Lyapunov ``P`` for Hurwitz ``A`` — no cuts.  The LP maximises the sampled
 separation ``t`` (``W <= 1`` on ``inner``, ``W >= t`` on ``outer``), then, with
-``t >= T_KEEP t*``, the dominance margin ``mu`` (so ``Q`` is not singular).  Each round the
+``t >= keep t*``, the dominance margin ``mu`` (so ``Q`` is not singular).  Each round the
 basis becomes ``L = chol(Q)`` (``Q' = I`` is then feasible, so ``t*`` cannot drop on the same
 rows), the face minimisers of ``W`` and the worst left-out samples join the rows.
 
@@ -28,9 +28,13 @@ import scipy.optimize
 log = logging.getLogger(__name__)
 
 DD_ROUNDS = 25      # basis changes at most
-T_KEEP = 0.8        # phase 2 keeps t >= T_KEEP t* while it maximises the dominance margin
+KEEPS = (0.95, 0.9, 0.8)  # phase 2 keeps t >= keep t* while it maximises the dominance margin:
+                          # one basis pursuit per value (measured on hi_ord_8: each stalls at
+                          # a sample-dependent ratio 0.9-1.6), the best ratio is kept
+GOOD_RATIO = 1.3         # ... and no further value is tried once one reaches this ratio
 WORST = 100         # worst left-out samples of each side added per round
 POINTS = 600        # sample points of each side in the first round
+STALL = 3           # rounds without a better ratio on all samples before it stops
 
 
 def _rows(A: np.ndarray, L: np.ndarray, idx: list[tuple[int, int]]) -> np.ndarray:
@@ -45,8 +49,8 @@ def _rows(A: np.ndarray, L: np.ndarray, idx: list[tuple[int, int]]) -> np.ndarra
     return np.array(out)
 
 
-def _dd_lp(Ps: np.ndarray, Zi: np.ndarray, Zo: np.ndarray,
-           idx: list[tuple[int, int]]) -> tuple[np.ndarray, float] | None:
+def _dd_lp(Ps: np.ndarray, Zi: np.ndarray, Zo: np.ndarray, idx: list[tuple[int, int]],
+           keep: float) -> tuple[np.ndarray, float] | None:
     """``(q, t*)``: the two-phase LP of the module docstring on the rows ``Zi``/``Zo``."""
     n, m = Zi.shape[1], len(idx)
     off = [k for k, (i, j) in enumerate(idx) if i != j]
@@ -73,7 +77,7 @@ def _dd_lp(Ps: np.ndarray, Zi: np.ndarray, Zo: np.ndarray,
         cost = np.zeros(N)
         cost[N - 2 if phase == 1 else N - 1] = -1.0
         bounds = ([(None, None)] * m + [(0, None)] * no
-                  + [(T_KEEP * t if phase == 2 else 0.0, None), (0, None if phase == 2 else 0)])
+                  + [(keep * t if phase == 2 else 0.0, None), (0, None if phase == 2 else 0)])
         res = scipy.optimize.linprog(cost, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
         if res.status != 0:
             log.info("DD Lyapunov LP: phase %d status %d (%s)", phase, res.status, res.message)
@@ -89,17 +93,38 @@ def dd_lyapunov(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndar
     """``(P, ratio)`` by the basis-pursuit DD LP (module docstring), ``ratio = min W(outer ∪
     face minimisers) / max W(inner)`` on all samples, or ``None`` when it stays
     ``<= min_ratio``.  Starts from ``L = diag(1/r)``."""
-    from .candidates import _face_points, _sym_index, _thin, face_minima
-    n = len(x_star)
     if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
         return None
+    best = None
+    for keep in KEEPS:
+        got = _pursuit(A, x_star, r, inner, outer, box, keep)
+        if got is not None and (best is None or got[1] > best[1]):
+            best = got
+        if best is not None and best[1] >= GOOD_RATIO:
+            break
+    if best is None:
+        return None
+    P, ratio = best
+    log.info("DD Lyapunov LP: separation ratio %.4g on all samples", ratio)
+    if (ratio <= min_ratio or np.min(np.linalg.eigvalsh(P)) <= 0
+            or np.max(np.linalg.eigvalsh(A.T @ P + P @ A)) >= 0):
+        return None
+    return P, ratio
+
+
+def _pursuit(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
+             outer: np.ndarray, box: tuple[np.ndarray, np.ndarray],
+             keep: float) -> tuple[np.ndarray, float] | None:
+    """One basis pursuit from ``L = diag(1/r)``: the best ``(P, ratio)`` of its rounds."""
+    from .candidates import _face_points, _sym_index, _thin, face_minima
+    n = len(x_star)
     idx = _sym_index(n)
     Zi, Zo = inner - x_star, outer - x_star
     Ii, Io = _thin(len(Zi))[:POINTS], _thin(len(Zo))[:POINTS]
-    L, best, last = np.diag(1.0 / r), None, 0.0
+    L, best, stall = np.diag(1.0 / r), None, 0
     for _ in range(DD_ROUNDS):
         Ps = _rows(A, L, idx)
-        got = _dd_lp(Ps, Zi[Ii], Zo[Io], idx)
+        got = _dd_lp(Ps, Zi[Ii], Zo[Io], idx, keep)
         if got is None:
             break
         q, t = got
@@ -115,22 +140,17 @@ def dd_lyapunov(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndar
         Wo = np.einsum("ni,ij,nj->n", Zo, P, Zo)
         fm = face_minima(P, x_star, *box)
         ratio = float(min(np.min(Wo), np.min(fm) if len(fm) else np.inf) / np.max(Wi))
-        if best is None or ratio > best[1]:
-            best = (P, ratio)
-        if ratio < last * (1 + 1e-3):           # no more progress
-            break
-        last = ratio
+        log.debug("DD Lyapunov LP: sampled t* %.4g, ratio %.4g on all samples", t, ratio)
+        if best is None or ratio > best[1] * (1 + 1e-3):
+            best, stall = (P, ratio), 0
+        else:
+            stall += 1
+            if stall >= STALL:                  # no more progress
+                break
         Ii = np.union1d(Ii, np.argsort(-Wi)[:WORST])
         Io = np.union1d(Io, np.argsort(Wo)[:WORST])
         try:
             L = np.linalg.cholesky(0.5 * (Q + Q.T))
         except np.linalg.LinAlgError:
             break
-    if best is None:
-        return None
-    P, ratio = best
-    log.info("DD Lyapunov LP: separation ratio %.4g on all samples (sampled t* %.4g)", ratio, t)
-    if (ratio <= min_ratio or np.min(np.linalg.eigvalsh(P)) <= 0
-            or np.max(np.linalg.eigvalsh(A.T @ P + P @ A)) >= 0):
-        return None
-    return P, ratio
+    return best
