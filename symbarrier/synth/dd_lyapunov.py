@@ -11,7 +11,8 @@ every LP point is a Lyapunov ``P`` for Hurwitz ``A`` — no cuts.  The LP maximi
 separation ``t`` (``W <= 1`` on ``inner``, ``W >= t`` on ``outer``), then, with
 ``t >= keep t*``, the dominance margin ``mu`` (so ``Q`` is not singular).  Each round the
 basis becomes ``L = chol(Q)`` (``Q' = I`` is then feasible: the next ``t*`` is at least the
-previous ``P``'s ratio on the same rows), the face minimisers of ``W`` and the worst left-out samples join the rows.
+previous ``P``'s ratio on the same rows), the face minimisers of ``W`` and the worst
+left-out samples join the rows.
 
 Nothing here is trusted: ``P > 0`` and ``A^T P + P A < 0`` are checked at the end and the
 verifier proves (or not) the candidate like any other.
