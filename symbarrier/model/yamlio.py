@@ -96,7 +96,7 @@ def _not_keyword(doc: YamlDoc, name: str, path: KeyPath) -> None:
                         "expressions; choose another name", path)
 
 
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict:
+def no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict:
     """``object_pairs_hook`` for JSON: duplicate keys are an error, not "last one wins"."""
     out: dict = {}
     for key, value in pairs:
@@ -130,7 +130,7 @@ class YamlDoc:
         json_file = self.path.suffix.lower() == ".json"
         try:
             if json_file:
-                self.data = json.loads(self.text, object_pairs_hook=_no_duplicates)
+                self.data = json.loads(self.text, object_pairs_hook=no_duplicate_keys)
             else:
                 root = yaml.compose(self.text, Loader=SafeLoader)
                 if root is None:

@@ -47,6 +47,7 @@ import scipy.optimize
 from ..system.closed_loop import ClosedLoop
 from ..template.basis import Template
 from .dd_lyapunov import dd_lyapunov
+from .faces import face_points, thin
 
 log = logging.getLogger(__name__)
 
@@ -132,28 +133,6 @@ def _unpack(p: np.ndarray, n: int, idx: list[tuple[int, int]]) -> np.ndarray:
     return P
 
 
-def _thin(N: int) -> np.ndarray:
-    """Indices of at most :data:`CONE_POINTS` of ``N`` rows: the first half as given
-    (vertices come first in ``initial_samples``), the rest evenly spaced."""
-    if N <= CONE_POINTS:
-        return np.arange(N)
-    h = CONE_POINTS // 2
-    return np.concatenate([np.arange(h), h + np.linspace(0, N - h - 1, h).astype(int)])
-
-
-def _face_points(P: np.ndarray, x_star: np.ndarray, lo: np.ndarray,
-                 hi: np.ndarray) -> np.ndarray:
-    """The minimisers of ``W = (x - x*)^T P (x - x*)`` on the hyperplanes of the box's faces,
-    clipped into the box (so they are face points)."""
-    inv = np.linalg.inv(P)
-    pts = []
-    for i in range(len(lo)):
-        for b in (lo[i], hi[i]):
-            if np.isfinite(b) and inv[i, i] > 0:
-                pts.append(np.clip(x_star + (b - x_star[i]) * inv[:, i] / inv[i, i], lo, hi))
-    return np.array(pts).reshape(-1, len(lo))
-
-
 def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
             outer: np.ndarray, rounds: int = CONE_ROUNDS,
             box: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float] | None:
@@ -179,14 +158,14 @@ def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
     ``A^T P + P A`` negative definite and ``P`` positive definite are checked at the end."""
     if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
         return None
-    Ii, Io = _thin(len(inner)), _thin(len(outer))
+    Ii, Io = thin(len(inner), CONE_POINTS), thin(len(outer), CONE_POINTS)
     for _ in range(SAMPLE_ROUNDS):       # add the worst samples left out, then re-solve
         got = _cone_lp(A, x_star, r, inner[Ii], outer[Io], rounds)
         if got is None:
             return None
         P = got[0]
         if box is not None:   # the face minimisers of this P join the outer samples
-            F = _face_points(P, x_star, *box)
+            F = face_points(P, x_star, *box)[0]
             Io = np.concatenate([Io, len(outer) + np.arange(len(F))])
             outer = np.concatenate([outer, F])
         Wi = np.einsum("ni,ij,nj->n", inner - x_star, P, inner - x_star)
@@ -340,12 +319,9 @@ def face_minima(P: np.ndarray, x_star: np.ndarray, lo: np.ndarray, hi: np.ndarra
     (the face lies in it).  Face samples miss the face minima of thin ellipsoids in 6 or more
     states; these values keep the candidate's level below them."""
     try:
-        inv = np.diag(np.linalg.inv(P))
+        return face_points(P, x_star, lo, hi)[1]
     except np.linalg.LinAlgError:
         return np.zeros(0)
-    out = [(b - x_star[i]) ** 2 / inv[i] for i in range(len(lo)) if inv[i] > 0
-           for b in (lo[i], hi[i]) if np.isfinite(b)]
-    return np.array(out, float)
 
 
 def scaled_candidate(c: np.ndarray, w_inner: np.ndarray, w_outer: np.ndarray) -> np.ndarray | None:

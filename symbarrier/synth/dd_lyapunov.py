@@ -26,6 +26,8 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from .faces import face_points, thin
+
 log = logging.getLogger(__name__)
 
 DD_ROUNDS = 25      # basis changes at most
@@ -48,30 +50,6 @@ def _rows(A: np.ndarray, L: np.ndarray, idx: list[tuple[int, int]]) -> np.ndarra
         P = scipy.linalg.solve_continuous_lyapunov(A.T, -(L @ E @ L.T))
         out.append(0.5 * (P + P.T))
     return np.array(out)
-
-
-def _first(N: int) -> np.ndarray:
-    """At most :data:`POINTS` of ``N`` row indices: the first half as given (vertices come
-    first in ``initial_samples``), the rest evenly spaced (as the cone LP's ``_thin``)."""
-    if N <= POINTS:
-        return np.arange(N)
-    h = POINTS // 2
-    return np.concatenate([np.arange(h), h + np.linspace(0, N - h - 1, h).astype(int)])
-
-
-def _faces(P: np.ndarray, x_star: np.ndarray, lo: np.ndarray,
-           hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(points - x*, minima)`` of ``W = (x - x*)^T P (x - x*)`` on the hyperplanes of the
-    box's faces: the minimiser ``x* + (b - x*_i) P^-1 e_i / (P^-1)_ii`` clipped into the box,
-    and the minimum ``(b - x*_i)^2 / (P^-1)_ii`` (a lower bound on the face)."""
-    inv = np.linalg.inv(P)
-    pts, mins = [], []
-    for i in range(len(lo)):
-        for b in (lo[i], hi[i]):
-            if np.isfinite(b) and inv[i, i] > 0:
-                pts.append(np.clip(x_star + (b - x_star[i]) * inv[:, i] / inv[i, i], lo, hi))
-                mins.append((b - x_star[i]) ** 2 / inv[i, i])
-    return np.array(pts).reshape(-1, len(lo)) - x_star, np.array(mins, float)
 
 
 def _dd_lp(Ps: np.ndarray, Zi: np.ndarray, Zo: np.ndarray, idx: list[tuple[int, int]],
@@ -144,7 +122,7 @@ def _pursuit(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray
     n = len(x_star)
     idx = [(i, j) for i in range(n) for j in range(i, n)]
     Zi, Zo = inner - x_star, outer - x_star
-    Ii, Io = _first(len(Zi)), _first(len(Zo))
+    Ii, Io = thin(len(Zi), POINTS), thin(len(Zo), POINTS)
     L, best, stall = np.diag(1.0 / r), None, 0
     for _ in range(DD_ROUNDS):
         Ps = _rows(A, L, idx)
@@ -157,7 +135,8 @@ def _pursuit(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray
         for v, (i, j) in zip(q, idx):
             Qp[i, j] = Qp[j, i] = v
         Q = L @ Qp @ L.T
-        F, fm = _faces(P, x_star, *box)
+        F, fm = face_points(P, x_star, *box)
+        F = F - x_star
         Io = np.concatenate([Io, len(Zo) + np.arange(len(F))])
         Zo = np.concatenate([Zo, F])
         Wi = np.einsum("ni,ij,nj->n", Zi, P, Zi)

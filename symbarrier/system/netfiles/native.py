@@ -13,27 +13,18 @@ import numpy as np
 
 from ...errors import ModelFileError
 from ...fileio import MAX_BINARY_BYTES
-from ...model.yamlio import YamlDoc
+from ...model.yamlio import YamlDoc, no_duplicate_keys
 from .common import bare_doc
 
 NPZ_KEYS = ("activations", "inputs", "outputs", "input_offset", "input_gain", "output_gain",
             "output_offset")
 
 
-def _no_duplicates(pairs: list) -> dict:
-    out: dict = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"duplicate key '{key}'")
-        out[key] = value
-    return out
-
-
 def read_json(path: Path, text: str) -> YamlDoc | None:
     """The JSON document in ``text``, or ``None`` when ``text`` is not JSON (then it is read as
     YAML: PyYAML, a YAML 1.1 reader, would take JSON's ``1e-5`` for a string)."""
     try:
-        data = json.loads(text, object_pairs_hook=_no_duplicates)
+        data = json.loads(text, object_pairs_hook=no_duplicate_keys)
     except (ValueError, RecursionError):
         return None
     return bare_doc(path, data)
