@@ -105,6 +105,17 @@ def _save_cover(out: LoopOutcome, path: str | Path) -> None:
     np.savez(path, **arrays)
 
 
+def _check_outputs(certificate, smt2_dir, cover) -> None:
+    """The output paths, checked before any work (:mod:`symbarrier.outpaths`)."""
+    from .outpaths import check_output_dir, check_output_file
+    if certificate is not None:
+        check_output_file(certificate, "keyword argument 'certificate'", key="certificate")
+    if cover is not None:
+        check_output_file(cover, "keyword argument 'cover'", ".npz", key="cover")
+    if smt2_dir is not None:
+        check_output_dir(smt2_dir, "keyword argument 'smt2_dir'", key="smt2_dir")
+
+
 def _plugin_class(plugin: type[Verifier] | Verifier | None) -> type[Verifier] | None:
     return plugin if plugin is None or isinstance(plugin, type) else type(plugin)
 
@@ -182,6 +193,7 @@ def verify(model: Model, *, seed: int = 0,
     """
     t0 = time.perf_counter()
     check_seed(seed)
+    _check_outputs(certificate, smt2_dir, cover)
     spec = model_spec(model)
     from .verifiers.registry import get_verifier, verifier_class
     plugin = verifier if isinstance(verifier, Verifier) or (

@@ -292,9 +292,13 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
+    from .outpaths import check_output_dir, check_output_file
     if args.certificate is not None:
-        from .outpaths import check_output_file
         check_output_file(args.certificate, "--certificate")
+    if args.cover is not None:
+        check_output_file(args.cover, "--cover", ".npz")
+    if args.smt2_dir is not None:
+        check_output_dir(args.smt2_dir, "--smt2-dir")
     options = _verify_options(spec, args)
     scheduler = args.scheduler or ("local" if args.dask else None)
     cert = verify(spec, seed=args.seed, certificate=args.certificate,

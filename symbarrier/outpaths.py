@@ -32,3 +32,25 @@ def check_output_file(path: str | Path, option: str, suffix: str | None = None,
         raise UsageError(f"{option} {text}: the folder {parent} does not exist; create it "
                          "first", key=key)
     return Path(text)
+
+
+def check_output_dir(path: str | Path, option: str, key: str | None = None) -> Path:
+    """``path`` as a :class:`Path` of a folder that files can be written into: an existing
+    folder, or a new one whose nearest existing ancestor is a writable folder (it is created
+    when the files are written).  An existing file of that name is an error."""
+    key = key or option.lstrip("-")
+    if not isinstance(path, (str, os.PathLike)) or isinstance(os.fspath(path), bytes):
+        raise UsageError(f"{option}: expected a folder path (str or Path), got "
+                         f"{type(path).__name__}", key=key)
+    text = os.fspath(path)
+    if not text:
+        raise UsageError(f"{option}: empty folder name", key=key)
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{option} {text}: is a file, not a folder; give a folder name",
+                         key=key)
+    ancestor = p if p.exists() else next((a for a in p.absolute().parents if a.exists()), None)
+    if ancestor is None or not ancestor.is_dir() or not os.access(ancestor, os.W_OK):
+        raise UsageError(f"{option} {text}: cannot create files under {ancestor}; give a "
+                         "folder you can write to", key=key)
+    return p

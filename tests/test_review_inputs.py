@@ -427,3 +427,57 @@ def test_api_plot_checks_its_keywords(drift, tmp_path, kw, key):
         symbarrier.plot(drift, **{"out": tmp_path / "p.png", **kw})
     assert info.value.key == key
     assert not (tmp_path / "p.png").exists()
+
+
+# --- verify --cover / --smt2-dir, export-smt2 --out, verify(certificate=, cover=, smt2_dir=):
+# --- checked before any work (a name numpy would extend, a file where a folder is wanted) --
+
+@pytest.mark.parametrize("args, words", [
+    (["--cover", "c.txt"], "--cover"), (["--cover", "sub"], "--cover"),
+    (["--smt2-dir", "afile"], "--smt2-dir"),
+])
+def test_verify_outputs_checked_first(drift, tmp_path, capsys, monkeypatch, args, words):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "afile").write_text("x")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["verify", str(drift), *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before     # nothing written
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(certificate="missing/c.json"), "certificate"), (dict(cover="c.foo"), "cover"),
+    (dict(smt2_dir="afile"), "smt2_dir"), (dict(smt2_dir="afile/sub"), "smt2_dir"),
+    (dict(smt2_dir=b"bytes"), "smt2_dir"),
+])
+def test_api_verify_outputs_checked_first(drift, tmp_path, monkeypatch, kw, key):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(UsageError) as info:
+        symbarrier.verify(drift, **kw)
+    assert info.value.key == key
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "drift.yaml"]
+
+
+SAFE_MODEL = ROOT / "models" / "benchmarks" / "hi_ord_4.yaml"
+
+
+def test_smt2_dir_new_nested_folder_is_created(tmp_path):
+    out = tmp_path / "a" / "b"
+    cert = symbarrier.verify(SAFE_MODEL, smt2_dir=out)
+    assert cert.safe
+    assert (out / "lie.smt2").is_file()
+
+
+def test_export_smt2_out_must_be_a_folder(tmp_path, capsys):
+    cert = tmp_path / "c.json"
+    assert main(["verify", str(SAFE_MODEL), "--certificate", str(cert)]) == 0
+    (tmp_path / "afile").write_text("x")
+    capsys.readouterr()
+    assert main(["export-smt2", str(SAFE_MODEL), str(cert), "--out",
+                 str(tmp_path / "afile")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "not a folder" in err
+    assert (tmp_path / "afile").read_text() == "x"

@@ -65,6 +65,8 @@ def run_export_smt2(args: argparse.Namespace) -> int:
     from ..model.loader import load_model
     from .dialects import CVC5, DREAL
     from .printer import export_certificate
+    from ..outpaths import check_output_dir
+    check_output_dir(args.out, "--out")
     spec = load_model(args.model)
     cert = Certificate.load(args.certificate)
     if cert.generator is None or cert.level is None:
