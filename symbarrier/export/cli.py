@@ -63,9 +63,9 @@ def register(subparsers) -> None:
 def run_export_smt2(args: argparse.Namespace) -> int:
     from ..certificate import Certificate
     from ..model.loader import load_model
+    from ..outpaths import check_output_dir
     from .dialects import CVC5, DREAL
     from .printer import export_certificate
-    from ..outpaths import check_output_dir
     check_output_dir(args.out, "--out")
     spec = load_model(args.model)
     cert = Certificate.load(args.certificate)
