@@ -481,3 +481,16 @@ def test_export_smt2_out_must_be_a_folder(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--out" in err and "not a folder" in err
     assert (tmp_path / "afile").read_text() == "x"
+
+
+@pytest.mark.parametrize("name", ["", "sub", "sub/"])
+def test_batch_out_folder_is_refused_naming_out(tmp_path, capsys, name):
+    (tmp_path / "sub").mkdir()
+    target = str(tmp_path / name) if name else str(tmp_path)
+    if name.endswith("/"):
+        target += "/"
+    batch = ROOT / "tests" / "data" / "batch_small.yaml"
+    assert main(["batch", str(batch), "--out", target, "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "names a folder" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -189,6 +190,9 @@ def run(args: argparse.Namespace) -> int:
     batch = load_batch(args.batch)
     if Path(args.out).resolve() == Path(args.batch).resolve():
         raise UsageError("--out would overwrite the batch file", key="out")
+    if not args.out or args.out.endswith(("/", os.sep)) or Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: names a folder; give the results file "
+                         "(RESULTS.jsonl; the certificates go to RESULTS.certs/)", key="out")
     timeout = args.timeout if args.timeout is not None else batch.timeout
     if args.retry_timeouts and args.timeout is None:
         limit = f"the batch file's {timeout:g} s" if timeout else "no limit"
