@@ -88,21 +88,25 @@ def test_quadratic_template_has_no_shifted_candidate(tmp_path):
     assert C.template_coefficients(t, P, np.zeros(2)) is not None
 
 
-def test_cone_lp_gives_a_lyapunov_matrix_that_separates():
+def test_sdp_gives_a_lyapunov_matrix_that_separates():
     spec = load_model(MODELS / "examples/linear4_offset.yaml")
     loop = build_closed_loop(spec)
     from symbarrier.synth.samplers import initial_samples, outer_samples
+    from symbarrier.synth.sdp import Constraints, lyapunov_sdp
     rng = np.random.default_rng(0)
     inner, outer = initial_samples(spec, 1000, rng), outer_samples(spec, 1000, rng)
     A = np.asarray(loop.jacobian(np.zeros(4))).reshape(4, 4)
     r = np.full(4, 4.0)
-    P, ratio = C.cone_lp(A, np.zeros(4), r, inner, outer)
+    box = (spec.domain.lo, spec.domain.hi)
+    P, ratio = lyapunov_sdp(A, np.zeros(4), r, Constraints(inner, outer), (inner, outer), box,
+                            C.MIN_RATIO)
     assert np.max(np.linalg.eigvalsh(A.T @ P + P @ A)) < 0 < np.min(np.linalg.eigvalsh(P))
     W = lambda X: np.einsum("ni,ij,nj->n", X, P, X)     # noqa: E731
-    assert ratio > 1 and np.isclose(np.min(W(outer)) / np.max(W(inner)),
-                                    ratio)
-    # no separating ellipsoid: an outer point inside X0 makes the LP ratio < 1
-    assert C.cone_lp(A, np.zeros(4), r, inner, np.concatenate([outer, inner[:1]])) is None
+    assert ratio > 1 and np.min(W(outer)) / np.max(W(inner)) >= ratio * (1 - 1e-9)
+    # no separating ellipsoid: an outer point inside X0 makes the ratio < 1
+    bad = np.concatenate([outer, inner[:1]])
+    assert lyapunov_sdp(A, np.zeros(4), r, Constraints(inner, bad), (inner, bad), box,
+                        C.MIN_RATIO) is None
 
 
 def test_candidate_certificate_is_proved_rechecked_and_sampled(tmp_path):

@@ -12,7 +12,12 @@ gives a candidate that does not depend on which traces were drawn:
 3. **Lyapunov** :func:`lyapunov_matrices`: when ``A`` is Hurwitz (``max Re eig < 0``),
    ``A^T P + P A = -Q`` (``scipy.linalg.solve_continuous_lyapunov``) for
    ``Q = diag(1 / r^2)`` (``r`` the domain half-widths: ``I`` in the domain's own scale) and
-   ``Q = I``; ``P`` must come out symmetric positive definite;
+   ``Q = I``; ``P`` must come out symmetric positive definite; tried first, when the level
+   loop gives its ``X0`` and ``U``/face samples: the **separation SDP** of :mod:`.sdp`
+   (Clarabel), a Lyapunov ``P`` for ``A`` that separates ``X0`` from ``U`` and the domain
+   faces as well as a quadratic can, with a decrease margin (it replaced a cutting-plane
+   cone LP and a diagonally-dominant LP, which did not converge or reached less in 8
+   states; see that module for what each bought);
 4. **in the template** :func:`template_coefficients`: ``W = (x - x*)^T P (x - x*)`` written in
    the template's monomials (quadratic part ``P``, linear ``-2 P x*``, constant
    ``x*^T P x*``); a template that lacks a monomial ``W`` needs gives no candidate;
@@ -37,7 +42,6 @@ time; ``proved`` comes from the verifier alone.
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,19 +50,13 @@ import scipy.optimize
 
 from ..system.closed_loop import ClosedLoop
 from ..template.basis import Template
-from .dd_lyapunov import dd_lyapunov
-from .faces import face_points, thin
+from .faces import face_points
+from .sdp import from_spec, lyapunov_sdp
 
 log = logging.getLogger(__name__)
 
-MIN_RATIO = 1.0         # the cone LP must separate the samples by at least this ratio
-CONE_ROUNDS = 100       # cutting-plane rounds of each phase of the cone LP
-PHASE1_TOL = 1e-3       # phase 1 stops when max eig(A^T P + P A) <= this * max |entry|
-CONE_SECONDS = 1.5      # and at most this long per phase and state beyond 3 (the verifier
-                        # checks P anyway): 1.5 s for n <= 4, 4.5 s for 6, 7.5 s for 8
-SAMPLE_ROUNDS = 4       # cone LP re-solves with the worst left-out samples added
-CONE_POINTS = 600       # sample points of each side kept as LP rows
-ROOT_TOL = 1e-9          # accepted |f(x*)|, relative to 1 + the scale of f on the domain
+MIN_RATIO = 1.0         # the SDP must separate the samples by at least this ratio
+ROOT_TOL = 1e-9         # accepted |f(x*)|, relative to 1 + the scale of f on the domain
 
 
 @dataclass(frozen=True)
@@ -117,136 +115,6 @@ def lyapunov_matrices(A: np.ndarray, r: np.ndarray) -> list[tuple[str, np.ndarra
     return out
 
 
-def _sym_index(n: int) -> list[tuple[int, int]]:
-    return [(i, j) for i in range(n) for j in range(i, n)]
-
-
-def _quad_rows(Z: np.ndarray, idx: list[tuple[int, int]]) -> np.ndarray:
-    """Rows ``z^T P z`` as linear functions of the upper-triangle entries of ``P``."""
-    return np.stack([Z[:, i] * Z[:, j] * (1.0 if i == j else 2.0) for i, j in idx], axis=1)
-
-
-def _unpack(p: np.ndarray, n: int, idx: list[tuple[int, int]]) -> np.ndarray:
-    P = np.zeros((n, n))
-    for v, (i, j) in zip(p, idx):
-        P[i, j] = P[j, i] = v
-    return P
-
-
-def cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
-            outer: np.ndarray, rounds: int = CONE_ROUNDS,
-            box: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float] | None:
-    """``(P, ratio)``: a Lyapunov ``P`` for ``A`` that separates the samples, by an LP with
-    cutting planes, or ``None``.
-
-    Variables: the entries of ``P`` and ``t``.  Maximise ``t`` subject to ``W <= 1`` on
-    ``inner``, ``W >= t`` on ``outer`` (``W = (x - x*)^T P (x - x*)``) and the cuts
-    ``v^T (A^T P + P A + mu Q_0) v <= 0`` (first for ``v = e_i, e_i ± e_j``; then, each round,
-    the eigenvectors of ``A^T P + P A + mu Q_0`` with positive eigenvalues: Kelley's cutting
-    planes for the Lyapunov cone), ``Q_0 = diag(1/r^2)`` scaled to ``max = 1`` on ``inner``.
-    Phase 1 maximises ``t`` with ``mu = 0``; phase 2 keeps ``t >= sqrt(t*)`` and maximises
-    the decrease margin ``mu`` (an LP optimum of phase 1 has a singular ``Q``, whose zero
-    decrease directions make the band Lie query needlessly hard).  ``ratio`` is
-    ``min W(outer) / max W(inner)`` of the final ``P``; ``t*`` must exceed :data:`MIN_RATIO`.
-    Phase 1 stops at a loose tolerance (:data:`PHASE1_TOL`), phase 2 as soon as
-    ``A^T P + P A + mu/2 Q_0`` is negative definite (or after :data:`CONE_SECONDS` per state
-    beyond 3).
-    The LP sees :data:`CONE_POINTS` of each side; when the ratio on *all* samples is not
-    above :data:`MIN_RATIO`, the worst left-out samples join and it is solved again (up to
-    :data:`SAMPLE_ROUNDS` times); with ``box`` (the domain) the face minimisers of each
-    solution's ``W`` join the outer samples too (face samples miss them in 6+ states).
-    ``A^T P + P A`` negative definite and ``P`` positive definite are checked at the end."""
-    if not len(inner) or not len(outer) or np.max(np.linalg.eigvals(A).real) >= 0:
-        return None
-    Ii, Io = thin(len(inner), CONE_POINTS), thin(len(outer), CONE_POINTS)
-    for _ in range(SAMPLE_ROUNDS):       # add the worst samples left out, then re-solve
-        got = _cone_lp(A, x_star, r, inner[Ii], outer[Io], rounds)
-        if got is None:
-            return None
-        P = got[0]
-        if box is not None:   # the face minimisers of this P join the outer samples
-            F = face_points(P, x_star, *box)[0]
-            Io = np.concatenate([Io, len(outer) + np.arange(len(F))])
-            outer = np.concatenate([outer, F])
-        Wi = np.einsum("ni,ij,nj->n", inner - x_star, P, inner - x_star)
-        Wo = np.einsum("ni,ij,nj->n", outer - x_star, P, outer - x_star)
-        ratio = float(np.min(Wo) / np.max(Wi))
-        if ratio > MIN_RATIO:
-            log.info("linearisation cone LP: separation ratio %.4g on all samples", ratio)
-            return P, ratio
-        Ii = np.union1d(Ii, np.argsort(-Wi)[:CONE_POINTS // 6])
-        Io = np.union1d(Io, np.argsort(Wo)[:CONE_POINTS // 6])
-    return None
-
-
-def _cone_lp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, inner: np.ndarray,
-             outer: np.ndarray, rounds: int) -> tuple[np.ndarray, float] | None:
-    """One solve of :func:`cone_lp` on the given rows."""
-    n = len(x_star)
-    idx = _sym_index(n)
-    Zi, Zo = inner - x_star, outer - x_star
-    t_end = time.perf_counter() + CONE_SECONDS * max(1, n - 3)
-    Ri, Ro = _quad_rows(Zi, idx), _quad_rows(Zo, idx)
-    m = len(idx)
-
-    def lie_row(v):                     # v^T (A^T P + P A) v = 2 (A v)^T P v, linear in P
-        Av = A @ v
-        return np.array([2 * (Av[i] * v[j] + (Av[j] * v[i] if i != j else 0.0))
-                         for i, j in idx])
-
-    cuts = [np.eye(n)[i] for i in range(n)]
-    cuts += [np.eye(n)[i] + sg * np.eye(n)[j]
-             for i in range(n) for j in range(i + 1, n) for sg in (1.0, -1.0)]
-    Q0 = np.diag(1.0 / r ** 2)
-    Q0 = Q0 / np.max(Ri @ np.array([Q0[i, j] for i, j in idx]))
-    P, t = None, None
-    for phase in (1, 2):                 # 1: maximise t; 2: maximise mu with t >= sqrt(t*)
-        for _ in range(rounds):
-            C = np.array([np.append(lie_row(v), 0.0 if phase == 1 else v @ Q0 @ v)
-                          for v in cuts])
-            rows = [np.hstack([Ri, np.zeros((len(Ri), 2))]),
-                    np.hstack([-Ro, np.ones((len(Ro), 1)), np.zeros((len(Ro), 1))]),
-                    np.hstack([C[:, :m], np.zeros((len(C), 1)), C[:, m:]])]
-            cost = np.zeros(m + 2)
-            cost[m if phase == 1 else m + 1] = -1.0
-            lo_t = 0.0 if phase == 1 else np.sqrt(t)
-            res = scipy.optimize.linprog(
-                cost, A_ub=np.vstack(rows),
-                b_ub=np.concatenate([np.ones(len(Ri)), np.zeros(len(Ro)), np.zeros(len(C))]),
-                bounds=[(None, None)] * m + [(lo_t, None), (0, None if phase == 2 else 0)],
-                method="highs")
-            if res.status != 0:
-                log.info("linearisation cone LP: phase %d LP status %d (%s)", phase,
-                         res.status, res.message)
-                return None
-            P = _unpack(res.x[:m], n, idx)
-            mu = res.x[m + 1]
-            M = A.T @ P + P @ A + mu * Q0
-            ev, V = np.linalg.eigh(M)
-            if phase == 1:   # only t matters here: a loose tolerance
-                done = ev[-1] <= PHASE1_TOL * np.max(np.abs(M))
-            else:            # done once the decrease is strict: half of mu is kept
-                done = np.max(np.linalg.eigvalsh(M - 0.5 * mu * Q0)) < 0
-            if done or time.perf_counter() > t_end:
-                break
-            cuts += [V[:, k] for k in range(n) if ev[k] > 0]
-        if phase == 1:
-            t = float(res.x[m])
-            if not t > MIN_RATIO:
-                log.info("linearisation cone LP: sampled separation ratio %.4g", t)
-                return None
-    lie_max = float(np.max(np.linalg.eigvalsh(A.T @ P + P @ A)))
-    p_min = float(np.min(np.linalg.eigvalsh(P)))
-    if lie_max >= 0 or p_min <= 0:   # the cuts did not converge (round or time cap)
-        log.info("linearisation cone LP: no Lyapunov P after %d cuts (max eig(A^T P + P A) "
-                 "%.3g, min eig P %.3g)", len(cuts), lie_max, p_min)
-        return None
-    p = np.array([P[i, j] for i, j in idx])
-    ratio = float(np.min(Ro @ p) / np.max(Ri @ p))
-    log.info("linearisation cone LP: sampled separation ratio %.4g (%d cuts)", ratio, len(cuts))
-    return (P, ratio) if ratio > MIN_RATIO else None
-
-
 def template_coefficients(template: Template, P: np.ndarray,
                           x_star: np.ndarray) -> np.ndarray | None:
     """Coefficients ``c`` with ``c . phi = (x - x*)^T P (x - x*)``, or ``None`` when the
@@ -280,7 +148,7 @@ def template_coefficients(template: Template, P: np.ndarray,
 
 def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray | None = None,
                         outer: np.ndarray | None = None) -> list[Candidate]:
-    """The candidates of steps 1-4 (unscaled), the cone LP's first when ``inner`` (points
+    """The candidates of steps 1-4 (unscaled), the SDP's first when ``inner`` (points
     that must lie in the level set) and ``outer`` (points outside it) are given; empty when
     any step gives nothing."""
     x_star = equilibrium(loop)
@@ -297,13 +165,10 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
     out = []
     found = lyapunov_matrices(A, r)
     if inner is not None and outer is not None:
-        cone = cone_lp(A, x_star, r, inner, outer, box=(D.lo, D.hi))
-        if cone is None:   # the cuts do not converge in 8 states: the cut-free DD LP
-            cone = dd_lyapunov(A, x_star, r, inner, outer, (D.lo, D.hi), MIN_RATIO)
-            if cone is not None:
-                found.insert(0, ("DD Lyapunov LP", cone[0]))
-        else:
-            found.insert(0, ("cone LP", cone[0]))
+        con = from_spec(loop.spec, x_star, inner, outer)
+        got = lyapunov_sdp(A, x_star, r, con, (inner, outer), (D.lo, D.hi), MIN_RATIO)
+        if got is not None:
+            found.insert(0, ("Lyapunov SDP", got[0]))
     for label, P in found:
         c = template_coefficients(template, P, x_star)
         if c is not None:

@@ -1,5 +1,5 @@
-"""Helpers of the quadratic candidates (:mod:`.candidates`, :mod:`.dd_lyapunov`): thinning
-of sample rows, and ``W = (x - x*)^T P (x - x*)`` on the faces of a box."""
+"""Helpers of the quadratic candidates (:mod:`.candidates`, :mod:`.sdp`): thinning of sample
+rows, and ``W = (x - x*)^T P (x - x*)`` on the faces of a box."""
 
 from __future__ import annotations
 
