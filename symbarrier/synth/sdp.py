@@ -28,18 +28,19 @@ back to the trace LP, 116 253 boxes, 89 s), hi_ord_4/6 37/123, hi_ord_8 175/169;
 ``t >= t*^0.25``: cart-pole 44 599; ``t >= 0.5 t*``: 46 447; the relative decay form
 ``A^T P + P A + alpha P <= 0`` (bisection on ``alpha``, then half or 0.9 of the largest):
 46 873 and 47 611.  The cart-pole's box count hardly depends on the objective (44-48 k; the
-cone LP's candidates took 36.8-49.5 k on seeds 0-3).
+cone LP's candidates took 36.8-49.5 k on seeds 0-9).
 
 What it replaced, and what that bought (measured on the shared machine): the Kelley
 cutting-plane cone LP (cuts ``v^T (A^T P + P A + mu Q_0) v <= 0``) did not converge in 8
-states (hi_ord_8: 229-340 cuts left ``A^T P + P A`` and ``P`` indefinite, 6-13 s), and the
-diagonally dominant LP (basis pursuit) that stood in for it then reached only a
-sample-dependent ratio: 0.987 on seed 1 (no candidate), 1.43 on seed 2 with a decrease so
-thin that the band Lie query timed out (19 251 boxes), so hi_ord_8 certified on 2 of
-seeds 0-3 in 24-27 s.  The SDP reaches ``t* = 1.806`` on every seed (the exact
-constraints do not depend on the samples) in about 0.1 s of solver time.  Both LPs were
-removed: Clarabel is a dependency, and a failed solve is rare enough (none on the
-benchmarks) that the Lyapunov-equation candidates are the fallback.
+states (hi_ord_8, seeds 0-3: 229-340 cuts left ``A^T P + P A`` and ``P`` indefinite; ~13 s
+of a 14.4 s run), and the diagonally dominant LP (basis pursuit) that stood in for it
+reached only a sample-dependent ratio: 0.987 on seed 1 (no candidate), 1.43 on seed 2 with
+a decrease so thin that the band Lie query timed out (19 251 boxes), so hi_ord_8 certified
+on 2 of seeds 0-3, in 24-27 s.  The SDP reaches ``t* = 1.806`` on every seed (the exact
+constraints do not depend on the samples); the whole candidate step takes 0.55 s on
+hi_ord_8 (0.07 s on hi_ord_6, 0.01 s in 4 states) and hi_ord_8 certifies on seeds 0-3 in
+2.6-2.7 s.  Both LPs were removed: Clarabel is a dependency, and a failed solve (none on
+the benchmarks) leaves the Lyapunov-equation candidates as the fallback.
 
 Nothing here is trusted: a failed or inaccurate solve gives ``None`` (never an exception),
 ``P > 0`` and ``A^T P + P A < 0`` are checked with ``eigvalsh`` at the end, and the verifier
