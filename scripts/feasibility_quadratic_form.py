@@ -15,7 +15,8 @@ and ``lam(J) = lambda_max(S J S^-1 + (S J S^-1)^T)`` (so that ``dW/dt <= lam(Jba
 4. the ideal cone test: on surface boxes of half width ``frac * h``, ``lam`` of the centre of
    the sampled ``Jbar`` plus their spread (the best any enclosure of ``Jbar`` could give);
 5. the verifier's first- and second-order bounds of the band goal on surface boxes against
-   the sampled maximum of the goal on the box and the band;
+   the sampled maximum of the goal on the box and the band (and, option 3 of the docs, the
+   second-order bound on the boxes ``H * frac`` centred at ``x*``);
 6. the network value ``u`` over surface boxes: sampled range, interval enclosure, and a float
    (not rigorous) zonotope estimate;
 7. the network's cancellation at ``x = 0``: the entry sum of ``|W3| D2 |W2| D1 |W1|`` (what
@@ -208,6 +209,9 @@ def main(argv=None) -> None:
     class Owner:
         name, batch, save_cover, progress = "feasibility", 4096, False, None
     search = _Search(Owner(), comp, VerifierBudget(), 1, time.perf_counter())
+    print("option 3, second-order bound on H * frac centred at x*: " + ", ".join(
+        f"{frac:.4g}: {comp.second().bound((xs - frac * h)[None], (xs + frac * h)[None])[0]:.4g}"
+        for frac in FRACS[:3]))
     print("7. network cancellation at x = 0: "
           f"{cancellation(loop.network_factor().network, np.zeros(n)):.3g}")
     print("4. band Lie goal on surface boxes (median of 10): sampled max, first-order ub, "
