@@ -23,7 +23,8 @@ from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
 from .progress import Ticker
-from .second_order import SecondOrder
+from .band_range import BandRange
+from .second_order import MIN_STATES, SecondOrder
 
 
 class _Compiled:
@@ -43,12 +44,20 @@ class _Compiled:
         self.band: Program | None = compile_function(band) if band is not None else None
         self._band_grad: ca.Function | None = None
         self._second: list = []
+        self._band_range: list = []
 
     def second(self) -> SecondOrder | None:
         """The second-order test (:mod:`.second_order`), built on first use."""
         if not self._second:
             self._second.append(SecondOrder.of(self.query))
         return self._second[0]
+
+    def band_range(self) -> BandRange | None:
+        """The band's second-order range test (:mod:`.band_range`, on queries with at least
+        :data:`~.second_order.MIN_STATES` states), built on first use."""
+        if not self._band_range:
+            self._band_range.append(BandRange.of(self.query, MIN_STATES))
+        return self._band_range[0]
 
     def band_grad(self) -> ca.Function:
         """``x -> (band, grad band)`` for the Newton projection, built on first use."""
@@ -150,6 +159,10 @@ class _Search:
         if self.comp.band is not None and keep.any():
             blo, bhi = self.comp.band.interval([lo.T], [hi.T])[0]
             keep &= (blo[0] <= 0) & (bhi[0] >= 0)
+            test = self.comp.band_range()
+            if test is not None and keep.any():
+                k = np.flatnonzero(keep)
+                keep[k] = ~test.misses(lo[k], hi[k])
         return keep
 
     def bound(self, lo: np.ndarray, hi: np.ndarray):
