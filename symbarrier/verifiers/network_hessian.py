@@ -85,21 +85,26 @@ def enclose2(factor, lo: np.ndarray, hi: np.ndarray):
     v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)), iv.const(net.input_gain))
     J = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
     J = iv.mul(J, iv.const(net.input_gain[None, :, None]))
-    T = (np.zeros((B, q, n, n)), np.zeros((B, q, n, n)))
+    T = None    # exactly zero: the inputs y(x) are affine (:func:`supported`)
     for layer in net.layers:
         act = ACTIVATIONS[layer.activation]
         z = affine(layer.weights, layer.bias, v)
         Jz = affine_jacobian(layer.weights, J)
         k = layer.weights.shape[0]
-        Tz = affine_jacobian(layer.weights, (T[0].reshape(B, -1, n * n),
-                                             T[1].reshape(B, -1, n * n)))
-        Tz = (Tz[0].reshape(B, k, n, n), Tz[1].reshape(B, k, n, n))
         v = act.interval(z)
         d1 = act.derivative(z, v)
         d2 = SECOND[act.name](v)
         J = iv.mul((d1[0][:, :, None], d1[1][:, :, None]), Jz)
-        T = iv.add(iv.mul((d2[0][:, :, None, None], d2[1][:, :, None, None]), _outer(Jz)),
-                   iv.mul((d1[0][:, :, None, None], d1[1][:, :, None, None]), Tz))
+        curv = iv.mul((d2[0][:, :, None, None], d2[1][:, :, None, None]), _outer(Jz))
+        if T is None:       # Tz = W T = 0
+            T = curv
+            continue
+        Tz = affine_jacobian(layer.weights, (T[0].reshape(B, -1, n * n),
+                                             T[1].reshape(B, -1, n * n)))
+        Tz = (Tz[0].reshape(B, k, n, n), Tz[1].reshape(B, k, n, n))
+        T = iv.add(curv, iv.mul((d1[0][:, :, None, None], d1[1][:, :, None, None]), Tz))
+    if T is None:
+        T = (np.zeros((B, q, n, n)), np.zeros((B, q, n, n)))
     og = net.output_gain
     u = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
     J = iv.mul(J, iv.const(og[None, :, None]))

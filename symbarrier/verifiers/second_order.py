@@ -148,16 +148,16 @@ class SecondOrder:
         multipliers) at the float Newton point of the model clamped into the box, where
         the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
-        ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
+        ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
         moved = np.any(x1 != c, axis=1) & ~(ub < 0)
         if moved.any():
             k = np.flatnonzero(moved)
             if self.mode == "split":    # its Hessian is taken at u(x0): redo it all
                 ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
-            else:                       # the box terms stay; value and slope at x1
+            else:                       # the box terms (and lam) stay; value and slope at x1
                 sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
                 ub2 = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
-                                   tau[k])[0]
+                                   tau[k], lam[k])[0]
             ub[k] = np.where(np.isfinite(ub[k]), np.fmin(ub[k], ub2), ub[k])
         return ub
 
@@ -182,8 +182,9 @@ class SecondOrder:
         return out
 
     def _bound_at(self, lo, hi, c, tau):
-        """``(ub, tau, x1, parts)`` of the expansion at the points ``c`` of the boxes
-        (``x1``: the next expansion point, ``parts``: the function data)."""
+        """``(ub, tau, x1, (parts, lam))`` of the expansion at the points ``c`` of the boxes
+        (``x1``: the next expansion point, ``parts``: the function data, ``lam``: the
+        certified curvatures of :meth:`_finish`, which depend on the box and ``tau`` only)."""
         B = len(lo)
         Ju, bad = None, np.zeros(B, bool)
         if self.mode == "chain":
@@ -197,9 +198,9 @@ class SecondOrder:
                  [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
         outs, kink = self.program.interval_kinks(*X)
         parts = self._parts(outs, B, lo, hi, c, Ju)
-        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
         bad |= kink.reshape(-1, B).any(axis=0)
-        return np.where(bad, np.inf, ub), tau, x1, parts
+        return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
 
     def _bound_chain(self, lo, hi, c, tau):
         """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
@@ -237,8 +238,8 @@ class SecondOrder:
             gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
             H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
         parts[0] = [parts[0][0], grad, H]
-        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
-        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, parts
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
+        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, (parts, lam)
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
@@ -251,21 +252,26 @@ class SecondOrder:
                           (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
         return parts
 
-    def _finish(self, parts, lo, hi, c, tau=None):
-        """``(ub, tau, x1)``: the multipliers (chosen when ``tau`` is None), the quadratic
-        bound of ``G = goal - sum tau_j c_j`` expanded at ``c``, and the float Newton point
-        ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where the model's
-        Hessian centre is not negative definite)."""
+    def _finish(self, parts, lo, hi, c, tau=None, lam=None):
+        """``(ub, tau, x1, lam)``: the multipliers (chosen when ``tau`` is None), the quadratic
+        bound of ``G = goal - sum tau_j c_j`` expanded at ``c`` with the curvatures ``lam``
+        (:func:`scaled_lambdas` of ``G``'s box Hessian, computed when None), and the float
+        Newton point ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where
+        the model's Hessian centre is not negative definite; only computed with ``lam``)."""
         if tau is None:
             tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
         (v, g, H) = parts[0]
+        again = lam is not None
         for j, (cv, cg, cH) in enumerate(parts[1:]):
             t = iv.const(tau[:, j])
             v = iv.sub(v, iv.mul(t, cv))
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
-            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
-        lam = scaled_lambdas(*H, box_scales(lo, hi))
-        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
+            if not again:
+                H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+        if not again:
+            lam = scaled_lambdas(*H, box_scales(lo, hi))
+        ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
+        return ub, tau, (c if again else _newton(g, H, lo, hi, c)), lam
 
     # -- arb --------------------------------------------------------------------------------
     def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
