@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 #: golden-section steps per multiplier (the interval shrinks by 0.618 per step)
-GOLDEN_STEPS = 18
+GOLDEN_STEPS = 10
 
 
 def _mid_rad(pair):
