@@ -1,6 +1,7 @@
 """Soundness of the second-order test on factored network queries: the matrix-form network
 Hessian (symbarrier/verifiers/network_hessian.py) contains the true one, and the bounds of
-the ``chain`` and ``split`` modes are never below the sampled maximum."""
+the ``chain`` and ``split`` modes (and the chain mode's first-order forms, ``bound_first``)
+are never below the sampled maximum."""
 
 from __future__ import annotations
 
@@ -100,6 +101,10 @@ def test_factored_bound_is_above_the_sampled_maximum(seed, scale, log_width, act
     X = np.concatenate([rng.uniform(lo, hi, size=(3000, n)), c[None]])
     top = float(np.max(np.asarray(f(X.T))))
     assert test.bound(lo[None], hi[None])[0] >= top
+    if test.mode == "chain":   # the first-order forms of the same evaluation (the search's)
+        ub1, sens, ub = test.bound_first(lo[None], hi[None])
+        assert ub1[0] >= top and ub[0] >= top
+        assert np.all(np.isfinite(sens)) and np.all(sens >= 0)
     if test.mode == "chain":   # the split mode is a valid bound too
         test.mode = "split"
         assert test.bound(lo[None], hi[None])[0] >= top
@@ -126,6 +131,8 @@ def test_factored_multipliers_never_prove_a_box_with_a_violating_point(seed, log
     q = Query("lie", x, goal, ((lo, hi),), (), (Ball(p + 5.0, 0.5),), ca.sumsqr(x) - 1.0,
               factor=factor, u=u, goal_xu_sx=goal_xu)
     test = SecondOrder.of(q)
+    ub1, _, ub = test.bound_first(lo[None], hi[None])
+    assert min(ub1[0], ub[0]) >= delta * (1 - 1e-9) - 1e-12
     for mode in ("chain", "split"):
         test.mode = mode
         assert test.bound(lo[None], hi[None])[0] >= delta * (1 - 1e-9) - 1e-12

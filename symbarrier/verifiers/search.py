@@ -197,11 +197,17 @@ class _Search:
         lo, hi = lo[keep], hi[keep]
         if not len(lo):
             return None
-        ub, sens, c = self.bound(lo, hi)
-        proved = ub < 0
-        if not proved.all():
-            ub = self.second_order(lo, hi, ub, proved)
+        test = self.comp.second()
+        if test is not None and test.mode == "chain":   # both tests from one evaluation
+            ub, sens, ub2 = test.bound_first(lo, hi)
+            c, ub = 0.5 * (lo + hi), np.fmin(ub, ub2)
             proved = ub < 0
+        else:
+            ub, sens, c = self.bound(lo, hi)
+            proved = ub < 0
+            if not proved.all():
+                ub = self.second_order(lo, hi, ub, proved)
+                proved = ub < 0
         if self.owner.save_cover and proved.any():
             self.cover.append((lo[proved], hi[proved], ub[proved]))
         lo, hi, sens, c = lo[~proved], hi[~proved], sens[~proved], c[~proved]

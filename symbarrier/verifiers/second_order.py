@@ -149,6 +149,34 @@ class SecondOrder:
         the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
         ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
+        return self._again(lo, hi, c, ub, tau, x1, parts, lam)
+
+    def bound_first(self, lo: np.ndarray, hi: np.ndarray):
+        """Chain mode: ``(ub1, sens, ub)`` from one evaluation of the network and the
+        program: ``ub1`` the first-order bounds of :meth:`_Search.bound` (naive, and the
+        mean-value form ``g(c) + J(B)(B - c)`` where no kink may lie in the box), ``sens``
+        the bisection scores ``|J_i(B)| w_i``, and ``ub`` :meth:`bound` on the boxes ``ub1``
+        does not prove (``inf`` elsewhere)."""
+        c = 0.5 * (lo + hi)
+        parts, bad, (naive, J) = self._chain_parts(lo, hi, c)
+        dx = iv.sub((lo, hi), (c, c))
+        t_lo, t_hi = iv.mul(J, dx)
+        acc = parts[0][0]
+        for i in range(self.n):
+            acc = iv.add(acc, (t_lo[:, i], t_hi[:, i]))
+        ub1 = np.where(bad, naive, np.fmin(naive, acc[1]))
+        ub1 = np.where(np.isnan(naive) | (np.isnan(acc[1]) & ~bad), np.inf, ub1)
+        sens = np.maximum(np.abs(J[0]), np.abs(J[1])) * (hi - lo)
+        ub = np.full(len(lo), np.inf)
+        k = np.flatnonzero(~(ub1 < 0) & ~bad)
+        if len(k):
+            sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
+            u, tau, x1, lam = self._finish(sub, lo[k], hi[k], c[k])
+            ub[k] = self._again(lo[k], hi[k], c[k], u, tau, x1, sub, lam)
+        return ub1, sens, ub
+
+    def _again(self, lo, hi, c, ub, tau, x1, parts, lam):
+        """``ub`` lowered by the bound at the second expansion point ``x1`` (same ``tau``)."""
         moved = np.any(x1 != c, axis=1) & ~(ub < 0)
         if moved.any():
             k = np.flatnonzero(moved)
@@ -207,6 +235,13 @@ class SecondOrder:
         (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
         Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
         ``grad = g_x + Ju^T g_u``."""
+        parts, bad, _ = self._chain_parts(lo, hi, c)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
+        return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
+
+    def _chain_parts(self, lo, hi, c):
+        """``(parts, kink, (naive, J))`` of :meth:`_bound_chain`, with the naive upper bound
+        ``goal_xu(B, U(B))`` and the total gradient ``J = g_x + Ju^T g_u`` over the boxes."""
         B, n, m = len(lo), self.n, self.m
         U, Ju, Tu = network_hessian.enclose2(self.factor, lo, hi)
         (uc_lo, uc_hi), Jc = self.factor.enclose(c, c)
@@ -238,8 +273,11 @@ class SecondOrder:
             gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
             H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
         parts[0] = [parts[0][0], grad, H]
-        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
-        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, (parts, lam)
+        J = col(outs[1], 0, B)
+        for k in range(m):
+            J = iv.add(J, iv.mul((gu_b[0][:, k, None], gu_b[1][:, k, None]),
+                                 (Ju[0][:, k], Ju[1][:, k])))
+        return parts, kink.reshape(-1, B).any(axis=0), (outs[0][1][0, :B], J)
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
