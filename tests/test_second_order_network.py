@@ -137,3 +137,24 @@ def test_factored_multipliers_never_prove_a_box_with_a_violating_point(seed, log
         test.mode = mode
         assert test.bound(lo[None], hi[None])[0] >= delta * (1 - 1e-9) - 1e-12
     assert not test.proves_arb(lo, hi)
+
+
+def test_search_batch_grows_only_for_small_second_order_queries():
+    """The batch is raised (up to 4x) for a query with the second-order test and small
+    network Hessian arrays, and left alone below ``MIN_STATES`` states and for wide layers."""
+    from symbarrier.model.spec import VerifierBudget
+    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
+    from symbarrier.verifiers.search import _Compiled, _Search
+    rng = np.random.default_rng(0)
+    owner = BranchAndPrune(batch=512)
+    sizes = {}
+    for n, width in ((2, 5), (3, 5), (3, 400)):
+        x = ca.SX.sym("x", n)
+        net = _net(rng, ["tanh", "purelin"], (n, width, 1), 1.0, n)
+        factor = NetworkFactor(net, x, ca.mtimes(ca.DM(np.eye(n)), x))
+        u = ca.SX.sym("u", 1)
+        goal_xu = ca.sumsqr(x) * u[0] - 1.0
+        q = Query("q", x, ca.substitute(goal_xu, u, net.sx(x)), ((-np.ones(n), np.ones(n)),),
+                  factor=factor, u=u, goal_xu_sx=goal_xu)
+        sizes[(n, width)] = _Search(owner, _Compiled(q), VerifierBudget(), 1, 0.0).batch
+    assert sizes == {(2, 5): 512, (3, 5): 2048, (3, 400): 512}

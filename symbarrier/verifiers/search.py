@@ -109,8 +109,18 @@ class _Search:
         self.cex_values: list[np.ndarray] = []
         self.cover: list[tuple] = []
         rows = max(comp.program.n_rows, 1)
-        self.batch = int(np.clip(2e7 / (rows * 2), 16, owner.batch))
+        self.batch = int(np.clip(2e7 / (rows * 2), 16, self._batch_cap(owner.batch)))
         self.ticker = Ticker(owner.progress, q.name, self.LO, self.HI, self.scale, t0)
+
+    def _batch_cap(self, batch: int) -> int:
+        """``batch``, raised up to ``4 batch`` for a query with the second-order test while its
+        per-box arrays stay small (:meth:`SecondOrder.batch_hint`): its cost per batch is
+        mostly numpy call overhead (cart-pole: 12 % less time with 1024 boxes a batch, 16 %
+        with 2048; the same boxes, as the tree does not depend on the batch)."""
+        test = self.comp.second()
+        if test is None:
+            return batch
+        return max(batch, min(4 * batch, test.batch_hint()))
 
     def result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
         cover = None

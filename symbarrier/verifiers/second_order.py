@@ -72,6 +72,10 @@ from .multipliers import choose_multipliers
 #: the test runs on queries with at least this many states (the 2-state Dubins models of
 #: Table 1 are proved fast by the first-order forms)
 MIN_STATES = 3
+#: the float budget of one batch's largest per-box arrays (:meth:`SecondOrder.batch_hint`):
+#: the cart-pole (4 states, 8 neurons) gets 2048 boxes a batch, the quadrotor (6 states, 64
+#: neurons) keeps the default 512
+BATCH_FLOATS = 2.7e5
 #: coordinate-ascent sweeps towards the model's maximiser on the box (the expansion point)
 SWEEPS = 12
 
@@ -118,6 +122,15 @@ class SecondOrder:
         """The test, or ``None`` for a query with fewer than ``min_states`` states (there the
         first-order forms are fast and the test would only cost time)."""
         return cls(query) if query.n >= max(min_states, 1) else None
+
+    def batch_hint(self) -> int:
+        """Boxes per batch that keep the largest per-box arrays (``width x n x n`` floats of
+        the network Hessian, ``width`` the widest layer, 1 without a network) near
+        :data:`BATCH_FLOATS` floats in all."""
+        width = 1
+        if self.factor is not None:
+            width = max(layer.weights.shape[0] for layer in self.factor.network.layers)
+        return int(BATCH_FLOATS // (width * self.n * self.n))
 
     # -- float ------------------------------------------------------------------------------
     def _parts(self, outs, B: int, lo, hi, c, Ju):
