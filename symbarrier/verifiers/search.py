@@ -23,7 +23,8 @@ from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
 from .base import QueryResult
 from .progress import Ticker
-from .second_order import SecondOrder
+from .band_range import BandRange
+from .second_order import MIN_STATES, SecondOrder
 
 
 class _Compiled:
@@ -43,12 +44,20 @@ class _Compiled:
         self.band: Program | None = compile_function(band) if band is not None else None
         self._band_grad: ca.Function | None = None
         self._second: list = []
+        self._band_range: list = []
 
     def second(self) -> SecondOrder | None:
         """The second-order test (:mod:`.second_order`), built on first use."""
         if not self._second:
             self._second.append(SecondOrder.of(self.query))
         return self._second[0]
+
+    def band_range(self) -> BandRange | None:
+        """The band's second-order range test (:mod:`.band_range`, on queries with at least
+        :data:`~.second_order.MIN_STATES` states), built on first use."""
+        if not self._band_range:
+            self._band_range.append(BandRange.of(self.query, MIN_STATES))
+        return self._band_range[0]
 
     def band_grad(self) -> ca.Function:
         """``x -> (band, grad band)`` for the Newton projection, built on first use."""
@@ -100,8 +109,18 @@ class _Search:
         self.cex_values: list[np.ndarray] = []
         self.cover: list[tuple] = []
         rows = max(comp.program.n_rows, 1)
-        self.batch = int(np.clip(2e7 / (rows * 2), 16, owner.batch))
+        self.batch = int(np.clip(2e7 / (rows * 2), 16, self._batch_cap(owner.batch)))
         self.ticker = Ticker(owner.progress, q.name, self.LO, self.HI, self.scale, t0)
+
+    def _batch_cap(self, batch: int) -> int:
+        """``batch``, raised up to ``4 batch`` for a query with the second-order test while its
+        per-box arrays stay small (:meth:`SecondOrder.batch_hint`): its cost per batch is
+        mostly numpy call overhead (cart-pole: 12 % less time with 1024 boxes a batch, 16 %
+        with 2048; the same boxes, as the tree does not depend on the batch)."""
+        test = self.comp.second()
+        if test is None:
+            return batch
+        return max(batch, min(4 * batch, test.batch_hint()))
 
     def result(self, verdict: Verdict, box=None, message: str = "") -> QueryResult:
         cover = None
@@ -150,6 +169,10 @@ class _Search:
         if self.comp.band is not None and keep.any():
             blo, bhi = self.comp.band.interval([lo.T], [hi.T])[0]
             keep &= (blo[0] <= 0) & (bhi[0] >= 0)
+            test = self.comp.band_range()
+            if test is not None and keep.any():
+                k = np.flatnonzero(keep)
+                keep[k] = ~test.misses(lo[k], hi[k])
         return keep
 
     def bound(self, lo: np.ndarray, hi: np.ndarray):
@@ -184,11 +207,17 @@ class _Search:
         lo, hi = lo[keep], hi[keep]
         if not len(lo):
             return None
-        ub, sens, c = self.bound(lo, hi)
-        proved = ub < 0
-        if not proved.all():
-            ub = self.second_order(lo, hi, ub, proved)
+        test = self.comp.second()
+        if test is not None and test.mode == "chain":   # both tests from one evaluation
+            ub, sens, ub2 = test.bound_first(lo, hi)
+            c, ub = 0.5 * (lo + hi), np.fmin(ub, ub2)
             proved = ub < 0
+        else:
+            ub, sens, c = self.bound(lo, hi)
+            proved = ub < 0
+            if not proved.all():
+                ub = self.second_order(lo, hi, ub, proved)
+                proved = ub < 0
         if self.owner.save_cover and proved.any():
             self.cover.append((lo[proved], hi[proved], ub[proved]))
         lo, hi, sens, c = lo[~proved], hi[~proved], sens[~proved], c[~proved]

@@ -72,6 +72,10 @@ from .multipliers import choose_multipliers
 #: the test runs on queries with at least this many states (the 2-state Dubins models of
 #: Table 1 are proved fast by the first-order forms)
 MIN_STATES = 3
+#: the float budget of one batch's largest per-box arrays (:meth:`SecondOrder.batch_hint`):
+#: the cart-pole (4 states, 8 neurons) gets 2048 boxes a batch, the quadrotor (6 states, 64
+#: neurons) keeps the default 512
+BATCH_FLOATS = 2.7e5
 #: coordinate-ascent sweeps towards the model's maximiser on the box (the expansion point)
 SWEEPS = 12
 
@@ -119,6 +123,15 @@ class SecondOrder:
         first-order forms are fast and the test would only cost time)."""
         return cls(query) if query.n >= max(min_states, 1) else None
 
+    def batch_hint(self) -> int:
+        """Boxes per batch that keep the largest per-box arrays (``width x n x n`` floats of
+        the network Hessian, ``width`` the widest layer, 1 without a network) near
+        :data:`BATCH_FLOATS` floats in all."""
+        width = 1
+        if self.factor is not None:
+            width = max(layer.weights.shape[0] for layer in self.factor.network.layers)
+        return int(BATCH_FLOATS // (width * self.n * self.n))
+
     # -- float ------------------------------------------------------------------------------
     def _parts(self, outs, B: int, lo, hi, c, Ju):
         """Per function (goal, then the constraints): ``(value, grad, Hessian)`` intervals,
@@ -148,16 +161,44 @@ class SecondOrder:
         multipliers) at the float Newton point of the model clamped into the box, where
         the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
-        ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
+        ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
+        return self._again(lo, hi, c, ub, tau, x1, parts, lam)
+
+    def bound_first(self, lo: np.ndarray, hi: np.ndarray):
+        """Chain mode: ``(ub1, sens, ub)`` from one evaluation of the network and the
+        program: ``ub1`` the first-order bounds of :meth:`_Search.bound` (naive, and the
+        mean-value form ``g(c) + J(B)(B - c)`` where no kink may lie in the box), ``sens``
+        the bisection scores ``|J_i(B)| w_i``, and ``ub`` :meth:`bound` on the boxes ``ub1``
+        does not prove (``inf`` elsewhere)."""
+        c = 0.5 * (lo + hi)
+        parts, bad, (naive, J) = self._chain_parts(lo, hi, c)
+        dx = iv.sub((lo, hi), (c, c))
+        t_lo, t_hi = iv.mul(J, dx)
+        acc = parts[0][0]
+        for i in range(self.n):
+            acc = iv.add(acc, (t_lo[:, i], t_hi[:, i]))
+        ub1 = np.where(bad, naive, np.fmin(naive, acc[1]))
+        ub1 = np.where(np.isnan(naive) | (np.isnan(acc[1]) & ~bad), np.inf, ub1)
+        sens = np.maximum(np.abs(J[0]), np.abs(J[1])) * (hi - lo)
+        ub = np.full(len(lo), np.inf)
+        k = np.flatnonzero(~(ub1 < 0) & ~bad)
+        if len(k):
+            sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
+            u, tau, x1, lam = self._finish(sub, lo[k], hi[k], c[k])
+            ub[k] = self._again(lo[k], hi[k], c[k], u, tau, x1, sub, lam)
+        return ub1, sens, ub
+
+    def _again(self, lo, hi, c, ub, tau, x1, parts, lam):
+        """``ub`` lowered by the bound at the second expansion point ``x1`` (same ``tau``)."""
         moved = np.any(x1 != c, axis=1) & ~(ub < 0)
         if moved.any():
             k = np.flatnonzero(moved)
             if self.mode == "split":    # its Hessian is taken at u(x0): redo it all
                 ub2 = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
-            else:                       # the box terms stay; value and slope at x1
+            else:                       # the box terms (and lam) stay; value and slope at x1
                 sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
                 ub2 = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
-                                   tau[k])[0]
+                                   tau[k], lam[k])[0]
             ub[k] = np.where(np.isfinite(ub[k]), np.fmin(ub[k], ub2), ub[k])
         return ub
 
@@ -182,8 +223,9 @@ class SecondOrder:
         return out
 
     def _bound_at(self, lo, hi, c, tau):
-        """``(ub, tau, x1, parts)`` of the expansion at the points ``c`` of the boxes
-        (``x1``: the next expansion point, ``parts``: the function data)."""
+        """``(ub, tau, x1, (parts, lam))`` of the expansion at the points ``c`` of the boxes
+        (``x1``: the next expansion point, ``parts``: the function data, ``lam``: the
+        certified curvatures of :meth:`_finish`, which depend on the box and ``tau`` only)."""
         B = len(lo)
         Ju, bad = None, np.zeros(B, bool)
         if self.mode == "chain":
@@ -197,15 +239,22 @@ class SecondOrder:
                  [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
         outs, kink = self.program.interval_kinks(*X)
         parts = self._parts(outs, B, lo, hi, c, Ju)
-        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
         bad |= kink.reshape(-1, B).any(axis=0)
-        return np.where(bad, np.inf, ub), tau, x1, parts
+        return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
 
     def _bound_chain(self, lo, hi, c, tau):
         """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
         (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
         Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
         ``grad = g_x + Ju^T g_u``."""
+        parts, bad, _ = self._chain_parts(lo, hi, c)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
+        return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
+
+    def _chain_parts(self, lo, hi, c):
+        """``(parts, kink, (naive, J))`` of :meth:`_bound_chain`, with the naive upper bound
+        ``goal_xu(B, U(B))`` and the total gradient ``J = g_x + Ju^T g_u`` over the boxes."""
         B, n, m = len(lo), self.n, self.m
         U, Ju, Tu = network_hessian.enclose2(self.factor, lo, hi)
         (uc_lo, uc_hi), Jc = self.factor.enclose(c, c)
@@ -237,8 +286,11 @@ class SecondOrder:
             gb = (gu_b[0][:, k, None, None], gu_b[1][:, k, None, None])
             H = iv.add(H, iv.mul(gb, (Tu[0][:, k], Tu[1][:, k])))
         parts[0] = [parts[0][0], grad, H]
-        ub, tau, x1 = self._finish(parts, lo, hi, c, tau)
-        return np.where(kink.reshape(-1, B).any(axis=0), np.inf, ub), tau, x1, parts
+        J = col(outs[1], 0, B)
+        for k in range(m):
+            J = iv.add(J, iv.mul((gu_b[0][:, k, None], gu_b[1][:, k, None]),
+                                 (Ju[0][:, k], Ju[1][:, k])))
+        return parts, kink.reshape(-1, B).any(axis=0), (outs[0][1][0, :B], J)
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
@@ -251,21 +303,26 @@ class SecondOrder:
                           (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
         return parts
 
-    def _finish(self, parts, lo, hi, c, tau=None):
-        """``(ub, tau, x1)``: the multipliers (chosen when ``tau`` is None), the quadratic
-        bound of ``G = goal - sum tau_j c_j`` expanded at ``c``, and the float Newton point
-        ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where the model's
-        Hessian centre is not negative definite)."""
+    def _finish(self, parts, lo, hi, c, tau=None, lam=None):
+        """``(ub, tau, x1, lam)``: the multipliers (chosen when ``tau`` is None), the quadratic
+        bound of ``G = goal - sum tau_j c_j`` expanded at ``c`` with the curvatures ``lam``
+        (:func:`scaled_lambdas` of ``G``'s box Hessian, computed when None), and the float
+        Newton point ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where
+        the model's Hessian centre is not negative definite; only computed with ``lam``)."""
         if tau is None:
             tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
         (v, g, H) = parts[0]
+        again = lam is not None
         for j, (cv, cg, cH) in enumerate(parts[1:]):
             t = iv.const(tau[:, j])
             v = iv.sub(v, iv.mul(t, cv))
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
-            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
-        lam = scaled_lambdas(*H, box_scales(lo, hi))
-        return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
+            if not again:
+                H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+        if not again:
+            lam = scaled_lambdas(*H, box_scales(lo, hi))
+        ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
+        return ub, tau, (c if again else _newton(g, H, lo, hi, c)), lam
 
     # -- arb --------------------------------------------------------------------------------
     def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
