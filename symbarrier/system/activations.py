@@ -80,9 +80,23 @@ def _tanh_d(z: Interval, a: Interval) -> Interval:
     return _clip(iv.sub(_ones(z), iv.sq(a)), 0.0, 1.0)
 
 
+def _fast():
+    """The fast arb rules (:mod:`symbarrier.interval._arb_fast`), imported on first use."""
+    global _FAST
+    if _FAST is None:
+        from ..interval import _arb_fast as _FAST
+    return _FAST
+
+
+_FAST = None
+
+
 def _tanh_arb(z):
-    a = _rg().tanh(z)
-    return a, 1 - a * a
+    """``(tanh z, 1 - tanh^2 z)`` by the fast endpoint rules (arb's own ``1 - a * a`` of a
+    wide ball is up to twice as wide: ``a * a`` treats the two factors as independent)."""
+    fast = _FAST or _fast()
+    a = fast.tanh(z)
+    return a, 1 - fast.sq(a)
 
 
 # -- sigmoid: s' = s (1 - s) in [0, 1/4] ------------------------------------------------

@@ -4,13 +4,17 @@ The same layer-by-layer enclosure of ``u = h(y(x))`` and of ``du/dx``, but every
 an ``arb`` ball and every layer product is python-flint's rigorous ``arb_mat``
 multiplication, so nothing depends on float rounding.  Each activation and its derivative
 come from the ``arb`` form of its row in :mod:`symbarrier.system.activations`
-(``tanh' = 1 - tanh^2``, ``relu' ∈ [0, 1]`` where ``z`` contains 0, ...).
+(``tanh' = 1 - tanh^2``, ``relu' ∈ [0, 1]`` where ``z`` contains 0, ...).  The network
+inputs ``y(x)`` are evaluated by :class:`~symbarrier.graph.arb_eval.ArbEval` (fast rules,
+arb balls in and out); the weights, biases and gains are converted to arb once.
 """
 
 from __future__ import annotations
 
 from flint import arb_mat
 
+from ..graph.arb_eval import ArbEval
+from ..interval import _arb_fast as fast
 from ..interval import rigorous as rg
 from .activations import ACTIVATIONS
 from .enclosures import NetworkFactor
@@ -27,32 +31,52 @@ class NetworkArb:
         net = factor.network
         self.factor, self.net = factor, net
         self.y_program = factor._y_program()
+        self.y_eval = ArbEval.of(self.y_program, checks="jumps")
         self.layers = [(arb_mat(L.weights.tolist()), [rg.const(b) for b in L.bias],
                         ACTIVATIONS[L.activation]) for L in net.layers]
+        self.continuous = all(act.continuous for _, _, act in self.layers)
+        self.in_offset = [rg.const(v) for v in net.input_offset]
+        self.in_gain = [rg.const(g) for g in net.input_gain]
+        self.out_gain = [rg.const(g) for g in net.output_gain]
+        self.out_offset = [rg.const(v) for v in net.output_offset]
 
-    def enclose(self, box: list[tuple[float, float]], jacobian: bool = True,
-                jumps: bool = False):
-        """``(u, Ju)``: lists of balls ``u[k]`` and ``Ju[k][i]`` (``du_k/dx_i``) over the box;
-        with ``jumps`` also whether a discontinuity of ``u`` may lie in the box (in the
-        network inputs ``y(x)``, or anywhere for an activation marked discontinuous)."""
-        net, n = self.net, len(box)
-        (y, dy), jump = self.y_program.rigorous_jumps([box])
-        q = len(net.inputs)
-        gain = [rg.const(g) for g in net.input_gain]
-        v = [(y[j] - rg.const(net.input_offset[j])) * gain[j] for j in range(q)]
-        J = None
-        if jacobian:   # dy rows are stacked per state: dy[i*q + j] = dy_j/dx_i
-            J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
+    def inputs(self, x: list):
+        """``(v, dv/dx, jump)``: the scaled network inputs ``(y(x) - offset) * gain`` over
+        the balls ``x``, their Jacobian as a ``q x n`` ``arb_mat`` (dy rows are stacked per
+        state: ``dy[i*q + j] = dy_j/dx_i``), and whether a jump of ``y`` may lie in ``x``."""
+        (y, dy), jump = self.y_eval([x])
+        q, n, gain = len(self.in_gain), len(x), self.in_gain
+        v = [(y[j] - self.in_offset[j]) * gain[j] for j in range(q)]
+        J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
+        return v, J, jump
+
+    def outputs(self, v: list, J: arb_mat | None, n: int):
+        """``u = v * gain + offset`` and ``Ju[k][i] = J[k, i] * gain_k`` (lists of balls)."""
+        og = self.out_gain
+        u = [v[k] * og[k] + self.out_offset[k] for k in range(len(v))]
+        Ju = None if J is None else [[J[k, i] * og[k] for i in range(n)]
+                                     for k in range(len(v))]
+        return u, Ju
+
+    def enclose_balls(self, x: list, jacobian: bool = True):
+        """``(u, Ju, jump)`` over the arb balls ``x`` (see :meth:`enclose`)."""
+        n = len(x)
+        v, J, jump = self.inputs(x)
         for W, b, act in self.layers:
             zc = W * _column(v)
             pairs = [act.arb(zc[k, 0] + b[k]) for k in range(len(b))]
             v = [a for a, _ in pairs]
             if jacobian:
                 Jz = W * J
-                J = arb_mat([[pairs[k][1] * Jz[k, i] for i in range(n)]
+                J = arb_mat([[fast.mul(pairs[k][1], Jz[k, i]) for i in range(n)]
                              for k in range(len(b))])
-            jump = jump or not act.continuous
-        og = [rg.const(g) for g in net.output_gain]
-        u = [v[k] * og[k] + rg.const(net.output_offset[k]) for k in range(len(v))]
-        Ju = None if J is None else [[J[k, i] * og[k] for i in range(n)] for k in range(len(v))]
+        u, Ju = self.outputs(v, J if jacobian else None, n)
+        return u, Ju, jump or not self.continuous
+
+    def enclose(self, box: list[tuple[float, float]], jacobian: bool = True,
+                jumps: bool = False):
+        """``(u, Ju)``: lists of balls ``u[k]`` and ``Ju[k][i]`` (``du_k/dx_i``) over the box;
+        with ``jumps`` also whether a discontinuity of ``u`` may lie in the box (in the
+        network inputs ``y(x)``, or anywhere for an activation marked discontinuous)."""
+        u, Ju, jump = self.enclose_balls([rg.to_arb(lo, hi) for lo, hi in box], jacobian)
         return (u, Ju, jump) if jumps else (u, Ju)

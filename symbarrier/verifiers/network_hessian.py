@@ -13,6 +13,7 @@ and the weights stay exact, so this is much tighter than the interval evaluation
 Hessian graph of the expanded network (measured on the cart-pole's Lie query: that one is
 15-34 times wider than the sampled range of the Hessian).  Supported activations (smooth,
 with an ``act''`` rule): ``tanh`` and ``linear``; :func:`supported` says when it applies.
+The arb form (the re-check) is :func:`symbarrier.verifiers.second_order_arb.enclose2`.
 """
 
 from __future__ import annotations
@@ -105,51 +106,3 @@ def enclose2(factor, lo: np.ndarray, hi: np.ndarray):
     J = iv.mul(J, iv.const(og[None, :, None]))
     T = iv.mul(T, iv.const(og[None, :, None, None]))
     return u, J, T
-
-
-# -- the same in arb (one box), for the rigorous re-check ------------------------------------
-def _tanh_dd_arb(t):
-    """``tanh'' = 2 t^3 - 2 t`` on the ball ``t = tanh(z)``, capped by ``|tanh''| <= 0.77``."""
-    from flint import arb
-    v = 2 * t ** 3 - 2 * t
-    cap = arb(0, _TANH_DD_MAX)
-    return v.intersection(cap) if v.overlaps(cap) else v
-
-
-SECOND_ARB = {"tanh": _tanh_dd_arb, "linear": lambda t: 0 * t}
-
-
-def enclose2_arb(net_arb, box: list[tuple[float, float]]):
-    """``(u, Ju, Tu)`` as arb balls over one box: lists ``u[k]``, ``Ju[k][i]`` and
-    ``Tu[k][i][j]`` (the same recursion as :func:`enclose2`, with ``arb_mat`` products)."""
-    from flint import arb_mat
-
-    from ..interval import rigorous as rg
-    net, n = net_arb.net, len(box)
-    y, dy = net_arb.y_program.rigorous([box])
-    q = len(net.inputs)
-    gain = [rg.const(g) for g in net.input_gain]
-    v = [(y[j] - rg.const(net.input_offset[j])) * gain[j] for j in range(q)]
-    J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
-    T = [arb_mat(n, n) for _ in range(q)]
-    for W, b, act in net_arb.layers:
-        zc = W * arb_mat([[a] for a in v])
-        k_out = len(b)
-        pairs = [act.arb(zc[k, 0] + b[k]) for k in range(k_out)]
-        Jz = W * J
-        Tz = [sum((T[j] * W[k, j] for j in range(len(T)) if not W[k, j].is_zero()),
-                  arb_mat(n, n)) for k in range(k_out)]
-        v = [a for a, _ in pairs]
-        second = SECOND_ARB[act.name]
-        newT = []
-        for k in range(k_out):
-            row = arb_mat([[Jz[k, i] for i in range(n)]])
-            d2 = second(v[k])
-            newT.append(row.transpose() * row * d2 + Tz[k] * pairs[k][1])
-        J = arb_mat([[pairs[k][1] * Jz[k, i] for i in range(n)] for k in range(k_out)])
-        T = newT
-    og = [rg.const(g) for g in net.output_gain]
-    u = [v[k] * og[k] + rg.const(net.output_offset[k]) for k in range(len(v))]
-    Ju = [[J[k, i] * og[k] for i in range(n)] for k in range(len(v))]
-    Tu = [[[T[k][i, j] * og[k] for j in range(n)] for i in range(n)] for k in range(len(v))]
-    return u, Ju, Tu

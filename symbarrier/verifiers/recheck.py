@@ -29,18 +29,21 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from flint import arb
 
 from ..certificate import Certificate
-from ..conditions.band import band_and_gradient, project_to_band
 from ..conditions.from_certificate import certificate_queries, require_same_model
 from ..conditions.query import Query
 from ..errors import CertificateError
+from ..graph.arb_eval import ArbEval
 from ..graph.program import compile_function
 from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
 from ..system.enclosures_arb import NetworkArb
 from ..system.relations import inside_domain
+from . import recheck_triage as triage
 from .progress import ProgressHook, Ticker
+from .second_order import SecondOrder
 
 #: the three outcomes of a re-check, and of each of its conditions
 PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
@@ -53,11 +56,6 @@ BOX_FALLBACK = 2_000_000
 #: trusted): ``BOX_FACTOR`` times verify's own default budget, and one day
 BOX_CAP = BOX_FACTOR * BOX_FALLBACK
 SECONDS_CAP = 86_400.0
-#: the centre of every POINT_EVERY-th box that is not proved is tested as a counterexample
-#: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
-#: re-check when every box is tested; a violating region keeps being split, so it is found)
-POINT_EVERY = 4
-from .second_order import SecondOrder
 
 
 @dataclass(frozen=True)
@@ -153,7 +151,9 @@ def _box_arb(lo, hi):
 
 class _Rigorous:
     """Rigorous bounds of one query: the full scalar graph, or, for a network controller,
-    the plant graph with the network enclosed by ``arb_mat`` products (much faster)."""
+    the plant graph with the network enclosed by ``arb_mat`` products (much faster); every
+    program is evaluated by :class:`~symbarrier.graph.arb_eval.ArbEval` (arb balls in and
+    out, fast rules, only the rows needed)."""
 
     def __init__(self, query: Query) -> None:
         self.q = query
@@ -167,6 +167,9 @@ class _Rigorous:
             self.g = compile_function(query.goal())
         band = query.band()
         self.band = compile_function(band) if band is not None else None
+        self.gg_eval = ArbEval.of(self.gg, checks="jumps")
+        self.g_eval = ArbEval.of(self.g)
+        self.band_eval = ArbEval.of(self.band) if self.band is not None else None
         self._second: list = []
 
     def second(self) -> SecondOrder | None:
@@ -182,83 +185,70 @@ class _Rigorous:
         for s in self.q.exclude:
             if s.classify_rigorous(lo, hi)[0]:
                 return True
-        if self.band is not None:
-            b = self.band.rigorous([list(zip(lo, hi))])[0][0]
+        if self.band_eval is not None:
+            b = self.band_eval([_box_arb(lo, hi)])[0][0][0]
             return bool(b > 0) or bool(b < 0)
         return False
 
     def _goal_and_gradient(self, box):
-        """``(goal, grad, jump)``: balls over the box, and whether a discontinuity of the
-        goal may lie in it (then the mean-value form is invalid)."""
+        """``(goal, grad, jump)``: balls over the box (arbs), and whether a discontinuity of
+        the goal may lie in it (then the mean-value form is invalid)."""
         if self.net is None:
-            ((g,), J), jump = self.gg.rigorous_jumps([box])
-            return g, J, jump
-        u, Ju, y_jump = self.net.enclose(box, jumps=True)
+            (g, J), jump = self.gg_eval([box])
+            return g[0], J, jump
+        u, Ju, y_jump = self.net.enclose_balls(box)
         m, n = len(u), len(box)
-        ju = [rg.from_arb(Ju[k][i]) for i in range(n) for k in range(m)]   # column-major
-        ((g,), J), jump = self.gg.rigorous_jumps([box, [rg.from_arb(x) for x in u], ju])
-        return g, J, jump or y_jump
+        ju = [Ju[k][i] for i in range(n) for k in range(m)]   # column-major
+        (g, J), jump = self.gg_eval([box, u, ju])
+        return g[0], J, jump or y_jump
 
     def _goal(self, box):
+        """The goal over the arb balls ``box``."""
         if self.net is None:
-            return self.g.rigorous([box])[0][0]
-        u, _ = self.net.enclose(box, jacobian=False)
-        return self.g.rigorous([box, [rg.from_arb(x) for x in u]])[0][0]
+            return self.g_eval([box])[0][0][0]
+        u, _, _ = self.net.enclose_balls(box, jacobian=False)
+        return self.g_eval([box, u])[0][0][0]
 
-    def hints(self, batch: list[tuple[np.ndarray, np.ndarray]]) -> list:
-        """The second-order test's float hints for a batch of boxes (``None`` each without
-        the test): computed a batch at a time, the float overhead per box is small."""
-        test = self.second()
-        if test is None or not batch:
-            return [None] * len(batch)
-        return test.hints(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]))
+    def naive(self, lo, hi) -> bool:
+        """The naive form: ``goal < 0`` certain over the box."""
+        return bool(self._goal(_box_arb(lo, hi)) < 0)
 
-    def proves(self, lo, hi, hint=None) -> tuple[bool, np.ndarray]:
-        """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
-        g, J, jump = self._goal_and_gradient(list(zip(lo, hi)))
-        sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
-        if g < 0:
-            return True, sens
-        if not jump:   # a jump may lie in the box: only the naive form is valid
-            c = 0.5 * (lo + hi)
-            acc = self._goal(list(zip(c, c)))
-            for j, x, ci in zip(J, _box_arb(lo, hi), c):
-                acc = acc + j * (x - rg.const(ci))
-            if acc < 0:
-                return True, sens
+    def mean_value(self, lo, hi, box=None, got=None) -> bool:
+        """``goal(c) + sum_i [d goal/dx_i](B) (x_i - c_i) < 0`` certain over the box (only
+        where no discontinuity of the goal may lie in it)."""
+        box = _box_arb(lo, hi) if box is None else box
+        _, J, jump = self._goal_and_gradient(box) if got is None else got
+        if jump:
+            return False
+        c = 0.5 * (lo + hi)
+        acc = self._goal([arb(float(v)) for v in c])
+        for j, x, ci in zip(J, box, c):
+            acc = acc + j * (x - arb(float(ci)))
+        return bool(acc < 0)
+
+    def check(self, test: str, lo, hi, hint) -> bool:
+        """The one arb test the float triage predicted (:mod:`.recheck_triage`)."""
+        if test == triage.NAIVE:
+            return self.naive(lo, hi)
+        if test == triage.MEAN_VALUE:
+            return self.mean_value(lo, hi)
+        points = ("c",) if test == triage.SECOND_C else ("x1",)
+        so = self.second()
+        return so is not None and so.proves_arb(lo, hi, hint, points)
+
+    def proves(self, lo, hi, hint=None) -> bool:
+        """Every arb form in turn: naive, mean-value, second-order at both points."""
+        box = _box_arb(lo, hi)
+        got = self._goal_and_gradient(box)
+        if got[0] < 0 or self.mean_value(lo, hi, box, got):
+            return True
         # the second-order test (with the region's multipliers) checks its own smoothness
         test = self.second()
-        return (test is not None and test.proves_arb(lo, hi, hint)), sens
+        return test is not None and test.proves_arb(lo, hi, hint)
 
 
-#: boxes taken from the stack at once for the second-order test's float hints
-HINT_BATCH = 64
-
-
-class _PointCheck:
-    """The float test of a box centre (projected onto the band, if any): in the region and
-    ``goal >= 0`` (or NaN) is a counterexample; arb then evaluates the goal at the point."""
-
-    def __init__(self, query: Query) -> None:
-        self.q = query
-        self.goal = query.goal()
-        band = query.band()
-        self.band_grad = (band_and_gradient(query.x, query.band_sx)
-                          if band is not None else None)
-
-    def violation(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float] | None:
-        c = (0.5 * (lo + hi))[None, :]
-        if self.band_grad is not None:
-            c, on = project_to_band(self.q, self.band_grad, c)
-            if not on[0] or not np.all((c[0] >= lo) & (c[0] <= hi)):
-                return None
-        if not (self.q.in_search(c)[0] and self.q.in_sets(c)[0]):
-            return None
-        with np.errstate(all="ignore"):
-            g = float(np.asarray(self.goal(c[0])).ravel()[0])
-        return (c[0], g) if not g < 0 else None
-
-
+#: boxes taken from the stack at once for the float triage (:mod:`.recheck_triage`)
+BATCH = 256
 #: the message of a condition the time limit left no time for (0 boxes, never started)
 NOT_STARTED = "not started"
 
@@ -268,69 +258,101 @@ def _undecided(name, boxes, t0, max_boxes, why) -> RecheckResult:
                          max_boxes=max_boxes)
 
 
-def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float = 1e-12,
-                  seconds: float | None = None,
-                  progress: ProgressHook | None = None) -> RecheckResult:
-    """Fresh rigorous branch-and-prune of one query (see module docstring).
+class _Stack:
+    """The boxes left to re-check, last in first out."""
 
-    Outcomes: ``proved``; ``counterexample`` when the centre of a box that is not proved
-    (every :data:`POINT_EVERY`-th such box, starting with the first; projected onto the
-    band, if any) is in the region and violates the goal in floats (:class:`_PointCheck`;
-    the search stops there); ``undecided`` when ``max_boxes`` or
-    ``seconds`` run out, or a box narrower than ``min_width`` (relative) is not proved.
-    ``progress`` gets :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
-    t0 = time.perf_counter()
-    deadline = None if seconds is None else t0 + seconds
-    rig = _Rigorous(query)
-    points = _PointCheck(query)
-    stack = [(np.array(lo, float), np.array(hi, float)) for lo, hi in query.search]
-    span = np.max([hi - lo for lo, hi in stack], axis=0)
-    scale = np.where(span > 0, span, 1.0)
-    ticker = Ticker(progress, query.name, np.array([b[0] for b in stack]),
-                    np.array([b[1] for b in stack]), scale, t0)
-    boxes = unproved = 0
-    result = None
-    pending: list = []
-    while (stack or pending) and result is None:
-        if not pending:   # a batch from the top of the stack, with the float hints
-            batch = [stack.pop() for _ in range(min(len(stack), HINT_BATCH))]
-            pending = list(zip(batch, rig.hints(batch)))[::-1]
-        (lo, hi), hint = pending.pop()
-        boxes += 1
-        if ticker.due():
-            ticker.tick(boxes, np.array([b[0] for b in stack] or np.zeros((0, lo.size))),
-                        np.array([b[1] for b in stack] or np.zeros((0, lo.size))))
-        if boxes > max_boxes:
-            result = _undecided(query.name, boxes - 1, t0, max_boxes,
-                                f"box budget {max_boxes} spent (raise --max-boxes)")
-            break
-        if deadline is not None and time.perf_counter() > deadline:
-            result = _undecided(query.name, boxes, t0, max_boxes, f"time limit {seconds:.3g}"
-                                " s reached (raise --seconds)")
-            break
-        if rig.outside_region(lo, hi):
-            continue
-        ok, sens = rig.proves(lo, hi, hint)
-        if ok:
-            continue
-        unproved += 1
-        bad = points.violation(lo, hi) if unproved % POINT_EVERY == 1 else None
-        if bad is not None:
-            result = _counterexample(query.name, rig, bad, boxes, t0, max_boxes)
-            break
+    def __init__(self, boxes) -> None:
+        self.boxes = [(np.array(lo, float), np.array(hi, float)) for lo, hi in boxes]
+
+    def __len__(self) -> int:
+        return len(self.boxes)
+
+    def pop_batch(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        batch = [self.boxes.pop() for _ in range(min(k, len(self.boxes)))]
+        return np.array([b[0] for b in batch]), np.array([b[1] for b in batch])
+
+    def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        if not self.boxes:
+            return np.zeros((0, n)), np.zeros((0, n))
+        return np.array([b[0] for b in self.boxes]), np.array([b[1] for b in self.boxes])
+
+    def split(self, lo, hi, sens, scale) -> None:
+        """Bisect along the largest ``|J_i| w_i`` (the largest relative width if none)."""
         width = hi - lo
-        if np.max(width / scale) < min_width:
-            result = _undecided(query.name, boxes, t0, max_boxes, f"cannot prove the box "
-                                f"{lo.tolist()}..{hi.tolist()} (narrower than {min_width:g})")
-            break
         score = np.where(np.isfinite(sens) & (sens.max() > 0), sens, width / scale)
         score = np.where(width > 0, score, -1)
         d = int(np.argmax(score))
         mid = 0.5 * (lo[d] + hi[d])
         left_hi, right_lo = hi.copy(), lo.copy()
         left_hi[d], right_lo[d] = mid, mid
-        stack.append((lo, left_hi))
-        stack.append((right_lo, hi))
+        self.boxes.append((lo, left_hi))
+        self.boxes.append((right_lo, hi))
+
+
+def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float = 1e-12,
+                  seconds: float | None = None,
+                  progress: ProgressHook | None = None) -> RecheckResult:
+    """Fresh rigorous branch-and-prune of one query (see module docstring).
+
+    Boxes are taken :data:`BATCH` at a time from the top of the stack and triaged in floats
+    (:mod:`.recheck_triage`); then box by box: the arb region test where the float one says
+    the box misses the region, the one arb test the floats predict to prove it (every arb
+    form when that one fails), else a split.  Outcomes: ``proved``; ``counterexample`` when
+    the centre of a box that is not proved (projected onto the band, if any) is in the
+    region and violates the goal in floats (the search stops there); ``undecided`` when
+    ``max_boxes`` or ``seconds`` run out, or a box narrower than ``min_width`` (relative)
+    is not proved by any arb form.  ``progress`` gets
+    :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
+    t0 = time.perf_counter()
+    deadline = None if seconds is None else t0 + seconds
+    rig = _Rigorous(query)
+    tri = triage.Triage(query, rig.gg, rig.band, rig.second())
+    stack = _Stack(query.search)
+    LO, HI = stack.arrays(query.n)
+    span = np.max(HI - LO, axis=0)
+    scale = np.where(span > 0, span, 1.0)
+    ticker = Ticker(progress, query.name, LO, HI, scale, t0)
+    boxes = 0
+    result = None
+    while len(stack) and result is None:
+        lo_b, hi_b = stack.pop_batch(BATCH)
+        plan = tri.plan(lo_b, hi_b)
+        guess = [t is None and not out for t, out in zip(plan.test, plan.outside)]
+        bad = tri.violations(lo_b[guess], hi_b[guess])
+        bad_at = dict(zip(np.flatnonzero(guess).tolist(), bad))
+        for i in range(len(lo_b)):
+            lo, hi = lo_b[i], hi_b[i]
+            boxes += 1
+            if ticker.due():
+                ticker.tick(boxes, *stack.arrays(query.n))
+            if boxes > max_boxes:
+                result = _undecided(query.name, boxes - 1, t0, max_boxes,
+                                    f"box budget {max_boxes} spent (raise --max-boxes)")
+                break
+            if deadline is not None and time.perf_counter() > deadline:
+                result = _undecided(query.name, boxes, t0, max_boxes, f"time limit "
+                                    f"{seconds:.3g} s reached (raise --seconds)")
+                break
+            if plan.outside[i] and rig.outside_region(lo, hi):
+                continue
+            test, hint = plan.test[i], plan.hint[i]
+            if test is not None and rig.check(test, lo, hi, hint):
+                continue
+            tried = test is not None or plan.outside[i]
+            if tried and rig.proves(lo, hi, hint):    # a wrong prediction: every arb form
+                continue
+            point = bad_at.get(i) if i in bad_at else tri.violations(lo[None], hi[None])[0]
+            if point is not None:
+                result = _counterexample(query.name, rig, point, boxes, t0, max_boxes)
+                break
+            if np.max((hi - lo) / scale) < min_width:
+                if not tried and rig.proves(lo, hi, hint):
+                    continue
+                result = _undecided(query.name, boxes, t0, max_boxes, f"cannot prove the box "
+                                    f"{lo.tolist()}..{hi.tolist()} (narrower than "
+                                    f"{min_width:g})")
+                break
+            stack.split(lo, hi, plan.sens[i], scale)
     if result is None:
         result = RecheckResult(query.name, PROVED, boxes, time.perf_counter() - t0,
                                max_boxes=max_boxes)
@@ -342,7 +364,7 @@ def _counterexample(name, rig: _Rigorous, bad, boxes, t0, max_boxes) -> RecheckR
     """A point that violates the goal in floats; ``rigorous``: arb says ``goal >= 0`` too."""
     p, g = bad
     try:
-        ball = rig._goal(list(zip(p, p)))
+        ball = rig._goal([arb(float(v)) for v in p])
         sure = bool(ball >= 0)
     except (ArithmeticError, ValueError):
         sure = False

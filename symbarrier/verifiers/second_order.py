@@ -39,7 +39,8 @@ is skipped (bound ``+inf``) on a box where a point at which some op of the progr
 gradient, Hessian, constraints) is not C^1 may lie (:meth:`Program.interval_kinks`:
 jumps, ``fabs`` at 0, ``fmin``/``fmax`` ties ...); every other op is analytic where it is
 defined, and an unbounded derivative gives an infinite enclosure, hence no proof.  The
-re-check runs the same forms in arb (:meth:`SecondOrder.proves_arb`).
+re-check runs the same forms in arb (:meth:`SecondOrder.proves_arb`,
+:mod:`.second_order_arb`).
 
 What was tried, and what each bought (the numbers are in ``docs/verifier.md``):
 
@@ -64,8 +65,7 @@ import numpy as np
 from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
-from ..interval.quadratic import (box_scales, quadratic_bound, quadratic_bound_arb,
-                                  scaled_lambdas, scaled_lambdas_arb)
+from ..interval.quadratic import box_scales, quadratic_bound, scaled_lambdas
 from . import network_hessian
 from .multipliers import choose_multipliers
 
@@ -267,100 +267,51 @@ class SecondOrder:
         lam = scaled_lambdas(*H, box_scales(lo, hi))
         return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
 
-    # -- arb --------------------------------------------------------------------------------
-    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
-        many boxes at once (the arb re-check asks for them a batch at a time)."""
+    # -- arb (the re-check) -----------------------------------------------------------------
+    def triage(self, lo: np.ndarray, hi: np.ndarray):
+        """Float hints for the arb re-check, for many boxes at once: ``(ub_c, ub_x1, tau,
+        x1)``, the float bounds expanded at the centre and at the second point ``x1`` (as in
+        :meth:`bound`; ``inf`` where not computed), the multipliers and ``x1``."""
         c = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
-            _, tau, x1, _ = self._bound_at(lo, hi, c, None)
+            ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
+            ub2 = np.full(len(lo), np.inf)
+            moved = np.any(x1 != c, axis=1) & ~(ub < 0) & np.isfinite(ub)
+            if moved.any():
+                k = np.flatnonzero(moved)
+                if self.mode == "split":
+                    ub2[k] = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
+                else:
+                    sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
+                    ub2[k] = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
+                                          tau[k])[0]
+        return ub, ub2, tau, x1
+
+    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
+        many boxes at once (see :meth:`triage`)."""
+        _, _, tau, x1 = self.triage(lo, hi)
         return list(zip(tau, x1))
 
-    def proves_arb(self, lo: np.ndarray, hi: np.ndarray, hint=None) -> bool:
+    def arb(self):
+        """The arb form of the test (:class:`.second_order_arb.SecondOrderArb`), built once."""
+        if not hasattr(self, "_arb"):
+            from .second_order_arb import SecondOrderArb
+            self._arb = SecondOrderArb(self)
+        return self._arb
+
+    def proves_arb(self, lo: np.ndarray, hi: np.ndarray, hint=None,
+                   points: tuple[str, ...] = ("c", "x1")) -> bool:
         """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
-        centre or at the float path's second expansion point, with the float path's
-        multipliers (``hint``, from :meth:`hints`; any multipliers are sound, only the arb
-        bound decides)."""
+        centre and/or (``points``) at the float path's second expansion point, with the float
+        path's multipliers (``hint = (tau, x1)``, from :meth:`hints`; any multipliers are
+        sound, only the arb bound decides)."""
         c = 0.5 * (lo + hi)
         tau, x1 = hint if hint is not None else self.hints(lo[None], hi[None])[0]
-        points = [c] + ([x1] if np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)) else [])
-        return any(self._arb_bound(lo, hi, x0, tau) for x0 in points)
-
-    def _net(self):
-        if not hasattr(self, "_net_arb"):
-            from ..system.enclosures_arb import NetworkArb
-            self._net_arb = NetworkArb(self.factor)
-        return self._net_arb
-
-    def _arb_goal(self, box, pbox):
-        """``(value, grad, hess, at_box, at_p)`` of the goal in arb (per mode), or ``None``
-        when a kink or jump may lie in the box."""
-        from flint import arb
-
-        from ..interval import rigorous as rg
-        n = self.n
-        # the point lies in the box: the box's kink test covers it
-        if self.mode == "plain":
-            at_box, k1 = self.program.rigorous_kinks([box])
-            if k1:
-                return None
-            at_p = self.program.rigorous([pbox])
-            grad, H = list(at_p[1]), at_box[2]
-            return at_p[0][0], grad, [list(H[i * n:(i + 1) * n]) for i in range(n)], at_box, at_p
-        net, m = self._net(), self.m
-        up, Jp = net.enclose(pbox)
-        upb = [rg.from_arb(u) for u in up]
-        if self.mode == "split":
-            U, Ju, jump = net.enclose(box, jumps=True)
-            at_box, k1 = self.program.rigorous_kinks([box, upb])
-            at_u, k3 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
-            gu = at_u[3]
-        else:
-            U, Ju, Tu = network_hessian.enclose2_arb(net, box)
-            jump, k3 = False, False
-            at_box, k1 = self.program.rigorous_kinks([box, [rg.from_arb(u) for u in U]])
-            gu = at_box[3]
-        if k1 or k3 or jump:
-            return None
-        at_p = self.program.rigorous([pbox, upb])
-        H = [list(at_box[2][i * n:(i + 1) * n]) for i in range(n)]
-        if self.mode == "split":   # network slope over the box
-            grad = [at_p[1][i] + sum((gu[k] * Ju[k][i] for k in range(m)), arb(0))
-                    for i in range(n)]
-            return at_p[0][0], grad, H, at_box, at_p
-        grad = [at_p[1][i] + sum((at_p[3][k] * Jp[k][i] for k in range(m)), arb(0))
-                for i in range(n)]
-        gxu, guu = at_box[4], at_box[5]     # gxu[i + n k] = d2 g/dx_i du_k
-        for i in range(n):
-            for j in range(n):
-                h = H[i][j]
-                for k in range(m):
-                    h += gxu[i + n * k] * Ju[k][j] + gxu[j + n * k] * Ju[k][i] \
-                        + gu[k] * Tu[k][i][j]
-                    for q in range(m):
-                        h += guu[k + m * q] * Ju[k][i] * Ju[q][j]
-                H[i][j] = h
-        return at_p[0][0], grad, H, at_box, at_p
-
-    def _arb_bound(self, lo, hi, x0, tau) -> bool:
-        """The arb quadratic bound of ``G`` expanded at ``x0`` is certainly negative."""
-        from flint import arb
-        n = self.n
-        got = self._arb_goal(list(zip(lo, hi)), list(zip(x0, x0)))
-        if got is None:
-            return False
-        value, grad, hess, at_box, at_p = got
-        for j in range(len(self.kinds)):
-            k = self.head + 3 * j
-            t = arb(float(tau[j]))
-            value = value - t * at_p[k][0]
-            grad = [gi - t * ci for gi, ci in zip(grad, at_p[k + 1])]
-            cH = at_box[k + 2]
-            hess = [[hess[i][q] - t * cH[i * n + q] for q in range(n)] for i in range(n)]
-        if not (value.is_finite() and all(gi.is_finite() for gi in grad)):
-            return False
-        lam = scaled_lambdas_arb(hess, box_scales(lo, hi))
-        return bool(quadratic_bound_arb(value, grad, lo, hi, x0, lam) < 0)
+        pts = [c] if "c" in points else []
+        if "x1" in points and np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)):
+            pts.append(np.asarray(x1, float))
+        return bool(pts) and self.arb().proves(lo, hi, pts, tau)
 
 
 def _newton(g, H, lo, hi, c) -> np.ndarray:

@@ -1,0 +1,129 @@
+"""Float hints for the arb re-check (:mod:`.recheck`), a batch of boxes at a time.
+
+The float bounds of the verifier (outward-rounded interval arithmetic over many boxes at
+once: about 0.1 ms per box in batches of a few hundred) predict which arb test will prove a
+box, so that arb runs that one test only: the naive form, the mean-value form, or the
+second-order form at the centre or at its second expansion point.  A box that no float form
+proves is split without any arb work (in the cart-pole's Lie query that is half of all
+boxes), and the float region test says which boxes are worth the arb region test.
+
+Nothing here decides anything: a box is proved only by an arb bound, and removed from the
+region only by an arb region test (:class:`.recheck._Rigorous`).  A wrong prediction costs
+time (the re-check then tries every arb form) or boxes (an arb form that would have proved
+the box is not tried, and the box is split), never soundness.  The split coordinate is
+chosen from the float ``|J_i| w_i`` (as the verifier does, so the re-check follows its
+cover), and the centres of the boxes predicted unproved are tested as counterexamples in
+one vectorised float call (:meth:`Triage.violations`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import interval as iv
+from ..conditions.band import band_and_gradient, project_to_band
+from ..conditions.query import Query
+
+#: the arb tests, in the order the float bounds are looked at (cheapest first)
+NAIVE, MEAN_VALUE, SECOND_C, SECOND_X1 = "naive", "mean-value", "second-c", "second-x1"
+
+
+@dataclass
+class Plan:
+    """Per box of a batch: ``outside`` (the float region test says it misses the region),
+    ``test`` (the arb test predicted to prove it, ``None``: none), ``sens`` (``|J_i| w_i``,
+    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``)."""
+
+    outside: np.ndarray
+    test: list
+    sens: np.ndarray
+    hint: list
+
+
+class Triage:
+    """The float side of one query's re-check (programs shared with :class:`._Rigorous`)."""
+
+    def __init__(self, query: Query, gg, band, second) -> None:
+        self.q, self.gg, self.band, self.second = query, gg, band, second
+        self.goal = query.goal()
+        self.band_grad = (band_and_gradient(query.x, query.band_sx)
+                          if query.band_sx is not None else None)
+
+    def _first_order(self, lo, hi):
+        """``(naive_ub, mean_value_ub, sens)`` on the boxes (float, as the verifier)."""
+        b, n = lo.shape
+        c = 0.5 * (lo + hi)
+        both_lo, both_hi = np.concatenate([lo, c]).T, np.concatenate([hi, c]).T
+        factor = self.q.factor
+        with np.errstate(all="ignore"):
+            if factor is None:
+                ((g_lo, g_hi), (j_lo, j_hi)), jump = self.gg.interval_jumps([both_lo],
+                                                                            [both_hi])
+            else:
+                (ulo, uhi), (Jlo, Jhi), y_jump = factor.enclose(lo, hi, jumps=True)
+                (uclo, uchi), _ = factor.enclose(c, c, jacobian=False)
+                m = ulo.shape[1]
+                zeros = np.zeros((m * n, b))
+                ins_lo = [both_lo, np.concatenate([ulo, uclo]).T,
+                          np.concatenate([Jlo.transpose(2, 1, 0).reshape(m * n, b), zeros], 1)]
+                ins_hi = [both_hi, np.concatenate([uhi, uchi]).T,
+                          np.concatenate([Jhi.transpose(2, 1, 0).reshape(m * n, b), zeros], 1)]
+                ((g_lo, g_hi), (j_lo, j_hi)), jump = self.gg.interval_jumps(ins_lo, ins_hi)
+                jump[:b] |= y_jump
+            naive = g_hi[0, :b]
+            jl, jh = j_lo[:, :b], j_hi[:, :b]
+            t_lo, t_hi = iv.mul((jl, jh), iv.sub((lo.T, hi.T), (c.T, c.T)))
+            acc = (g_lo[0, b:], g_hi[0, b:])
+            for i in range(n):
+                acc = iv.add(acc, (t_lo[i], t_hi[i]))
+            mv = np.where(jump[:b] | np.isnan(acc[1]), np.inf, acc[1])
+            sens = np.maximum(np.abs(jl), np.abs(jh)).T * (hi - lo)
+        return np.where(np.isnan(naive), np.inf, naive), mv, sens
+
+    def outside(self, lo, hi) -> np.ndarray:
+        """The float region test: True where the box certainly misses the region."""
+        keep = self.q.may_meet_sets(lo, hi)
+        if self.band is not None and keep.any():
+            with np.errstate(all="ignore"):
+                blo, bhi = self.band.interval([lo.T], [hi.T])[0]
+            keep &= ~((blo[0] > 0) | (bhi[0] < 0))
+        return ~keep
+
+    def plan(self, lo: np.ndarray, hi: np.ndarray) -> Plan:
+        """The predictions for the boxes ``(B, n)`` (module docstring)."""
+        outside = self.outside(lo, hi)
+        naive, mv, sens = self._first_order(lo, hi)
+        test: list = [NAIVE if a < 0 else MEAN_VALUE if b < 0 else None
+                      for a, b in zip(naive, mv)]
+        hint: list = [None] * len(lo)
+        todo = np.flatnonzero([t is None for t in test])
+        if self.second is not None and len(todo):
+            ub_c, ub_x1, tau, x1 = self.second.triage(lo[todo], hi[todo])
+            for k, i in enumerate(todo):
+                hint[i] = (tau[k], x1[k])
+                test[i] = SECOND_C if ub_c[k] < 0 else SECOND_X1 if ub_x1[k] < 0 else None
+        return Plan(outside, test, sens, hint)
+
+    def violations(self, lo: np.ndarray, hi: np.ndarray) -> list:
+        """Per box: ``(point, goal)`` when its centre (projected onto the band, if any, and
+        still in the box) is in the region and ``goal >= 0`` (or NaN) there in floats, else
+        ``None``."""
+        out: list = [None] * len(lo)
+        if not len(lo):
+            return out
+        c = 0.5 * (lo + hi)
+        ok = np.ones(len(c), bool)
+        if self.band_grad is not None:
+            c, on = project_to_band(self.q, self.band_grad, c)
+            ok = on & np.all((c >= lo) & (c <= hi), axis=1)
+        ok &= self.q.in_search(c) & self.q.in_sets(c)
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            with np.errstate(all="ignore"):
+                g = np.asarray(self.goal(c[idx].T)).reshape(-1)
+            for k, i in enumerate(idx):
+                if not g[k] < 0:
+                    out[i] = (c[i], float(g[k]))
+        return out

@@ -1,0 +1,291 @@
+"""The second-order box test of :mod:`.second_order` in arb ball arithmetic (the re-check).
+
+The same bound as the float path: for ``G = goal - sum_j tau_j c_j`` on a box ``B`` and an
+expansion point ``x0`` in ``B``,
+
+    G(x) <= G(x0) + G'(x0) . d + sum_i lam_i d_i^2 / 2,   d = x - x0,
+
+with ``lam_i = lambda_max(S [G''](B) S) / s_i^2`` (``s``: the half widths).  Every quantity
+is an arb ball: ``G(x0)`` and ``G'(x0)`` from the program at the point (the network at the
+point by ``arb_mat`` products), ``[G''](B)`` from the program over ``(B, U(B))`` and, in
+``chain`` mode, the network's ``u, Ju, Tu`` over ``B`` (:func:`enclose2`: the recursion of
+:mod:`.network_hessian` with ``arb_mat`` layer products and tight per-neuron rules).
+``lambda_max`` is bounded by Weyl's inequality around a symmetric double matrix ``Hc`` (the
+midpoints): ``lambda_max(H) <= mu + ||H - Hc||_F`` once an arb LDL^T shows ``mu I - Hc``
+positive definite (``mu``: numpy's ``eigvalsh`` plus a margin, only a guess that arb checks).
+
+What is a float hint and what decides: ``tau`` (the multipliers: any value is sound, only its
+sign class matters, see :mod:`.multipliers`), the expansion point ``x0`` and ``mu`` come from
+floats; the box is proved only when the arb bound is certainly negative.  The test needs
+``G`` C^2 on ``B``: a box where a kink or jump of any op of the program (or of the network,
+``split`` mode) may lie is not proved.
+
+Speed (cart-pole Lie query, per box, one core): the first arb version took ~3 ms (endpoint
+rules on every op, doubles in and out between the network and the program, the Hessian
+recomputed for the second expansion point, ``tanh'`` and ``tanh''`` of wide balls by arb's
+own ball arithmetic, which made the Hessian ~2.4x wider than the float one); this one takes
+the fast rules of :mod:`symbarrier.interval._arb_fast`, only the program rows each part
+needs (:class:`~symbarrier.graph.arb_eval.ArbEval`), and the box terms once per box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from flint import arb, arb_mat
+
+from ..graph.arb_eval import ArbEval
+from ..interval import _arb_fast as fast
+from ..interval import rigorous as rg
+from ..interval.quadratic import MARGINS, _ldl_positive_arb
+from ..system.enclosures_arb import NetworkArb
+
+#: above ``4 / (3 sqrt 3)``, the largest ``|tanh''|`` (at ``tanh = -+1/sqrt 3``)
+_CRIT = 1 / arb(3).sqrt()
+_TANH_DD_MAX = 4 / (3 * arb(3).sqrt())
+_ZERO = arb(0)
+
+
+def _tanh_dd(t: arb) -> arb:
+    """``tanh''(z) = h(t) = 2 t^3 - 2 t`` over the ball ``t = tanh(z)``: the hull of ``h`` at
+    the ends, with ``-+4/(3 sqrt 3)`` where ``t = +-1/sqrt 3`` (where ``h`` turns) may lie in
+    the ball (the extremes of ``h`` on an interval are at its ends or its turning points)."""
+    if not t.is_finite():
+        return arb(0, _TANH_DD_MAX.upper())
+    lo, hi = t.lower(), t.upper()
+    hl, hh = 2 * lo * lo * lo - 2 * lo, 2 * hi * hi * hi - 2 * hi
+    bot, top = hl.lower().min(hh.lower()), hl.upper().max(hh.upper())
+    if lo <= _CRIT.upper() and hi >= _CRIT.lower():
+        bot = (-_TANH_DD_MAX).lower()
+    if lo <= (-_CRIT).upper() and hi >= (-_CRIT).lower():
+        top = _TANH_DD_MAX.upper()
+    return bot.union(top)
+
+
+#: activation -> ``act''`` from the ball of ``act(z)`` (``None``: zero)
+SECOND = {"tanh": _tanh_dd, "linear": None}
+
+
+def enclose2(net: NetworkArb, x: list):
+    """``(u, Ju, Tu)`` as arb balls over the balls ``x``: lists ``u[k]``, ``Ju[k][i]`` and
+    ``Tu[k][i][j]``, by ``Jz = W J``, ``Tz = W T`` (``arb_mat`` products, ``T`` as a
+    ``neurons x n^2`` matrix), ``J' = act'(z) Jz``, ``T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j}
+    + act'(z_k) Tz_{k,ij}``.  The network inputs must be affine in ``x`` (zero Hessian)."""
+    n = len(x)
+    mul, sq = fast.mul, fast.sq
+    upper = [(i, j, i * n + j, j * n + i) for i in range(n) for j in range(i, n)]
+    v, J, _ = net.inputs(x)
+    T = None                                  # the inputs are affine: zero Hessian
+    for W, b, act in net.layers:
+        zc = W * arb_mat([[a] for a in v])
+        Jz = W * J
+        Tz = None if T is None else W * T
+        second = SECOND[act.name]
+        v, J_rows, T_rows = [], [], []
+        for r in range(len(b)):
+            a, d1 = act.arb(zc[r, 0] + b[r])
+            jz = [Jz[r, i] for i in range(n)]
+            J_rows.append([mul(d1, j) for j in jz])
+            row = [_ZERO] * (n * n)
+            if second is not None:
+                d2 = second(a)
+                for i, j, ij, ji in upper:
+                    row[ij] = row[ji] = mul(d2, sq(jz[i]) if i == j else mul(jz[i], jz[j]))
+            if Tz is not None:
+                for i, j, ij, ji in upper:
+                    row[ij] = row[ji] = row[ij] + mul(d1, Tz[r, ij])
+            v.append(a)
+            T_rows.append(row)
+        J, T = arb_mat(J_rows), arb_mat(T_rows)
+    u, Ju = net.outputs(v, J, n)
+    og = net.out_gain
+    Tu = [[[T[k, i * n + j] * og[k] for j in range(n)] for i in range(n)] for k in range(len(v))]
+    return u, Ju, Tu
+
+
+class SecondOrderArb:
+    """The arb form of one :class:`~.second_order.SecondOrder` test (module docstring)."""
+
+    def __init__(self, test) -> None:
+        self.t = test
+        self.net = NetworkArb(test.factor) if test.factor is not None else None
+        self._evals: dict = {}
+
+    # -- program slices ------------------------------------------------------------------
+    def _eval(self, key: str) -> ArbEval:
+        """The program evaluators: ``box`` (the Hessians, with the kink tests of every
+        output), ``gu`` (split mode: ``d goal/du`` over ``(B, U(B))``, kink tests), ``point``
+        (values and gradients)."""
+        if key not in self._evals:
+            t, nc = self.t, len(self.t.kinds)
+            cons = [t.head + 3 * j for j in range(nc)]
+            if key == "box":
+                outs = [2] + ([3, 4, 5] if t.mode == "chain" else []) + [k + 2 for k in cons]
+                self._evals[key] = ArbEval.of(t.program, outs, checks="kinks")
+            elif key == "gu":
+                self._evals[key] = ArbEval.of(t.program, [3], checks="kinks")
+            else:
+                outs = [0, 1] + ([3] if t.mode == "chain" else []) \
+                    + [i for k in cons for i in (k, k + 1)]
+                self._evals[key] = ArbEval.of(t.program, outs)
+        return self._evals[key]
+
+    def box_terms(self, lo: np.ndarray, hi: np.ndarray):
+        """The box part of the test: ``(box, H, cons_H, network data)`` or ``None`` when a
+        kink or jump may lie in the box.  Chain mode: ``H`` is the total Hessian of the goal
+        (``g_xx + g_xu Ju + (g_xu Ju)^T + Ju^T g_uu Ju + sum_k g_uk Tu_k``, upper triangle
+        mirrored); split mode: ``g_xx`` at fixed ``u(x0)`` is left to :meth:`bound`."""
+        self._mode = mode = self.t.mode
+        n, nc = self.t.n, len(self.t.kinds)
+        box = [rg.to_arb(a, b) for a, b in zip(lo, hi)]
+        if mode == "plain":
+            outs, bad = self._eval("box")([box])
+            if bad:
+                return None
+            return box, _square(outs[0], n), [_square(o, n) for o in outs[1:]], None
+        if mode == "split":
+            U, Ju, jump = self.net.enclose_balls(box)
+            gu, bad = self._eval("gu")([box, U])
+            return None if (jump or bad) else (box, None, None, (gu[0], Ju))
+        U, Ju, Tu = enclose2(self.net, box)
+        outs, bad = self._eval("box")([box, U])
+        if bad:
+            return None
+        (gxx, gu, gxu, guu), cons = outs[:4], outs[4:]
+        m = len(U)
+        H = _square(gxx, n)
+        for i in range(n):
+            for j in range(i, n):
+                h = H[i][j]
+                for k in range(m):
+                    h = h + fast.mul(gxu[i + n * k], Ju[k][j]) \
+                        + fast.mul(gxu[j + n * k], Ju[k][i]) + fast.mul(gu[k], Tu[k][i][j])
+                    for q in range(m):
+                        h = h + fast.mul(guu[k + m * q], fast.mul(Ju[k][i], Ju[q][j]))
+                H[i][j] = H[j][i] = h
+        return box, H, [_square(o, n) for o in cons], None
+
+    def bound(self, terms, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, tau) -> arb:
+        """The arb upper bound of ``G`` on the box expanded at the double point ``x0`` (in
+        the box), from :meth:`box_terms`; a non-finite ball where the test does not apply."""
+        n, nc = self.t.n, len(self.t.kinds)
+        box, H, cons_H, extra = terms
+        p = [arb(float(v)) for v in x0]
+        mode = self._mode
+        if mode == "plain":
+            outs, _ = self._eval("point")([p])
+        else:
+            up, Jp, _ = self.net.enclose_balls(p)
+            if mode == "split":     # second order in x at fixed u(x0), so H is taken there
+                hb, bad = self._eval("box")([box, up])
+                if bad:
+                    return arb("nan")
+                H, cons_H = _square(hb[0], n), [_square(o, n) for o in hb[1:]]
+            outs, _ = self._eval("point")([p, up])
+        value, grad = outs[0][0], list(outs[1])
+        if mode == "chain":
+            gu_p = outs[2]
+            grad = [grad[i] + sum((gu_p[k] * Jp[k][i] for k in range(len(up))), arb(0))
+                    for i in range(n)]
+        elif mode == "split":       # the network's slope over the box (Lebourg)
+            gu, Ju = extra
+            grad = [grad[i] + sum((fast.mul(gu[k], Ju[k][i]) for k in range(len(gu))),
+                                  arb(0)) for i in range(n)]
+        cons = outs[-2 * nc:] if nc else []
+        H = [row[:] for row in H]
+        for j in range(nc):
+            t = arb(float(tau[j]))
+            value = value - t * cons[2 * j][0]
+            grad = [g - t * c for g, c in zip(grad, cons[2 * j + 1])]
+            cH = cons_H[j]
+            for i in range(n):
+                for q in range(n):
+                    H[i][q] = H[i][q] - t * cH[i][q]
+        if not (value.is_finite() and all(g.is_finite() for g in grad)):
+            return arb("nan")
+        lam = scaled_lambdas(H, lo, hi)
+        if lam is None:
+            return arb("nan")
+        return quadratic_bound(value, grad, lo, hi, x0, lam)
+
+    def proves(self, lo: np.ndarray, hi: np.ndarray, points, tau) -> bool:
+        """Whether the bound is certainly negative at one of the expansion ``points``."""
+        terms = self.box_terms(lo, hi)
+        if terms is None:
+            return False
+        return any(bool(self.bound(terms, lo, hi, x0, tau) < 0) for x0 in points)
+
+
+def _square(flat: list, n: int) -> list[list]:
+    return [list(flat[i * n:(i + 1) * n]) for i in range(n)]
+
+
+def scaled_lambdas(H: list[list], lo: np.ndarray, hi: np.ndarray) -> list[arb] | None:
+    """Exact arbs ``lam_i`` with ``d^T H' d <= sum_i lam_i d_i^2`` for every symmetric ``H'``
+    in the ball matrix ``H`` (``None`` when not certified): with ``S = diag(s)`` (the half
+    widths), ``lam_s >= lambda_max(S H' S)`` by Weyl around the double midpoint ``Hc``,
+    ``lam_i = lam_s / s_i^2``."""
+    n = len(H)
+    w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
+    s = [arb(float(v)) if v > 0 else arb(1) for v in w]
+    Hc = np.empty((n, n))
+    E = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            e = H[i][j]
+            if j != i:
+                if not e.overlaps(H[j][i]):
+                    return None
+                e = e.intersection(H[j][i])
+            e = e * s[i] * s[j]
+            if not e.is_finite():
+                return None
+            Hc[i, j] = Hc[j, i] = float(e.mid())
+            E[i][j] = E[j][i] = e
+    fro2 = arb(0)
+    for i in range(n):
+        for j in range(n):
+            r = (E[i][j] - arb(Hc[i, j])).abs_upper()
+            fro2 = fro2 + r * r
+    mu = _certified_mu(Hc)
+    if mu is None:
+        return None
+    lam = (mu + fro2.sqrt()).upper()
+    return [(lam / (si * si)).upper() for si in s]
+
+
+def _certified_mu(Hc: np.ndarray) -> arb | None:
+    """An exact ``mu`` with ``mu I - Hc`` positive definite (arb LDL^T), or ``None``."""
+    n = len(Hc)
+    with np.errstate(all="ignore"):
+        top = float(np.linalg.eigvalsh(Hc)[-1])
+    scale = float(np.sqrt(np.sum(Hc * Hc))) + 1e-300
+    if not (np.isfinite(top) and np.isfinite(scale)):
+        return None
+    for margin in MARGINS:
+        mu = float(np.nextafter(top + margin * scale, np.inf))
+        M = [[arb(mu if i == j else 0.0) - arb(float(Hc[i, j])) for j in range(n)]
+             for i in range(n)]
+        if _ldl_positive_arb(M):
+            return arb(mu)
+    return None
+
+
+def quadratic_bound(value: arb, grad: list, lo, hi, x0, lam: list) -> arb:
+    """An arb ball whose upper end bounds ``G`` on the box, from ``G(x0) in value``,
+    ``G'(x0) in grad`` and ``d^T G'' d <= sum_i lam_i d_i^2`` (exact arbs ``lam_i``): per
+    coordinate the exact maximum of ``g d + lam/2 d^2`` over ``d in [lo - x0, hi - x0]`` and
+    the ends of ``g`` (as :func:`symbarrier.interval.quadratic.separable_max`)."""
+    total = value
+    for g, l, h, c, L in zip(grad, lo, hi, x0, lam):
+        a, b = arb(float(l)) - arb(float(c)), arb(float(h)) - arb(float(c))
+        half = L / 2
+        best = None
+        for ge in (g.lower(), g.upper()):
+            e = (ge * a + half * a * a).max(ge * b + half * b * b)
+            if L < 0:
+                vert = ge / (-L)
+                if not (vert < a or vert > b):
+                    e = ge * ge / (-2 * L)
+            best = e if best is None else best.max(e)
+        total = total + best
+    return total
