@@ -216,7 +216,7 @@ def verify(model: Model, *, seed: int = 0,
 
 def recheck(model: Model, cert: Certificate | str | Path, *,
             max_boxes: int | None = None, seconds: float | None = None,
-            progress: ProgressHook | None = None):
+            progress: ProgressHook | None = None, workers: int = 1):
     """Re-check ``cert``: re-prove every condition of a safe certificate with rigorous arb
     interval arithmetic, or integrate an unsafe certificate's witness again.
 
@@ -229,6 +229,7 @@ def recheck(model: Model, cert: Certificate | str | Path, *,
     :func:`~symbarrier.verifiers.recheck.default_seconds`).  The report's ``outcome`` is
     ``proved``, ``counterexample`` or ``undecided`` (a budget ran out: not a
     counterexample).  ``progress`` gets reports of long conditions, as in :func:`verify`.
+    ``workers`` (default 1) splits each condition over that many local processes.
     """
     from .verifiers.recheck import recheck_certificate
     spec = model_spec(model)
@@ -241,5 +242,10 @@ def recheck(model: Model, cert: Certificate | str | Path, *,
             max_boxes, numbers.Integral) or max_boxes < 1):
         raise UsageError(f"keyword argument 'max_boxes': expected an integer >= 1, got "
                          f"{max_boxes!r}", key="max_boxes")
+    from .options import MAX_WORKERS
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) \
+            or not 1 <= workers <= MAX_WORKERS:
+        raise UsageError(f"keyword argument 'workers': expected an integer from 1 to "
+                         f"{MAX_WORKERS}, got {workers!r}", key="workers")
     return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds,
-                               progress=progress)
+                               progress=progress, workers=int(workers))

@@ -363,7 +363,7 @@ def cmd_recheck(args) -> int:
     spec = _load_model(args.model)
     cert = Certificate.load(args.certificate)
     report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds,
-                     progress=_progress_hook(args))
+                     progress=_progress_hook(args), workers=args.workers)
     if args.json:
         print(json.dumps({"model": spec.path, "certificate": args.certificate,
                           **report.to_dict()}))
@@ -515,6 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seconds", type=float, default=None, metavar="S",
                    help="time limit of the whole re-check in seconds (default: 300x the "
                         "seconds of the certificate's own proofs, at least 60)")
+    s.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="split each condition over N local processes (default: 1)")
     s.add_argument("--json", action="store_true",
                    help="print the report as one JSON object (default: text)")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,

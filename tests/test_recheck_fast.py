@@ -1,0 +1,304 @@
+"""Soundness of the fast re-check (issue 14): the fast arb rules, the program slices, the arb
+network Hessian and the float triage never let a wrong certificate through.
+
+* the fast rules of ``interval/_arb_fast.py`` contain every endpoint product/square/value and
+  are as tight as the endpoint rules of ``interval/rigorous.py``;
+* ``graph/arb_eval.py`` encloses the value at sampled points of the box and flags the same
+  kinks as ``Program.rigorous_kinks``;
+* ``second_order_arb.enclose2`` contains the true network value, Jacobian and Hessian and is
+  not wider than the float enclosure (its looseness once cost the cart-pole 15 000 boxes);
+* a lying float triage (every box claimed provable, or outside the region) changes no
+  verdict: only arb decides;
+* wrong certificates (a ``W`` whose Lie condition fails, a level that does not separate)
+  are not re-proved, with one worker or two.
+"""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+import pytest
+from flint import arb
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import symbarrier
+from symbarrier.certificate import Certificate
+from symbarrier.conditions.query import Query
+from symbarrier.graph.arb_eval import ArbEval
+from symbarrier.graph.program import compile_function
+from symbarrier.interval import _arb_fast as fast
+from symbarrier.interval import rigorous as rg
+from symbarrier.verifiers import network_hessian as nh
+from symbarrier.verifiers import recheck_parallel, recheck_triage
+from symbarrier.verifiers.recheck import recheck_certificate, recheck_query
+from symbarrier.system.enclosures_arb import NetworkArb
+from symbarrier.verifiers.second_order_arb import _tanh_dd, enclose2
+
+from .conftest import MODELS
+from .test_second_order import _band_problem
+from .test_second_order_network import _problem
+
+SETTINGS = dict(derandomize=True, deadline=None)
+_mid = st.floats(-1e3, 1e3, allow_nan=False)
+_rad = st.sampled_from([0.0, 1e-30, 1e-9, 1e-3, 0.5, 2.0, 1e3])
+
+
+def _frac(x: arb) -> Fraction:
+    man, exp = x.man_exp()
+    return Fraction(int(man)) * Fraction(2) ** int(exp)
+
+
+def _ends(x: arb) -> tuple[Fraction, Fraction]:
+    return _frac(x.lower()), _frac(x.upper())
+
+
+def _inside(v: Fraction, x: arb) -> bool:
+    lo, hi = _ends(x)
+    return lo <= v <= hi
+
+
+def _points(x: arb) -> list[Fraction]:
+    lo, hi = _ends(x)
+    return [lo, hi, (lo + hi) / 2, lo + (hi - lo) / 3]
+
+
+@settings(max_examples=300, **SETTINGS)
+@given(ma=_mid, ra=_rad, mb=_mid, rb=_rad)
+def test_fast_mul_sq_contain_the_exact_results_and_are_tight(ma, ra, mb, rb):
+    a, b = arb(ma, ra), arb(mb, rb)
+    p, s = fast.mul(a, b), fast.sq(a)
+    for x in _points(a):
+        assert _inside(x * x, s)
+        for y in _points(b):
+            assert _inside(x * y, p)
+    ref_p, ref_s = rg.mul(a, b), rg.sq(a)
+    # no wider than the endpoint rules (up to the 30-bit radius of a ball)
+    for got, ref in ((p, ref_p), (s, ref_s)):
+        (lo, hi), (rlo, rhi) = _ends(got), _ends(ref)
+        slack = (rhi - rlo) * Fraction(1, 2 ** 20) + Fraction(1, 10 ** 300)
+        assert rlo - slack <= lo and hi <= rhi + slack
+
+
+@settings(max_examples=200, **SETTINGS)
+@given(ma=_mid, ra=_rad, mb=_mid, rb=_rad)
+def test_fast_div_and_tanh_contain_the_exact_results(ma, ra, mb, rb):
+    a, b = arb(ma, ra), arb(mb, rb)
+    q, t = fast.div(a, b), fast.tanh(a)
+    lo_b, hi_b = _ends(b)
+    if lo_b <= 0 <= hi_b:
+        assert not q.is_finite()
+    else:
+        for x in _points(a):
+            for y in _points(b):
+                assert _inside(x / y, q)
+    for x in _points(a):
+        with_prec = (arb(x.numerator) / x.denominator).tanh()
+        assert t.overlaps(with_prec) and t.upper() >= with_prec.lower()
+
+
+def test_non_finite_balls_stay_non_finite():
+    whole, nan = arb(0, float("inf")), arb("nan")
+    for f in (fast.mul, fast.div):
+        for x, y in ((arb(0), whole), (whole, arb(2)), (nan, arb(1)), (arb(1), nan)):
+            assert not (f(x, y) < 0) and not (f(x, y) > 0)
+    for f in (fast.sq, fast.tanh):
+        assert not f(nan).is_finite() or not (f(nan) < 0)
+
+
+def _programs():
+    x = ca.SX.sym("x", 3)
+    fs = [x[0] * x[1] - x[2] ** 2 + 3 * x[0] / (2 + x[1] ** 2),
+          ca.tanh(x[0] * x[2]) * x[1] + ca.sin(x[1]) - ca.exp(0.3 * x[2]),
+          ca.fabs(x[0] - x[1]) + ca.sqrt(1 + x[2] ** 2) * x[0]]
+    return x, [compile_function(ca.Function("f", [x], [f, ca.gradient(f, x)])) for f in fs], \
+        [ca.Function("p", [x], [f]) for f in fs]
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(seed=st.integers(0, 10 ** 6), log_w=st.sampled_from([-8, -3, -1, 0]))
+def test_arb_eval_encloses_sampled_values_and_flags_the_same_kinks(seed, log_w):
+    rng = np.random.default_rng(seed)
+    _, progs, points = _programs()
+    c = rng.uniform(-2, 2, 3)
+    w = 10.0 ** log_w * rng.uniform(0.1, 1, 3)
+    lo, hi = c - w, c + w
+    box = [rg.to_arb(a, b) for a, b in zip(lo, hi)]
+    for prog, f in zip(progs, points):
+        (val, grad), kinks = ArbEval.of(prog, checks="kinks")([box])
+        _, ref_kinks = prog.rigorous_kinks([list(zip(lo, hi))])
+        assert kinks == ref_kinks
+        (val0,), _ = ArbEval.of(prog, [0])([box])
+        assert val0[0].overlaps(val[0])
+        for p in rng.uniform(lo, hi, (30, 3)):
+            v = float(f(p))
+            tol = 1e-12 * (1 + abs(v))
+            assert val[0].lower() - tol <= v <= val[0].upper() + tol
+
+
+@settings(max_examples=30, **SETTINGS)
+@given(seed=st.integers(0, 10 ** 6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-6, -2, -1, 0]), m=st.sampled_from([1, 2]))
+def test_arb_network_hessian_contains_the_true_one_and_is_tight(seed, scale, log_width, m):
+    rng = np.random.default_rng(seed)
+    n = 3
+    x, u, factor, _, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], scale, m)
+    u_sx = net.sx(y)
+    f = ca.Function("f", [x], [u_sx, ca.jacobian(u_sx, x)]
+                    + [ca.hessian(u_sx[k], x)[0] for k in range(m)])
+    c = rng.uniform(-2, 2, n)
+    w = 10.0 ** log_width * rng.uniform(0.1, 1, n)
+    U, Ju, Tu = enclose2(NetworkArb(factor), [rg.to_arb(a, b) for a, b in zip(c - w, c + w)])
+    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi) = nh.enclose2(factor, (c - w)[None], (c + w)[None])
+    for p in c - w + 2 * w * rng.uniform(size=(20, n)):
+        vals = [np.asarray(v) for v in f(p)]
+        for k in range(m):
+            tol = 1e-12
+            assert U[k].lower() - tol <= vals[0].ravel()[k] <= U[k].upper() + tol
+            for i in range(n):
+                assert Ju[k][i].lower() - tol <= vals[1][k, i] <= Ju[k][i].upper() + tol
+                for j in range(n):
+                    t = vals[2 + k][i, j]
+                    assert Tu[k][i][j].lower() - tol <= t <= Tu[k][i][j].upper() + tol
+    for k in range(m):               # as tight as the float enclosure (10 % slack, 1e-12)
+        for i in range(n):
+            for j in range(n):
+                width = float(Tu[k][i][j].upper() - Tu[k][i][j].lower())
+                assert width <= 1.1 * (Thi[0, k, i, j] - Tlo[0, k, i, j]) + 1e-12
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(lo=st.floats(-30, 30), width=st.floats(0, 30))
+def test_arb_tanh_second_derivative_rule(lo, width):
+    z = np.linspace(lo, lo + width, 2001)
+    t = np.tanh(z)
+    dd = -2 * t * (1 - t * t)
+    ball = _tanh_dd(rg.to_arb(np.tanh(lo), np.tanh(lo + width)))
+    assert float(ball.lower()) <= dd.min() + 1e-15 and dd.max() - 1e-15 <= float(ball.upper())
+
+
+def _lying(kind: str, seed: int = 0):
+    """A ``Triage.plan`` that claims, on every box, a random test (``kind='prove'``) or that
+    the box misses the region (``kind='outside'``)."""
+    real = recheck_triage.Triage.plan
+    rng = np.random.default_rng(seed)
+    tests = [recheck_triage.NAIVE, recheck_triage.MEAN_VALUE, recheck_triage.SECOND_C,
+             recheck_triage.SECOND_X1]
+
+    def plan(self, lo, hi):
+        p = real(self, lo, hi)
+        if kind == "outside":
+            p.outside = np.ones(len(lo), bool)
+        else:
+            p.test = [tests[k] for k in rng.integers(0, len(tests), len(lo))]
+            for i, h in enumerate(p.hint):
+                if h is None and self.second is not None:
+                    p.hint[i] = self.second.hints(lo[i:i + 1], hi[i:i + 1])[0]
+        return p
+    return plan
+
+
+@pytest.mark.parametrize("kind", ["prove", "outside"])
+def test_a_lying_triage_never_proves_a_violated_band_query(kind, monkeypatch):
+    """The 3-state band query with a real violation (test_second_order.py): with every box
+    claimed provable, or claimed outside the region, arb still decides: no proof."""
+    rng = np.random.default_rng(3)
+    x, band, goal, p, _ = _band_problem(rng, 3)
+    q = Query("lie", x, goal, ((-2.0 * np.ones(3), 2.0 * np.ones(3)),), band_sx=band)
+    monkeypatch.setattr(recheck_triage.Triage, "plan", _lying(kind))
+    r = recheck_query(q, max_boxes=400)
+    assert not r.ok
+    if r.outcome == "counterexample":
+        assert r.value is not None and not r.value < 0
+
+
+def test_a_lying_triage_never_proves_a_violated_network_query(monkeypatch):
+    """The same for a factored network query (chain mode of the second-order test): a band
+    through a point ``p`` where ``goal(p) > 0``."""
+    rng = np.random.default_rng(11)
+    n = 3
+    x, u, factor, goal_xu, goal, _, _ = _problem(rng, n, ["tansig", "tanh", "purelin"], 1.0)
+    d = rng.normal(size=n)
+    p = d / np.linalg.norm(d)
+    shift = -float(ca.Function("g", [x], [goal])(p)) + 1e-3
+    q = Query("lie", x, goal + shift, ((p - 0.3, p + 0.3),), band_sx=ca.sumsqr(x) - 1.0,
+              factor=factor, u=u, goal_xu_sx=goal_xu + shift)
+    assert not recheck_query(q, max_boxes=300).ok
+    monkeypatch.setattr(recheck_triage.Triage, "plan", _lying("prove", 1))
+    assert not recheck_query(q, max_boxes=300).ok
+
+
+@pytest.fixture(scope="module")
+def hi_ord_4(tmp_path_factory):
+    path = tmp_path_factory.mktemp("recheckfast") / "hi_ord_4.json"
+    model = MODELS / "benchmarks/hi_ord_4.yaml"
+    assert symbarrier.verify(model, certificate=path).safe
+    return model, path, json.loads(path.read_text())
+
+
+def _tampered(tmp_path, data, change) -> Certificate:
+    doc = json.loads(json.dumps(data))
+    change(doc)
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(doc))
+    return Certificate.load(path)
+
+
+def test_hi_ord_4_rechecks_and_a_lying_triage_does_not_change_that(hi_ord_4, monkeypatch):
+    from symbarrier.api import model_spec
+    model, path, _ = hi_ord_4
+    spec = model_spec(model)
+    assert recheck_certificate(spec, Certificate.load(path)).ok
+    monkeypatch.setattr(recheck_triage.Triage, "plan", _lying("outside"))
+    assert recheck_certificate(spec, Certificate.load(path)).ok    # arb falls back
+
+
+@pytest.mark.parametrize("what", ["level", "lie"])
+def test_wrong_hi_ord_4_certificates_are_not_re_proved(hi_ord_4, tmp_path, what):
+    """A level that does not separate (raised until ``{W <= l}`` reaches the unsafe set),
+    and a ``W`` whose Lie condition fails (its largest quadratic coefficient scaled)."""
+    from symbarrier.api import model_spec
+    model, _, data = hi_ord_4
+    spec = model_spec(model)
+    if what == "level":
+        cert = _tampered(tmp_path, data, lambda d: d.__setitem__("level", d["level"] * 50))
+    else:
+        def change(d):
+            g = d["generator"]
+            c = g["coefficients"]
+            k = int(np.argmax(np.abs(c)))
+            c[k] = -c[k]
+            g["expression"] = " + ".join(
+                f"({v!r})*" + "*".join(f"{name}^{e}" for name, e in zip(d["states"], mon) if e)
+                for v, mon in zip(c, g["monomials"]))
+        cert = _tampered(tmp_path, data, change)
+    report = recheck_certificate(spec, cert, max_boxes=20000, seconds=60)
+    assert not report.ok
+    bad = [r for r in report.results if r.outcome == "counterexample"]
+    assert bad and all(r.value is not None and not r.value < 0 for r in bad)
+
+
+@pytest.fixture()
+def eager_workers(monkeypatch):
+    monkeypatch.setattr(recheck_parallel, "HANDOFF_S", 0.0)
+    monkeypatch.setattr(recheck_parallel, "CHUNKS_PER_WORKER", 1)
+
+
+def test_two_workers_prove_the_same_cover_and_find_the_same_violation(eager_workers):
+    """``workers=2``: the Dubins Lie query (first-order forms) proved with every box
+    accounted for (the same boxes as one worker), and the violated band query not proved."""
+    from symbarrier.api import model_spec
+    from symbarrier.conditions.from_certificate import certificate_queries
+    model = MODELS / "dubins/dubins_tansig_10.yaml"
+    spec = model_spec(model)
+    cert = symbarrier.verify(model)
+    q = [q for q in certificate_queries(spec, cert) if q.name == "lie"][0]
+    one, two = recheck_query(q), recheck_query(q, workers=2)
+    assert one.ok and two.ok and one.boxes == two.boxes
+    rng = np.random.default_rng(3)
+    x, band, goal, _, _ = _band_problem(rng, 3)
+    bad = Query("lie", x, goal, ((-2.0 * np.ones(3), 2.0 * np.ones(3)),), band_sx=band)
+    assert not recheck_query(bad, max_boxes=400, workers=2).ok
