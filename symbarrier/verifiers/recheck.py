@@ -246,10 +246,11 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     ``X0 ⊂ domain`` must be proved.  A safe certificate's conditions are re-proved, each
     under ``max_boxes`` (default :func:`default_boxes`); ``seconds`` (default
     :func:`default_seconds`) bounds the whole re-check; ``workers`` > 1 splits each
-    condition over that many local processes (:mod:`.recheck_parallel`).  An unsafe certificate's witness is
-    integrated again by two integrators (:func:`symbarrier.witness.recheck`, the procedure
-    verify confirmed it with): ``counterexample`` when it is numerically confirmed (a
-    numerical argument, not a proof), else ``undecided``.  A certificate with status
+    condition over that many local processes (:mod:`.recheck_parallel`).  An unsafe
+    certificate's witness is integrated again by two integrators
+    (:func:`symbarrier.witness.recheck`, the procedure verify confirmed it with):
+    ``counterexample`` when it is numerically confirmed (a numerical argument, not a
+    proof), else ``undecided``.  A certificate with status
     ``unknown`` holds nothing to re-check: :class:`CertificateError`.  A condition that the
     time limit leaves no time for is not started (:data:`NOT_STARTED`, 0 boxes), and the
     report's message names the whole re-check's limit once.
