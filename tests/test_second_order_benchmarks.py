@@ -18,8 +18,8 @@ from symbarrier.verifiers.recheck import recheck_certificate
 ROOT = Path(__file__).resolve().parents[1]
 #: the benchmarks that certify with the second-order test (measured; hi_ord_8 with the DD
 #: Lyapunov LP candidate, synth/dd_lyapunov.py; the quadrotor does not yet, see
-#: docs/verifier.md); the cart-pole's arb re-check of ~49 000 boxes takes 4-5 minutes on
-#: the shared 2-core machine
+#: docs/verifier.md); the cart-pole's arb re-check of ~48 500 boxes takes 20-40 s on the
+#: shared 2-core machine (it was 4-5 minutes before the float triage, docs/verifier.md)
 CERTIFIED = ("hi_ord_4", "hi_ord_6", "hi_ord_8", "cartpole_tanh")
 
 

@@ -140,8 +140,9 @@ def _loop(search: Search, pool: _Pool, key, source, queue: deque, state: dict, w
             out = r["out"]
             if out is not None and out[0] == "counterexample":
                 return _parent_check(search, out)
-            if out is not None and out[0] == "undecided":
-                return out
+            if out is not None and out[0] == "undecided":     # a narrow box, or the budget
+                return (("undecided", f"box budget {max_boxes} spent (raise --max-boxes)")
+                        if out[1].startswith("box budget") else out)
             if len(r["lo"]):
                 pieces = max(1, min(workers, len(r["lo"]) // 64))
                 queue.extend(_chunks(r["lo"], r["hi"], pieces))

@@ -229,7 +229,7 @@ class Search:
             test, hint = plan.test[i], plan.hint[i]
             if test is not None and rig.check(test, lo, hi, hint):
                 continue
-            tried = test is not None or plan.outside[i]
+            tried = (test is not None and test != triage.TRY_X1) or plan.outside[i]
             if tried and rig.proves(lo, hi, hint):    # a wrong prediction: every arb form
                 continue
             point = bad_at[i] if i in bad_at else tri.violations(lo[None], hi[None])[0]

@@ -26,8 +26,15 @@ from .. import interval as iv
 from ..conditions.band import band_and_gradient, project_to_band
 from ..conditions.query import Query
 
+#: the float bound at the second expansion point is computed for at least this many boxes
+#: at once; for fewer, the arb test at that point is tried instead (a float pass has a fixed
+#: cost of ~10 ms: hi_ord_8's unsafe query re-checked in 0.65 s CPU, 1.06 s with it)
+X1_FLOATS = 16
 #: the arb tests, in the order the float bounds are looked at (cheapest first)
 NAIVE, MEAN_VALUE, SECOND_C, SECOND_X1 = "naive", "mean-value", "second-c", "second-x1"
+#: the second-order arb test at ``x1`` tried without a float prediction (see
+#: :data:`X1_FLOATS`): when it fails, the other arb forms are not tried again
+TRY_X1 = "second-x1-try"
 
 
 @dataclass
@@ -98,12 +105,15 @@ class Triage:
         test: list = [NAIVE if a < 0 else MEAN_VALUE if b < 0 else None
                       for a, b in zip(naive, mv)]
         hint: list = [None] * len(lo)
-        todo = np.flatnonzero([t is None for t in test])
+        # the second-order floats only where needed: not on boxes the region test drops
+        todo = np.flatnonzero([t is None and not out for t, out in zip(test, outside)])
         if self.second is not None and len(todo):
-            ub_c, ub_x1, tau, x1 = self.second.triage(lo[todo], hi[todo])
+            ub_c, ub_x1, tau, x1 = self.second.triage(lo[todo], hi[todo],
+                                                      len(todo) >= X1_FLOATS)
             for k, i in enumerate(todo):
                 hint[i] = (tau[k], x1[k])
-                test[i] = SECOND_C if ub_c[k] < 0 else SECOND_X1 if ub_x1[k] < 0 else None
+                test[i] = (SECOND_C if ub_c[k] < 0 else TRY_X1 if ub_x1[k] == -np.inf
+                           else SECOND_X1 if ub_x1[k] < 0 else None)
         return Plan(outside, test, sens, hint)
 
     def violations(self, lo: np.ndarray, hi: np.ndarray) -> list:

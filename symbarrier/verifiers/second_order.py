@@ -268,16 +268,19 @@ class SecondOrder:
         return quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam), tau, _newton(g, H, lo, hi, c)
 
     # -- arb (the re-check) -----------------------------------------------------------------
-    def triage(self, lo: np.ndarray, hi: np.ndarray):
+    def triage(self, lo: np.ndarray, hi: np.ndarray, second: bool = True):
         """Float hints for the arb re-check, for many boxes at once: ``(ub_c, ub_x1, tau,
         x1)``, the float bounds expanded at the centre and at the second point ``x1`` (as in
-        :meth:`bound`; ``inf`` where not computed), the multipliers and ``x1``."""
+        :meth:`bound`; ``inf`` where not computed; without ``second``, ``-inf`` wherever
+        :meth:`bound` would compute it: "try it in arb"), the multipliers and ``x1``."""
         c = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
             ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
             ub2 = np.full(len(lo), np.inf)
             moved = np.any(x1 != c, axis=1) & ~(ub < 0) & np.isfinite(ub)
-            if moved.any():
+            if moved.any() and not second:
+                ub2[moved] = -np.inf
+            elif moved.any():
                 k = np.flatnonzero(moved)
                 if self.mode == "split":
                     ub2[k] = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
