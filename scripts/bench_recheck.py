@@ -3,7 +3,7 @@
 Usage::
 
     python scripts/bench_recheck.py [--runs 3] [--certs DIR] [--save AFTER.json]
-                                    [--before BEFORE.json]
+                                    [--before BEFORE.json] [--dimension] [--workers N]
 
 The certificates are written once by ``symbarrier verify --certificate`` into ``--certs``
 (kept between runs, so a before/after comparison re-checks the same proofs). Each recheck
@@ -30,6 +30,15 @@ MODELS = [
     ("dubins_tansig_10", "models/dubins/dubins_tansig_10.yaml", []),
     ("polynomial_balls", "models/examples/polynomial_balls.yaml", []),
 ]
+#: ``--dimension``: the issue-14 benchmarks (and two Dubins cars, which must not get slower)
+DIMENSION = [
+    ("cartpole_tanh", "models/benchmarks/cartpole_tanh.yaml", []),
+    ("hi_ord_4", "models/benchmarks/hi_ord_4.yaml", []),
+    ("hi_ord_6", "models/benchmarks/hi_ord_6.yaml", []),
+    ("hi_ord_8", "models/benchmarks/hi_ord_8.yaml", []),
+    ("dubins_tansig_10", "models/dubins/dubins_tansig_10.yaml", []),
+    ("dubins_tansig_100", "models/dubins/dubins_tansig_100.yaml", []),
+]
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
@@ -51,10 +60,11 @@ def _cpu() -> float:
     return u.ru_utime + u.ru_stime
 
 
-def _recheck(model: str, cert: Path) -> dict[str, tuple[int, float]]:
+def _recheck(model: str, cert: Path, workers: int = 1) -> dict[str, tuple[int, float]]:
     """Per condition ``(boxes, wall seconds)``, and ``"cpu"``: the process's CPU seconds."""
     t0 = _cpu()
-    r = _cli("recheck", model, str(cert), "--json", "--no-progress")
+    extra = ["--workers", str(workers)] if workers != 1 else []
+    r = _cli("recheck", model, str(cert), "--json", "--no-progress", *extra)
     cpu = _cpu() - t0
     if r.returncode != 0:
         raise SystemExit(f"recheck {model} failed ({r.returncode}): {r.stdout[-2000:]}"
@@ -71,13 +81,16 @@ def main() -> None:
     ap.add_argument("--certs", type=Path, default=Path("/tmp/bench_recheck_certs"))
     ap.add_argument("--save", type=Path, help="write the medians to this JSON file")
     ap.add_argument("--before", type=Path, help="medians of an earlier --save to compare")
+    ap.add_argument("--dimension", action="store_true",
+                    help="the issue-14 benchmarks (cart-pole, hi_ord_4/6/8) and two Dubins cars")
+    ap.add_argument("--workers", type=int, default=1, help="recheck --workers (default: 1)")
     a = ap.parse_args()
     a.certs.mkdir(parents=True, exist_ok=True)
     before = json.loads(a.before.read_text()) if a.before else {}
     rows: dict[str, list] = {}
-    for name, model, extra in MODELS:
+    for name, model, extra in (DIMENSION if a.dimension else MODELS):
         cert = _certificate(name, model, extra, a.certs)
-        runs = [_recheck(model, cert) for _ in range(a.runs)]
+        runs = [_recheck(model, cert, a.workers) for _ in range(a.runs)]
         for q in runs[0]:
             key = f"{name}/{q}"
             rows[key] = [runs[0][q][0], statistics.median(r[q][1] for r in runs)]
