@@ -59,12 +59,13 @@ def run_task(key: str, source: str, lo: np.ndarray, hi: np.ndarray, scale: np.nd
     """The worker side: the re-check search on the boxes ``lo, hi`` until they are decided,
     ``allowance`` boxes are spent or ``seconds`` have passed (then the undecided boxes are
     returned); ``out`` is the search's outcome, ``None`` when the time slice ended."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rig, tri = _parts(key, source)
     s = Search(rig, tri, Stack(zip(lo, hi)), scale, allowance, min_width, None)
     out = s.run(until=lambda: time.perf_counter() - t0 > seconds)
     rest_lo, rest_hi = s.stack.arrays(lo.shape[1])
-    return {"out": out, "boxes": s.boxes, "lo": rest_lo, "hi": rest_hi, "pid": os.getpid()}
+    return {"out": out, "boxes": s.boxes, "lo": rest_lo, "hi": rest_hi, "pid": os.getpid(),
+            "cpu": time.process_time() - c0}
 
 
 class _Pool(LocalPool):
@@ -93,11 +94,13 @@ def run_parallel(query, scale: np.ndarray, workers: int, *, max_boxes: int,
     pool = _Pool(workers)
     key = f"{os.getpid()}-{id(search)}-{time.time_ns()}"
     source = pool.source(key, dumps_query(query))
-    state = {"boxes": search.boxes, "losses": 0}
+    state = {"boxes": search.boxes, "losses": 0, "cpu": 0.0, "tasks": 0}
     try:
         return _loop(search, pool, key, source, queue, state, workers, scale, max_boxes,
                      min_width, deadline, seconds, ticker), state["boxes"]
     finally:
+        log.debug("%s: %d tasks, %.3f CPU seconds in the workers, %.3f s in all",
+                  query.name, state["tasks"], state["cpu"], time.perf_counter() - t0)
         pool.close()
 
 
@@ -137,6 +140,8 @@ def _loop(search: Search, pool: _Pool, key, source, queue: deque, state: dict, w
                 pool.recover()
                 break
             state["boxes"] += r["boxes"]
+            state["cpu"] += r["cpu"]
+            state["tasks"] += 1
             out = r["out"]
             if out is not None and out[0] == "counterexample":
                 return _parent_check(search, out)
