@@ -192,7 +192,7 @@ class Search:
     @classmethod
     def of(cls, query: Query, boxes, scale: np.ndarray, **kw) -> Search:
         rig = Rigorous(query)
-        return cls(rig, triage.Triage(query, rig.gg, rig.band, rig.second()), Stack(boxes),
+        return cls(rig, triage.Triage(query, rig.gg, rig.band, rig.second), Stack(boxes),
                    scale, **kw)
 
     def run(self, until: Callable[[], bool] | None = None):

@@ -53,10 +53,19 @@ class Triage:
     """The float side of one query's re-check (programs shared with :class:`._Rigorous`)."""
 
     def __init__(self, query: Query, gg, band, second) -> None:
-        self.q, self.gg, self.band, self.second = query, gg, band, second
+        """``second``: the :class:`~.second_order.SecondOrder` test, ``None``, or a
+        no-argument callable that builds it on first use (a query the first-order forms
+        decide never compiles its Hessian programs)."""
+        self.q, self.gg, self.band, self._second = query, gg, band, second
         self.goal = query.goal()
         self.band_grad = (band_and_gradient(query.x, query.band_sx)
                           if query.band_sx is not None else None)
+
+    @property
+    def second(self):
+        if callable(self._second):
+            self._second = self._second()
+        return self._second
 
     def _first_order(self, lo, hi):
         """``(naive_ub, mean_value_ub, sens)`` on the boxes (float, as the verifier)."""
