@@ -115,19 +115,20 @@ class SecondOrderArb:
         """The program evaluators: ``box`` (the Hessians, with the kink tests of every
         output), ``gu`` (split mode: ``d goal/du`` over ``(B, U(B))``, kink tests), ``point``
         (values and gradients)."""
-        if key not in self._evals:
-            t, nc = self.t, len(self.t.kinds)
-            cons = [t.head + 3 * j for j in range(nc)]
+        t = self.t
+        if (key, t.mode) not in self._evals:      # the outputs depend on the mode
+            cons = [t.head + 3 * j for j in range(len(t.kinds))]
             if key == "box":
                 outs = [2] + ([3, 4, 5] if t.mode == "chain" else []) + [k + 2 for k in cons]
-                self._evals[key] = ArbEval.of(t.program, outs, checks="kinks")
+                ev = ArbEval.of(t.program, outs, checks="kinks")
             elif key == "gu":
-                self._evals[key] = ArbEval.of(t.program, [3], checks="kinks")
+                ev = ArbEval.of(t.program, [3], checks="kinks")
             else:
                 outs = [0, 1] + ([3] if t.mode == "chain" else []) \
                     + [i for k in cons for i in (k, k + 1)]
-                self._evals[key] = ArbEval.of(t.program, outs)
-        return self._evals[key]
+                ev = ArbEval.of(t.program, outs)
+            self._evals[(key, t.mode)] = ev
+        return self._evals[(key, t.mode)]
 
     def box_terms(self, lo: np.ndarray, hi: np.ndarray):
         """The box part of the test: ``(box, H, cons_H, network data)`` or ``None`` when a
@@ -135,7 +136,7 @@ class SecondOrderArb:
         (``g_xx + g_xu Ju + (g_xu Ju)^T + Ju^T g_uu Ju + sum_k g_uk Tu_k``, upper triangle
         mirrored); split mode: ``g_xx`` at fixed ``u(x0)`` is left to :meth:`bound`."""
         self._mode = mode = self.t.mode
-        n, nc = self.t.n, len(self.t.kinds)
+        n = self.t.n
         box = [rg.to_arb(a, b) for a, b in zip(lo, hi)]
         if mode == "plain":
             outs, bad = self._eval("box")([box])
