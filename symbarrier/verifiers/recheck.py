@@ -2,15 +2,17 @@
 
 Independent of the float verifier's rounding: a fresh branch-and-prune in which every bound
 is an ``arb`` ball (python-flint, 128-bit working precision) computed by
-:meth:`Program.rigorous` (network controllers: by ``arb_mat`` layer products, see
-:mod:`symbarrier.system.enclosures_arb`), every region test is exact (box comparisons of
-doubles) or done in ``arb`` (balls, inequality sets, the band), and a box counts as
-proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
+:class:`~symbarrier.graph.arb_eval.ArbEval` (network controllers: by ``arb_mat`` layer
+products, see :mod:`symbarrier.system.enclosures_arb`), every region test is exact (box
+comparisons of doubles) or done in ``arb`` (balls, inequality sets, the band), and a box
+counts as proved only when the arb comparison ``goal < 0`` is certain, in the naive or the
 mean-value form (the latter only where no discontinuity of the goal may lie in the box, see
 :mod:`symbarrier.graph.continuity`), or in the second-order form with the region's
-multipliers (:mod:`symbarrier.verifiers.second_order`, only where the goal is C^2, on
-queries of 3 or more states).  It is slower than
-the float verifier, and that is fine.
+multipliers (:mod:`symbarrier.verifiers.second_order_arb`, only where the goal is C^2, on
+queries of 3 or more states).  Float bounds are used as hints only
+(:mod:`.recheck_triage`: which arb test to run on a box, where to split, which multipliers
+and expansion point); the search is :mod:`.recheck_search`, split over local processes
+with ``workers`` (:mod:`.recheck_parallel`).
 
 Three outcomes, per condition and for the whole re-check (``symbarrier recheck`` exit
 codes 0, 1 and 5, :mod:`symbarrier.exitcodes`): ``proved``; ``counterexample``, a real point
@@ -31,16 +33,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..certificate import Certificate
-from ..conditions.band import band_and_gradient, project_to_band
 from ..conditions.from_certificate import certificate_queries, require_same_model
 from ..conditions.query import Query
 from ..errors import CertificateError
-from ..graph.program import compile_function
-from ..interval import rigorous as rg
 from ..model.spec import ModelSpec
-from ..system.enclosures_arb import NetworkArb
 from ..system.relations import inside_domain
 from .progress import ProgressHook, Ticker
+from .recheck_search import Search
 
 #: the three outcomes of a re-check, and of each of its conditions
 PROVED, COUNTEREXAMPLE, UNDECIDED = "proved", "counterexample", "undecided"
@@ -53,11 +52,6 @@ BOX_FALLBACK = 2_000_000
 #: trusted): ``BOX_FACTOR`` times verify's own default budget, and one day
 BOX_CAP = BOX_FACTOR * BOX_FALLBACK
 SECONDS_CAP = 86_400.0
-#: the centre of every POINT_EVERY-th box that is not proved is tested as a counterexample
-#: (each test costs about 0.3 ms with a band projection: about 30 % of vanderpol_roa's
-#: re-check when every box is tested; a violating region keeps being split, so it is found)
-POINT_EVERY = 4
-from .second_order import SecondOrder
 
 
 @dataclass(frozen=True)
@@ -147,208 +141,50 @@ class RecheckReport:
                 "conditions": [r.to_dict() for r in self.results]}
 
 
-def _box_arb(lo, hi):
-    return [rg.to_arb(a, b) for a, b in zip(lo, hi)]
-
-
-class _Rigorous:
-    """Rigorous bounds of one query: the full scalar graph, or, for a network controller,
-    the plant graph with the network enclosed by ``arb_mat`` products (much faster)."""
-
-    def __init__(self, query: Query) -> None:
-        self.q = query
-        self.net = None
-        if query.factor is not None:
-            self.net = NetworkArb(query.factor)
-            self.gg = compile_function(query.goal_and_gradient_factored())
-            self.g = compile_function(query.goal_xu())
-        else:
-            self.gg = compile_function(query.goal_and_gradient())
-            self.g = compile_function(query.goal())
-        band = query.band()
-        self.band = compile_function(band) if band is not None else None
-        self._second: list = []
-
-    def second(self) -> SecondOrder | None:
-        """The second-order test in arb (:meth:`SecondOrder.proves_arb`), built on first use."""
-        if not self._second:
-            self._second.append(SecondOrder.of(self.q))
-        return self._second[0]
-
-    def outside_region(self, lo, hi) -> bool:
-        for s in self.q.include:
-            if s.classify_rigorous(lo, hi)[1]:
-                return True
-        for s in self.q.exclude:
-            if s.classify_rigorous(lo, hi)[0]:
-                return True
-        if self.band is not None:
-            b = self.band.rigorous([list(zip(lo, hi))])[0][0]
-            return bool(b > 0) or bool(b < 0)
-        return False
-
-    def _goal_and_gradient(self, box):
-        """``(goal, grad, jump)``: balls over the box, and whether a discontinuity of the
-        goal may lie in it (then the mean-value form is invalid)."""
-        if self.net is None:
-            ((g,), J), jump = self.gg.rigorous_jumps([box])
-            return g, J, jump
-        u, Ju, y_jump = self.net.enclose(box, jumps=True)
-        m, n = len(u), len(box)
-        ju = [rg.from_arb(Ju[k][i]) for i in range(n) for k in range(m)]   # column-major
-        ((g,), J), jump = self.gg.rigorous_jumps([box, [rg.from_arb(x) for x in u], ju])
-        return g, J, jump or y_jump
-
-    def _goal(self, box):
-        if self.net is None:
-            return self.g.rigorous([box])[0][0]
-        u, _ = self.net.enclose(box, jacobian=False)
-        return self.g.rigorous([box, [rg.from_arb(x) for x in u]])[0][0]
-
-    def hints(self, batch: list[tuple[np.ndarray, np.ndarray]]) -> list:
-        """The second-order test's float hints for a batch of boxes (``None`` each without
-        the test): computed a batch at a time, the float overhead per box is small."""
-        test = self.second()
-        if test is None or not batch:
-            return [None] * len(batch)
-        return test.hints(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]))
-
-    def proves(self, lo, hi, hint=None) -> tuple[bool, np.ndarray]:
-        """Whether ``goal < 0`` is certain on the box; also ``|J_i| * width_i`` for bisection."""
-        g, J, jump = self._goal_and_gradient(list(zip(lo, hi)))
-        sens = np.array([max(abs(a), abs(b)) for a, b in (rg.from_arb(j) for j in J)]) * (hi - lo)
-        if g < 0:
-            return True, sens
-        if not jump:   # a jump may lie in the box: only the naive form is valid
-            c = 0.5 * (lo + hi)
-            acc = self._goal(list(zip(c, c)))
-            for j, x, ci in zip(J, _box_arb(lo, hi), c):
-                acc = acc + j * (x - rg.const(ci))
-            if acc < 0:
-                return True, sens
-        # the second-order test (with the region's multipliers) checks its own smoothness
-        test = self.second()
-        return (test is not None and test.proves_arb(lo, hi, hint)), sens
-
-
-#: boxes taken from the stack at once for the second-order test's float hints
-HINT_BATCH = 64
-
-
-class _PointCheck:
-    """The float test of a box centre (projected onto the band, if any): in the region and
-    ``goal >= 0`` (or NaN) is a counterexample; arb then evaluates the goal at the point."""
-
-    def __init__(self, query: Query) -> None:
-        self.q = query
-        self.goal = query.goal()
-        band = query.band()
-        self.band_grad = (band_and_gradient(query.x, query.band_sx)
-                          if band is not None else None)
-
-    def violation(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float] | None:
-        c = (0.5 * (lo + hi))[None, :]
-        if self.band_grad is not None:
-            c, on = project_to_band(self.q, self.band_grad, c)
-            if not on[0] or not np.all((c[0] >= lo) & (c[0] <= hi)):
-                return None
-        if not (self.q.in_search(c)[0] and self.q.in_sets(c)[0]):
-            return None
-        with np.errstate(all="ignore"):
-            g = float(np.asarray(self.goal(c[0])).ravel()[0])
-        return (c[0], g) if not g < 0 else None
-
-
 #: the message of a condition the time limit left no time for (0 boxes, never started)
 NOT_STARTED = "not started"
 
 
-def _undecided(name, boxes, t0, max_boxes, why) -> RecheckResult:
-    return RecheckResult(name, UNDECIDED, boxes, time.perf_counter() - t0, why,
-                         max_boxes=max_boxes)
-
-
 def recheck_query(query: Query, max_boxes: int = BOX_FALLBACK, min_width: float = 1e-12,
-                  seconds: float | None = None,
-                  progress: ProgressHook | None = None) -> RecheckResult:
-    """Fresh rigorous branch-and-prune of one query (see module docstring).
+                  seconds: float | None = None, progress: ProgressHook | None = None,
+                  workers: int = 1) -> RecheckResult:
+    """Fresh rigorous branch-and-prune of one query (see module docstring and
+    :mod:`.recheck_search`), in this process or split over ``workers`` local processes
+    (:mod:`.recheck_parallel`).
 
     Outcomes: ``proved``; ``counterexample`` when the centre of a box that is not proved
-    (every :data:`POINT_EVERY`-th such box, starting with the first; projected onto the
-    band, if any) is in the region and violates the goal in floats (:class:`_PointCheck`;
-    the search stops there); ``undecided`` when ``max_boxes`` or
-    ``seconds`` run out, or a box narrower than ``min_width`` (relative) is not proved.
-    ``progress`` gets :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
+    (projected onto the band, if any) is in the region and violates the goal in floats (the
+    search stops there); ``undecided`` when ``max_boxes`` or ``seconds`` run out, or a box
+    narrower than ``min_width`` (relative) is not proved by any arb form.  ``progress``
+    gets :class:`~symbarrier.verifiers.progress.ProgressInfo` reports."""
     t0 = time.perf_counter()
     deadline = None if seconds is None else t0 + seconds
-    rig = _Rigorous(query)
-    points = _PointCheck(query)
-    stack = [(np.array(lo, float), np.array(hi, float)) for lo, hi in query.search]
-    span = np.max([hi - lo for lo, hi in stack], axis=0)
+    LO = np.array([lo for lo, _ in query.search], float)
+    HI = np.array([hi for _, hi in query.search], float)
+    span = np.max(HI - LO, axis=0)
     scale = np.where(span > 0, span, 1.0)
-    ticker = Ticker(progress, query.name, np.array([b[0] for b in stack]),
-                    np.array([b[1] for b in stack]), scale, t0)
-    boxes = unproved = 0
-    result = None
-    pending: list = []
-    while (stack or pending) and result is None:
-        if not pending:   # a batch from the top of the stack, with the float hints
-            batch = [stack.pop() for _ in range(min(len(stack), HINT_BATCH))]
-            pending = list(zip(batch, rig.hints(batch)))[::-1]
-        (lo, hi), hint = pending.pop()
-        boxes += 1
-        if ticker.due():
-            ticker.tick(boxes, np.array([b[0] for b in stack] or np.zeros((0, lo.size))),
-                        np.array([b[1] for b in stack] or np.zeros((0, lo.size))))
-        if boxes > max_boxes:
-            result = _undecided(query.name, boxes - 1, t0, max_boxes,
-                                f"box budget {max_boxes} spent (raise --max-boxes)")
-            break
-        if deadline is not None and time.perf_counter() > deadline:
-            result = _undecided(query.name, boxes, t0, max_boxes, f"time limit {seconds:.3g}"
-                                " s reached (raise --seconds)")
-            break
-        if rig.outside_region(lo, hi):
-            continue
-        ok, sens = rig.proves(lo, hi, hint)
-        if ok:
-            continue
-        unproved += 1
-        bad = points.violation(lo, hi) if unproved % POINT_EVERY == 1 else None
-        if bad is not None:
-            result = _counterexample(query.name, rig, bad, boxes, t0, max_boxes)
-            break
-        width = hi - lo
-        if np.max(width / scale) < min_width:
-            result = _undecided(query.name, boxes, t0, max_boxes, f"cannot prove the box "
-                                f"{lo.tolist()}..{hi.tolist()} (narrower than {min_width:g})")
-            break
-        score = np.where(np.isfinite(sens) & (sens.max() > 0), sens, width / scale)
-        score = np.where(width > 0, score, -1)
-        d = int(np.argmax(score))
-        mid = 0.5 * (lo[d] + hi[d])
-        left_hi, right_lo = hi.copy(), lo.copy()
-        left_hi[d], right_lo[d] = mid, mid
-        stack.append((lo, left_hi))
-        stack.append((right_lo, hi))
-    if result is None:
-        result = RecheckResult(query.name, PROVED, boxes, time.perf_counter() - t0,
+    ticker = Ticker(progress, query.name, LO, HI, scale, t0)
+    kw = dict(max_boxes=max_boxes, min_width=min_width, deadline=deadline, seconds=seconds)
+    if workers > 1:
+        from .recheck_parallel import run_parallel
+        out, boxes = run_parallel(query, scale, workers, ticker=ticker, **kw)
+    else:
+        search = Search.of(query, query.search, scale, ticker=ticker, **kw)
+        out, boxes = search.run(), search.boxes
+    kind, data = out[0], out[1:]
+    elapsed = time.perf_counter() - t0
+    if kind == PROVED:
+        result = RecheckResult(query.name, PROVED, boxes, elapsed, max_boxes=max_boxes)
+    elif kind == COUNTEREXAMPLE:
+        point, value, sure = data
+        result = RecheckResult(query.name, COUNTEREXAMPLE, boxes, elapsed,
+                               "a point of the region violates the condition", point, value,
+                               sure, max_boxes)
+    else:
+        result = RecheckResult(query.name, UNDECIDED, boxes, elapsed, data[0],
                                max_boxes=max_boxes)
     ticker.finish(result.boxes, 0.0 if result.ok else None)
     return result
-
-
-def _counterexample(name, rig: _Rigorous, bad, boxes, t0, max_boxes) -> RecheckResult:
-    """A point that violates the goal in floats; ``rigorous``: arb says ``goal >= 0`` too."""
-    p, g = bad
-    try:
-        ball = rig._goal(list(zip(p, p)))
-        sure = bool(ball >= 0)
-    except (ArithmeticError, ValueError):
-        sure = False
-    return RecheckResult(name, COUNTEREXAMPLE, boxes, time.perf_counter() - t0,
-                         "a point of the region violates the condition",
-                         tuple(float(v) for v in p), g, sure, max_boxes)
 
 
 def default_seconds(cert: Certificate, factor: float = 300.0, floor: float = 60.0) -> float:
@@ -400,8 +236,8 @@ def default_boxes(cert: Certificate, query: str) -> int:
 
 
 def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | None = None,
-                        seconds: float | None = None,
-                        progress: ProgressHook | None = None) -> RecheckReport:
+                        seconds: float | None = None, progress: ProgressHook | None = None,
+                        workers: int = 1) -> RecheckReport:
     """Re-check ``cert`` for ``spec`` (see module docstring).
 
     Before any proof: the certificate must belong to this model (another model, or this
@@ -409,10 +245,12 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
     checks of :func:`~symbarrier.conditions.from_certificate.certificate_queries`, and
     ``X0 ⊂ domain`` must be proved.  A safe certificate's conditions are re-proved, each
     under ``max_boxes`` (default :func:`default_boxes`); ``seconds`` (default
-    :func:`default_seconds`) bounds the whole re-check.  An unsafe certificate's witness is
-    integrated again by two integrators (:func:`symbarrier.witness.recheck`, the procedure
-    verify confirmed it with): ``counterexample`` when it is numerically confirmed (a
-    numerical argument, not a proof), else ``undecided``.  A certificate with status
+    :func:`default_seconds`) bounds the whole re-check; ``workers`` > 1 splits each
+    condition over that many local processes (:mod:`.recheck_parallel`).  An unsafe
+    certificate's witness is integrated again by two integrators
+    (:func:`symbarrier.witness.recheck`, the procedure verify confirmed it with):
+    ``counterexample`` when it is numerically confirmed (a numerical argument, not a
+    proof), else ``undecided``.  A certificate with status
     ``unknown`` holds nothing to re-check: :class:`CertificateError`.  A condition that the
     time limit leaves no time for is not started (:data:`NOT_STARTED`, 0 boxes), and the
     report's message names the whole re-check's limit once.
@@ -441,7 +279,7 @@ def recheck_certificate(spec: ModelSpec, cert: Certificate, max_boxes: int | Non
             results.append(RecheckResult(q.name, UNDECIDED, 0, 0.0, NOT_STARTED,
                                          max_boxes=budget))
             continue
-        r = recheck_query(q, budget, seconds=left, progress=progress)
+        r = recheck_query(q, budget, seconds=left, progress=progress, workers=workers)
         if r.outcome == UNDECIDED and time.perf_counter() - t0 >= seconds \
                 and r.message.startswith("time limit"):
             r = replace(r, message="stopped by the time limit")   # said once, in the report
