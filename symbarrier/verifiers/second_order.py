@@ -332,7 +332,7 @@ class SecondOrder:
         :meth:`bound` would compute it: "try it in arb"), the multipliers and ``x1``."""
         c = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
-            ub, tau, x1, parts = self._bound_at(lo, hi, c, None)
+            ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
             ub2 = np.full(len(lo), np.inf)
             moved = np.any(x1 != c, axis=1) & ~(ub < 0) & np.isfinite(ub)
             if moved.any() and not second:
@@ -344,7 +344,7 @@ class SecondOrder:
                 else:
                     sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
                     ub2[k] = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
-                                          tau[k])[0]
+                                          tau[k], lam[k])[0]
         return ub, ub2, tau, x1
 
     def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
