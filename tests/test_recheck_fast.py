@@ -302,3 +302,22 @@ def test_two_workers_prove_the_same_cover_and_find_the_same_violation(eager_work
     x, band, goal, _, _ = _band_problem(rng, 3)
     bad = Query("lie", x, goal, ((-2.0 * np.ones(3), 2.0 * np.ones(3)),), band_sx=band)
     assert not recheck_query(bad, max_boxes=400, workers=2).ok
+
+
+@pytest.mark.parametrize("tau", [-1e3, -1e-9, np.nan, np.inf, -np.inf, "shape"])
+def test_arb_second_order_refuses_a_lying_multiplier(tau):
+    """``G = goal - tau c >= goal`` on the region only for ``tau >= 0`` on ``c <= 0``: a
+    negative (or non-finite, or mis-shaped) float hint proves nothing in arb, here on a box
+    where ``goal = 1 + |x|^2 / 10 > 0`` everywhere (hostile review)."""
+    from symbarrier.conditions.query import Query
+    from symbarrier.system.sets import Ball
+    from symbarrier.verifiers.second_order import SecondOrder
+    n = 3
+    x = ca.SX.sym("x", n)
+    lo, hi = np.full(n, 0.5), np.full(n, 0.6)
+    q = Query("q", x, 1.0 + 0.1 * ca.sumsqr(x), ((lo, hi),), (), (Ball(np.zeros(n), 0.1),))
+    test = SecondOrder.of(q)
+    assert test.kinds == ("le",)
+    hint = np.array([1.0, 2.0]) if tau == "shape" else np.array([tau])
+    assert not test.proves_arb(lo, hi, (hint, 0.5 * (lo + hi)))
+    assert not test.proves_arb(lo, hi)          # the honest hint does not either

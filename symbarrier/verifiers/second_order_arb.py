@@ -209,7 +209,17 @@ class SecondOrderArb:
         return quadratic_bound(value, grad, lo, hi, x0, lam)
 
     def proves(self, lo: np.ndarray, hi: np.ndarray, points, tau) -> bool:
-        """Whether the bound is certainly negative at one of the expansion ``points``."""
+        """Whether the bound is certainly negative at one of the expansion ``points``.
+
+        ``tau`` is a float hint and is not trusted: ``G = goal - sum_j tau_j c_j >= goal`` on
+        the region needs ``tau_j >= 0`` for every ``c_j <= 0`` ("le") constraint (any real
+        for the band, "eq"), so a hint of the wrong shape, not finite, or negative on an
+        "le" constraint proves nothing."""
+        tau = np.asarray(tau, float).reshape(-1)
+        kinds = self.t.kinds
+        if (len(tau) != len(kinds) or not np.all(np.isfinite(tau))
+                or any(k != "eq" and not v >= 0 for k, v in zip(kinds, tau))):
+            return False
         terms = self.box_terms(lo, hi)
         if terms is None:
             return False
