@@ -321,3 +321,32 @@ def test_arb_second_order_refuses_a_lying_multiplier(tau):
     hint = np.array([1.0, 2.0]) if tau == "shape" else np.array([tau])
     assert not test.proves_arb(lo, hi, (hint, 0.5 * (lo + hi)))
     assert not test.proves_arb(lo, hi)          # the honest hint does not either
+
+
+def test_a_valid_certificate_scaled_to_1e_300_is_not_refuted(hi_ord_4, tmp_path):
+    """``W / 1e300`` with ``l / 1e300`` (and ``gamma / 1e300``) is the same barrier; the
+    equilibrium ``x* = 0`` has ``|W - l| = 1e-300`` but is far from the level set, so it is
+    no counterexample (hostile review: an absolute band tolerance called it one)."""
+    from symbarrier.api import model_spec
+    from symbarrier.conditions.query import near_band
+    model, _, data = hi_ord_4
+    scale = 1e-300
+
+    def change(d):
+        g = d["generator"]
+        g["coefficients"] = [v * scale for v in g["coefficients"]]
+        g["expression"] = " + ".join(
+            f"({v!r})*" + "*".join(f"{name}^{e}" for name, e in zip(d["states"], mon) if e)
+            for v, mon in zip(g["coefficients"], g["monomials"]))
+        d["level"] *= scale
+        d["gamma"] *= scale
+
+    report = recheck_certificate(model_spec(model), _tampered(tmp_path, data, change),
+                                 max_boxes=20000, seconds=60)
+    assert not [r for r in report.results if r.outcome == "counterexample"]
+    # the criterion itself: a distance in x, whatever the scale of the band
+    X = np.array([[0.0, 0.0], [1.0, 0.0], [1.0 + 1e-6, 0.0]])
+    for s in (1.0, 1e-300, 1e300):
+        b = s * (X[:, 0] ** 2 + X[:, 1] ** 2 - 1.0)
+        g = s * 2.0 * X
+        assert near_band(b, g, X, 1e-9).tolist() == [False, True, False]

@@ -2,10 +2,11 @@
 
 A box that meets the band has its centre projected onto ``band = 0`` by Newton steps along
 the gradient, ``x <- x - band(x) grad / |grad|^2`` (the minimum-norm Newton step).  The
-projected point counts as lying on the band when ``|band(x)| <= tol (1 + |x|_inf)`` after
-the steps and it is inside one of the query's search boxes (:meth:`Query.in_search`); it is
-then a candidate counterexample like any other point (its goal is re-evaluated in floating
-point, and the set test :meth:`Query.in_sets` is applied by the caller).
+projected point counts as lying on the band when ``|band(x)| <= tol (1 + |x|_inf) |grad|``
+(:func:`~.query.near_band`, a distance in ``x``) after the steps and it is inside one of the
+query's search boxes (:meth:`Query.in_search`); it is then a candidate counterexample like
+any other point (its goal is re-evaluated in floating point, and the set test
+:meth:`Query.in_sets` is applied by the caller).
 
 :func:`sample_band` uses the same projection to draw many points of a level set at once
 (random points of a box, projected), which the level-set synthesis loop uses as a cheap
@@ -17,7 +18,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .query import Query
+from .query import Query, near_band
 
 
 def band_and_gradient(x: ca.SX, band_sx: ca.SX) -> ca.Function:
@@ -31,8 +32,8 @@ def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
     """``(points, converged)``: the rows of ``X`` moved by Newton steps towards ``band = 0``.
 
     ``f`` is ``x -> (band, grad band)`` (:func:`band_and_gradient`).  ``converged`` is
-    ``|band(P)| <= tol (1 + |P|_inf)`` with finite ``P``.  Points where the gradient
-    vanishes do not move.
+    :func:`~.query.near_band`: ``|band(P)| <= tol (1 + |P|_inf) |grad band(P)|``, finite.
+    Points where the gradient vanishes do not move.
     """
     P = np.array(X, float, ndmin=2)
     if not len(P):
@@ -48,10 +49,8 @@ def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
         P = P - step[:, None] * np.where(ok[:, None], g, 0.0)
         if np.all(np.abs(b[ok]) <= tol * (1.0 + np.max(np.abs(P[ok]), axis=1))):
             break
-    b = np.asarray(f(P.T)[0]).ravel()
-    finite = np.all(np.isfinite(P), axis=1) & np.isfinite(b)
-    scale = 1.0 + np.max(np.abs(np.where(np.isfinite(P), P, 0.0)), axis=1)
-    return P, finite & (np.abs(b) <= tol * scale)
+    b, g = f(P.T)
+    return P, near_band(np.asarray(b).ravel(), np.asarray(g).reshape(n, -1).T, P, tol)
 
 
 def project_to_band(query: Query, f: ca.Function, X: np.ndarray, steps: int = 8,

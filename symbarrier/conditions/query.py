@@ -20,6 +20,19 @@ import numpy as np
 from ..system.sets import StateSet
 
 
+def near_band(b: np.ndarray, g: np.ndarray, X: np.ndarray, tol: float) -> np.ndarray:
+    """``|band(x)| <= tol (1 + |x|_inf) |grad band(x)|_2`` with finite values: the Newton step
+    to ``{band = 0}`` is shorter than ``tol (1 + |x|_inf)``.  A distance in ``x``, so it does
+    not depend on the scale of ``W`` (an absolute ``|band| <= tol`` calls ``x = 0`` "on the
+    level set" of ``W = 1e-300 |x|^2``, ``l = 1e-300``)."""
+    scale = tol * (1.0 + np.max(np.abs(np.where(np.isfinite(X), X, 0.0)), axis=1))
+    with np.errstate(all="ignore"):
+        m = np.max(np.abs(g), axis=1)               # |g|_2 without over- or underflow
+        norm = m * np.sqrt(np.sum((g / np.where(m > 0, m, 1.0)[:, None]) ** 2, axis=1))
+        ok = np.isfinite(b) & np.isfinite(norm) & np.all(np.isfinite(X), axis=1)
+        return ok & (np.abs(b) <= scale * norm)
+
+
 @dataclass(frozen=True, eq=False)
 class Query:
     """Prove ``goal(x) < 0`` for every ``x`` in the region (see module docstring)."""
@@ -107,13 +120,15 @@ class Query:
         return ok
 
     def on_band(self, X: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-        """``|band(x)| <= tol (1 + max_i |x_i|)`` (all true when the query has no band)."""
+        """Points within ``tol (1 + max_i |x_i|)`` of the band, to first order (all true when
+        the query has no band): :func:`near_band`."""
         X = np.atleast_2d(np.asarray(X, float))
-        band = self.band()
-        if band is None or not len(X):
+        if self.band_sx is None or not len(X):
             return np.ones(len(X), bool)
-        b = np.asarray(band(X.T)).reshape(-1)
-        return np.abs(b) <= tol * (1.0 + np.max(np.abs(X), axis=1))
+        f = ca.Function(f"{self.name}_band_grad", [self.x],
+                        [self.band_sx, ca.gradient(self.band_sx, self.x)])
+        b, g = f(X.T)
+        return near_band(np.asarray(b).reshape(-1), np.asarray(g).reshape(self.n, -1).T, X, tol)
 
     def in_region(self, X: np.ndarray, band_tol: float = 1e-9) -> np.ndarray:
         """Points of ``X`` in the region, by floating-point evaluation: in a search box, in
