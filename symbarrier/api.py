@@ -107,7 +107,9 @@ def _save_cover(out: LoopOutcome, path: str | Path) -> None:
 
 def _check_outputs(certificate, smt2_dir, cover) -> None:
     """The output paths, checked before any work (:mod:`symbarrier.outpaths`)."""
-    from .outpaths import check_output_dir, check_output_file
+    from .outpaths import check_distinct, check_output_dir, check_output_file
+    check_distinct([(f"keyword argument '{k}'", k, v) for k, v in
+                    (("certificate", certificate), ("cover", cover), ("smt2_dir", smt2_dir))])
     if certificate is not None:
         check_output_file(certificate, "keyword argument 'certificate'", key="certificate")
     if cover is not None:
@@ -226,6 +228,28 @@ def verify(model: Model, *, seed: int = 0,
     return cert
 
 
+def check_recheck_limits(seconds: Any, max_boxes: Any, workers: Any,
+                         names: dict[str, str] | None = None) -> None:
+    """:func:`recheck`'s limits, each a :class:`~symbarrier.errors.UsageError` naming the
+    keyword argument (or the CLI option in ``names``)."""
+    from .options import MAX_WORKERS
+    names = names or {}
+
+    def bad(key: str, want: str, got: Any) -> UsageError:
+        return UsageError(f"{names.get(key, f'keyword argument {key!r}')}: expected {want}, "
+                          f"got {got!r}", key=key)
+
+    if seconds is not None and (isinstance(seconds, bool) or not isinstance(
+            seconds, int | float) or not 0 < seconds < math.inf):
+        raise bad("seconds", "a positive number", seconds)
+    if max_boxes is not None and (isinstance(max_boxes, bool) or not isinstance(
+            max_boxes, numbers.Integral) or max_boxes < 1):
+        raise bad("max_boxes", "an integer >= 1", max_boxes)
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) \
+            or not 1 <= workers <= MAX_WORKERS:
+        raise bad("workers", f"an integer from 1 to {MAX_WORKERS}", workers)
+
+
 def recheck(model: Model, cert: Certificate | str | Path, *,
             max_boxes: int | None = None, seconds: float | None = None,
             progress: ProgressHook | None = None, workers: int = 1):
@@ -246,18 +270,6 @@ def recheck(model: Model, cert: Certificate | str | Path, *,
     from .verifiers.recheck import recheck_certificate
     spec = model_spec(model)
     cert = cert if isinstance(cert, Certificate) else Certificate.load(cert)
-    if seconds is not None and (isinstance(seconds, bool) or not isinstance(
-            seconds, int | float) or not 0 < seconds < math.inf):
-        raise UsageError(f"keyword argument 'seconds': expected a positive number, got "
-                         f"{seconds!r}", key="seconds")
-    if max_boxes is not None and (isinstance(max_boxes, bool) or not isinstance(
-            max_boxes, numbers.Integral) or max_boxes < 1):
-        raise UsageError(f"keyword argument 'max_boxes': expected an integer >= 1, got "
-                         f"{max_boxes!r}", key="max_boxes")
-    from .options import MAX_WORKERS
-    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) \
-            or not 1 <= workers <= MAX_WORKERS:
-        raise UsageError(f"keyword argument 'workers': expected an integer from 1 to "
-                         f"{MAX_WORKERS}, got {workers!r}", key="workers")
+    check_recheck_limits(seconds, max_boxes, workers)
     return recheck_certificate(spec, cert, max_boxes=max_boxes, seconds=seconds,
                                progress=progress, workers=int(workers))

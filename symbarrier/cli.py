@@ -60,11 +60,11 @@ def cmd_check_model(args) -> int:
 def cmd_simulate(args) -> int:
     import numpy as np
 
+    from .options import check_run_length
+    from .outpaths import check_output_file
     from .simulation import simulate
     from .synth.samplers import seed_states
     from .system.closed_loop import build_closed_loop
-    from .options import check_run_length
-    from .outpaths import check_output_file
     spec = _load_model(args.model)
     check_run_length(args.traces, args.horizon, args.time_step, spec.n_states,
                      {"traces": "--traces", "horizon": "--horizon", "time_step": "--time-step"})
@@ -292,7 +292,10 @@ def cmd_verify(args) -> int:
     from .api import verify
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
-    from .outpaths import check_output_dir, check_output_file
+    from .outpaths import check_distinct, check_output_dir, check_output_file
+    check_distinct([(o, o.lstrip("-"), v) for o, v in
+                    (("--certificate", args.certificate), ("--cover", args.cover),
+                     ("--smt2-dir", args.smt2_dir), ("--plot", args.plot))])
     if args.certificate is not None:
         check_output_file(args.certificate, "--certificate")
     if args.cover is not None:
@@ -361,9 +364,11 @@ def _plot_arguments(commands: dict) -> None:
 
 
 def cmd_recheck(args) -> int:
-    from .api import recheck
+    from .api import check_recheck_limits, recheck
     from .certificate import Certificate
     from .exitcodes import NOT_CERTIFIED, SUCCESS, UNDECIDED
+    check_recheck_limits(args.seconds, args.max_boxes, args.workers, {
+        "seconds": "--seconds", "max_boxes": "--max-boxes", "workers": "--workers"})
     spec = _load_model(args.model)
     cert = Certificate.load(args.certificate)
     report = recheck(spec, cert, max_boxes=args.max_boxes, seconds=args.seconds,

@@ -21,17 +21,45 @@ def check_output_file(path: str | Path, option: str, suffix: str | None = None,
     text = os.fspath(path)
     if isinstance(text, bytes):
         raise UsageError(f"{option}: expected a str or Path, got bytes", key=key)
-    if not text or text.endswith(("/", os.sep)) or Path(text).is_dir():
+    _check_text(text, option, key, "file")
+    if text.endswith(("/", os.sep)) or Path(text).is_dir():
         raise UsageError(f"{option} {text}: names a folder; give a file name"
                          + (f" ending in {suffix}" if suffix else ""), key=key)
     if suffix is not None and not text.endswith(suffix):
         raise UsageError(f"{option} {text}: the file name must end in {suffix} (numpy "
                          f"would write {text}{suffix} instead)", key=key)
     parent = Path(text).parent
+    if parent.exists() and not parent.is_dir():
+        raise UsageError(f"{option} {text}: {parent} is a file, not a folder", key=key)
     if not parent.is_dir():
         raise UsageError(f"{option} {text}: the folder {parent} does not exist; create it "
                          "first", key=key)
     return Path(text)
+
+
+def _check_text(text: str, option: str, key: str, what: str) -> None:
+    """An empty name or one with a NUL byte (which no file system takes) is refused."""
+    if not text:
+        raise UsageError(f"{option}: empty {what} name", key=key)
+    if "\0" in text:
+        raise UsageError(f"{option} {text!r}: the name contains a NUL byte", key=key)
+
+
+def check_distinct(paths: list[tuple[str, str, str | Path | None]]) -> None:
+    """The output paths ``(label, key, path)`` (``path`` ``None``: not given) name different
+    files or folders: writing one would overwrite another."""
+    seen: dict[Path, str] = {}
+    for label, key, path in paths:
+        if path is None or not isinstance(path, (str, os.PathLike)):
+            continue           # not given, or refused with its own message by the checks
+        text = os.fspath(path)
+        if not isinstance(text, str) or not text or "\0" in text:
+            continue
+        p = Path(text).absolute()
+        if p in seen:
+            raise UsageError(f"{seen[p]} and {label} name the same path {text}: one would "
+                             "overwrite the other", key=key)
+        seen[p] = label
 
 
 def check_output_dir(path: str | Path, option: str, key: str | None = None) -> Path:
@@ -43,8 +71,7 @@ def check_output_dir(path: str | Path, option: str, key: str | None = None) -> P
         raise UsageError(f"{option}: expected a folder path (str or Path), got "
                          f"{type(path).__name__}", key=key)
     text = os.fspath(path)
-    if not text:
-        raise UsageError(f"{option}: empty folder name", key=key)
+    _check_text(text, option, key, "folder")
     p = Path(text)
     if p.exists() and not p.is_dir():
         raise UsageError(f"{option} {text}: is a file, not a folder; give a folder name",

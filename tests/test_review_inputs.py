@@ -494,3 +494,67 @@ def test_batch_out_folder_is_refused_naming_out(tmp_path, capsys, name):
     err = capsys.readouterr().err
     assert "--out" in err and "names a folder" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
+@pytest.mark.parametrize("ball, key", [
+    ("{center: [0, 0], radius: 1e200}", "sets.unsafe.ball.radius"),
+    ("{center: [1e200, 0], radius: 1}", "sets.unsafe.ball.center"),
+])
+def test_ball_too_large_for_floats_is_a_model_error(tmp_path, capsys, ball, key):
+    """``|x - c|^2 <= r^2`` overflows for r > 1.3e154: refused at load, naming the key (a
+    huge radius crashed verify with OverflowError; hostile review)."""
+    path = tmp_path / "big.yaml"
+    path.write_text(DRIFT.replace("unsafe:  {box: {x1: [0.5, 0.6], x2: [-1, 1]}}",
+                                  f"unsafe:  {{ball: {ball}}}"))
+    assert main(["check-model", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert key in err and "outside_box" in err and "Traceback" not in err
+
+
+def test_sdp_never_raises_on_huge_balls():
+    from symbarrier.synth.sdp import Constraints, lyapunov_sdp
+    A = -np.eye(2)
+    inner = np.array([[0.1, 0.0], [0.0, 0.1]])
+    outer = np.array([[1.0, 0.0], [0.0, 1.0]])
+    con = Constraints(inner, outer, (), (("outer", np.array([0.0, 0.0]), 1e300),))
+    assert lyapunov_sdp(A, np.zeros(2), np.array([1e-10, 1e-10]), con, (inner, outer),
+                        (np.array([-1e-10] * 2), np.array([1e-10] * 2)), 1.0) is None
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--certificate", "P.npz", "--cover", "P.npz"], "--certificate and --cover name the same"),
+    (["--cover", "X.npz", "--smt2-dir", "X.npz"], "--cover and --smt2-dir name the same"),
+    (["--cover", ""], "--cover: empty file name"),
+    (["--cover", "afile/c.npz"], "afile is a file, not a folder"),
+    (["--certificate", "a\0b.json"], "NUL byte"),
+])
+def test_verify_output_clashes_refused_before_work(drift, tmp_path, capsys, monkeypatch,
+                                                   args, words):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("x")
+    assert main(["verify", str(drift), *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "drift.yaml"]
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(certificate="a\0b.json"), "certificate"), (dict(smt2_dir="d\0"), "smt2_dir"),
+    (dict(certificate="same.npz", cover="same.npz"), "cover"),
+])
+def test_api_verify_nul_bytes_and_clashes(drift, tmp_path, monkeypatch, kw, key):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(UsageError) as info:
+        symbarrier.verify(drift, **kw)
+    assert info.value.key == key
+
+
+@pytest.mark.parametrize("args, option", [
+    (["--workers", "0"], "--workers"), (["--max-boxes", "0"], "--max-boxes"),
+    (["--seconds", "-1"], "--seconds"),
+])
+def test_recheck_limits_name_the_cli_option(tmp_path, capsys, args, option):
+    """Checked before the model and certificate are read, named as the user typed them."""
+    assert main(["recheck", str(tmp_path / "no.yaml"), str(tmp_path / "no.json"), *args]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {option}:" in err and "keyword argument" not in err

@@ -37,6 +37,8 @@ SET_KINDS = ("box", "outside_box", "ball", "inequalities", "union")
 MAX_ERRORS = 20
 logger = logging.getLogger(__name__)
 
+MAX_BALL = 1e150   # |x - c|^2 <= r^2 in floats: r^2 and |c|^2 stay far below 1.8e308
+
 
 class _Errors:
     """The independent errors of one model file, collected so that one run reports them all.
@@ -370,6 +372,11 @@ class _Loader:
         r = self._number(body["radius"], (*path, "radius"))
         if not r > 0:
             raise d.error("radius must be positive", (*path, "radius"))
+        if not (r <= MAX_BALL and np.all(np.abs(c) <= MAX_BALL)):
+            raise d.error(f"a ball's radius and centre must be at most {MAX_BALL:g} in size "
+                          "(the square of the distance must fit in a float); for an unbounded "
+                          "set use 'outside_box' or a box", (*path, "radius" if r > MAX_BALL
+                                                              else "center"))
         return Ball(c, r)
 
     def inequalities(self, body: Any, path: KeyPath) -> Inequalities:

@@ -165,8 +165,9 @@ def lyapunov_candidates(loop: ClosedLoop, template: Template, inner: np.ndarray 
     out = []
     found = lyapunov_matrices(A, r)
     if inner is not None and outer is not None:
-        con = from_spec(loop.spec, x_star, inner, outer)
-        got = lyapunov_sdp(A, x_star, r, con, (inner, outer), (D.lo, D.hi), MIN_RATIO)
+        with np.errstate(all="ignore"):     # huge or tiny sets: inf/0 there give no candidate
+            con = from_spec(loop.spec, x_star, inner, outer)
+            got = lyapunov_sdp(A, x_star, r, con, (inner, outer), (D.lo, D.hi), MIN_RATIO)
         if got is not None:
             found.insert(0, ("Lyapunov SDP", got[0]))
     for label, P in found:

@@ -153,7 +153,8 @@ def _ball_lmi(D: np.ndarray, c: np.ndarray, rho: float) -> np.ndarray:
     G = np.zeros((n + 1, n + 1))
     G[:n, :n] = -np.diag(D ** 2)
     G[:n, n] = G[n, :n] = D * c
-    G[n, n] = rho ** 2 - c @ c
+    with np.errstate(all="ignore"):     # huge sets: inf, and the caller skips the ball
+        G[n, n] = np.float64(rho) ** 2 - c @ c
     return G
 
 
@@ -258,6 +259,9 @@ def lyapunov_sdp(A: np.ndarray, x_star: np.ndarray, r: np.ndarray, con: Constrai
                       con.outer[np.all(np.isfinite(con.outer), axis=1)], con.planes, con.balls)
     if clarabel is None:
         log.info("Lyapunov SDP: clarabel is not installed (pip install clarabel)")
+        return None
+    if not all(np.all(np.isfinite(_ball_lmi(r, c - x_star, rho))) for _, c, rho in con.balls):
+        log.info("Lyapunov SDP: a ball too large for floating point in the domain's scale")
         return None
     if (not np.all(np.isfinite(A)) or np.max(np.linalg.eigvals(A).real) >= 0
             or not (len(con.inner) or any(s == "inner" for s, _, _ in con.balls))):
