@@ -350,3 +350,78 @@ def test_a_valid_certificate_scaled_to_1e_300_is_not_refuted(hi_ord_4, tmp_path)
         b = s * (X[:, 0] ** 2 + X[:, 1] ** 2 - 1.0)
         g = s * 2.0 * X
         assert near_band(b, g, X, 1e-9).tolist() == [False, True, False]
+
+
+def _hard_valid_query() -> Query:
+    """``goal(x, u(x)) < 0`` with a 1e-15 margin at one point (a network term keeps it from
+    being a quadratic the second-order test bounds exactly): many boxes, never refuted."""
+    from symbarrier.system.sets import Ball
+    from .test_second_order_network import _problem
+    rng = np.random.default_rng(7)
+    n, K = 3, 0.003
+    x, u, factor, _, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], 1.0)
+    d = rng.normal(size=n)
+    p = d / np.linalg.norm(d)
+    c = np.array([0.3, -0.2, 0.25]) * 0.01
+    gxu = (ca.dot(ca.DM(c), x - ca.DM(p)) - K * ca.sumsqr(x - ca.DM(p)) - float(c @ c) / (4 * K)
+           + 1e-3 * (ca.sin(3 * u[0]) - 1.0) - 1e-15)
+    w = np.full(n, 1.6)
+    lo, hi = p - w * np.array([0.3, 0.9, 0.6]), p + w * np.array([0.8, 0.2, 0.5])
+    return Query("lie", x, ca.substitute(gxu, u, net.sx(y)), ((lo, hi),), (),
+                 (Ball(p + 5.0, 0.5),), None, factor=factor, u=u, goal_xu_sx=gxu)
+
+
+def test_time_limit_is_kept_with_stopped_workers(monkeypatch, eager_workers):
+    """``workers=2`` with both workers frozen (SIGSTOP) after 0.5 s: the re-check still
+    ends at its time limit, ``undecided``, instead of waiting for their tasks (hostile
+    review: ``close`` waited for the running tasks)."""
+    import os
+    import signal
+    import threading
+    import time
+    pools = []
+    init = recheck_parallel._Pool.__init__
+
+    def keep(self, w):
+        init(self, w)
+        pools.append(self)
+
+    monkeypatch.setattr(recheck_parallel._Pool, "__init__", keep)
+    q = _hard_valid_query()
+    frozen = []
+
+    def freeze():                       # as soon as the workers run
+        for _ in range(500):
+            pids = pools[-1].pids() if pools else []
+            if pids:
+                time.sleep(0.05)
+                for pid in pids:
+                    os.kill(pid, signal.SIGSTOP)
+                    frozen.append(pid)
+                return
+            time.sleep(0.01)
+
+    def thaw():                         # a regression fails the test instead of hanging it
+        time.sleep(15.0)
+        for pid in frozen:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+
+    threading.Thread(target=freeze, daemon=True).start()
+    threading.Thread(target=thaw, daemon=True).start()
+    t0 = time.perf_counter()
+    try:
+        r = recheck_query(q, max_boxes=10 ** 7, seconds=2.0, workers=2)
+    finally:
+        for pid in frozen:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+    took = time.perf_counter() - t0
+    if not frozen:
+        pytest.skip("the re-check ended before the workers could be stopped")
+    assert r.outcome == "undecided" and "time limit" in r.message
+    assert took < 10.0, took

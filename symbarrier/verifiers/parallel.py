@@ -178,8 +178,13 @@ class LocalPool:
         for f in futures:
             f.cancel()
 
-    def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, kill: bool = False) -> None:
+        """Stop the workers: after their running tasks, or at once with ``kill`` (a search
+        that ended on its time limit with tasks still running does not wait for them)."""
+        if kill:
+            for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+                proc.kill()            # SIGKILL: also a stopped or stuck worker
+        self.pool.shutdown(wait=not kill, cancel_futures=True)
         for key in list(self._files):
             self.release(key)
 

@@ -101,12 +101,13 @@ def run_parallel(query, scale: np.ndarray, workers: int, *, max_boxes: int,
     finally:
         log.debug("%s: %d tasks, %.3f CPU seconds in the workers, %.3f s in all",
                   query.name, state["tasks"], state["cpu"], time.perf_counter() - t0)
-        pool.close()
+        pool.close(kill=bool(state.get("running")))   # the limit is not waited out
 
 
 def _loop(search: Search, pool: _Pool, key, source, queue: deque, state: dict, workers: int,
           scale, max_boxes, min_width, deadline, seconds, ticker) -> tuple:
     running: dict = {}
+    state["running"] = running           # still running when the loop returns: killed
     while queue or running:
         if deadline is not None and time.perf_counter() > deadline:
             return ("undecided", f"time limit {seconds:.3g} s reached (raise --seconds)")
