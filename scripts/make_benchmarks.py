@@ -26,6 +26,11 @@ What it makes (numbers: see the header comment of each model file and docs/bench
   6-64-64-2 tanh network fitted the same way (8000 points, 1500 L-BFGS iterations) to the
   LQR law around hover (Q = I, R = I), saturated so that each rotor thrust stays in
   [0, m g]: max 0.292 N, RMS 0.0451 N per rotor (hover thrust 2.384 N).
+* ``--only quadrotor_smooth`` (not in the default list; a measurement, not a benchmark): the
+  same plant and sets with a network fitted to a smooth law meant to make interval bounds
+  tight, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``, LQR ``R = --smooth-r`` I
+  (default 10), ridge ``--smooth-ridge`` (default 1e-4); written to ``build/measurements/``.
+  It does not certify in 60 s either (docs/verifier.md, "A smooth controller").
 
 For the networks the output bias is shifted after the fit so that the network gives exactly
 0 N (cart-pole) or the hover thrust (quadrotor) at the origin, which stays the equilibrium.
@@ -380,6 +385,8 @@ class NetDesign:
     face_ratio: float = 0.0
     vdot: float = 0.0
     eig: np.ndarray | None = None
+    law: str = "saturated"
+    cancellation: float = 0.0
 
 
 def add_evidence(d: NetDesign, path: Path, x0: np.ndarray, dom: np.ndarray,
@@ -398,19 +405,32 @@ def add_evidence(d: NetDesign, path: Path, x0: np.ndarray, dom: np.ndarray,
     d.eig = np.sort(np.linalg.eigvals(J).real)
 
 
+def clipped(K: np.ndarray, umax: float):
+    """The saturated linear law ``x -> clip(-K x, -umax, umax)`` (rows of ``x``)."""
+    return lambda X: np.clip(-X @ K.T, -umax, umax)
+
+
+def smooth_saturated(K: np.ndarray, umax: float):
+    """The smoothly saturated linear law ``x -> umax tanh(-K x / umax)`` (rows of ``x``):
+    slope ``-K`` at 0, no kink, values in ``(-umax, umax)``."""
+    return lambda X: umax * np.tanh(-X @ K.T / umax)
+
+
 def fit_controller(name, K, umax, dom, hidden, names_in, names_out, offset, seed, maxiter,
-                   points=20000):
-    """Fit ``clip(-K x, -umax, umax)`` on ``points`` uniform points of the domain box;
-    report max/RMS error on 100000 fresh points (see :func:`fit_mlp`)."""
+                   points=20000, law=None, ridge=1e-6):
+    """Fit ``law(x)`` (default ``clip(-K x, -umax, umax)``) on ``points`` uniform points of
+    the domain box, with ``ridge`` (see :func:`fit_mlp`); report max/RMS error on 100000
+    fresh points."""
+    law = clipped(K, umax) if law is None else law
     rng = np.random.default_rng(seed)
     X = rng.uniform(-dom, dom, (points, len(dom)))
-    T = np.clip(-X @ K.T, -umax, umax)
+    T = law(X)
     dirs = -K * dom / umax
     dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
-    params = fit_mlp(X / dom, T / umax, hidden, seed, maxiter, dirs)
+    params = fit_mlp(X / dom, T / umax, hidden, seed, maxiter, dirs, ridge=ridge)
     net = to_network(params, names_in, names_out, dom, [umax] * len(names_out), offset)
     Xt = np.random.default_rng(seed + 1).uniform(-dom, dom, (100000, len(dom)))
-    fmax, frms = fit_report(net, Xt, np.clip(-Xt @ K.T, -umax, umax) + np.asarray(offset))
+    fmax, frms = fit_report(net, Xt, law(Xt) + np.asarray(offset))
     return NetDesign(name, net, K, fmax, frms, len(Xt))
 
 
@@ -422,7 +442,7 @@ def net_header(d: NetDesign) -> list[str]:
     return [
         f"#   Controller: controllers/{d.name}.yaml, {d.net.hidden_neurons} tanh neurons "
         f"({' x '.join(str(L.bias.size) for L in d.net.layers[:-1])}), linear output,",
-        "#   fitted by scripts/make_benchmarks.py to the saturated LQR law "
+        f"#   fitted by scripts/make_benchmarks.py to the {d.law} LQR law "
         f"(K = {np.array2string(d.K, precision=4, separator=', ', max_line_width=10**4)});"
         .replace("\n", ""),
         f"#   fit error on {d.fit_points} uniform points of the domain: max {d.fit_max:.3g}, "
@@ -545,39 +565,85 @@ def quad_ab() -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+QUAD_CLIPPED = [
+    "#   quadrotor: x'' = -(u1+u2) sin(theta)/m, z'' = (u1+u2) cos(theta)/m - g, "
+    "theta'' = L (u1-u2)/I,",
+    "#   u1, u2 the rotor thrusts; parameters m = 0.486 kg, L = 0.25 m, I = 0.00383 kg m^2,",
+    "#   g = 9.81 (Bouadi, Bouchoucha, Tadjine 2007, as used by FOSSIL's Quadrotor2d in "
+    f"{FOSSIL},",
+    f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
+    "R = I;",
+    "#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].",
+]
+SMOOTH_R = 10.0
+SMOOTH_RIDGE = 1e-4
+SMOOTH_OUT = ROOT / "build/measurements"
+
+
 def make_quadrotor(seed: int = 0) -> NetDesign:
     A, B = quad_ab()
     K, _ = lqr(A, B, np.eye(6), np.eye(2))
     hover = QUAD["m"] * QUAD["g"] / 2
     d = fit_controller("quadrotor2d_tanh", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
                        ["u1", "u2"], [hover, hover], seed, 1500, points=8000)
-    d.net.save(OUT / "controllers/quadrotor2d_tanh.yaml")
-    path = OUT / "quadrotor2d_tanh.yaml"
+    return write_quadrotor(d, "a saturated LQR law around hover", QUAD_CLIPPED)
+
+
+def make_quadrotor_smooth(seed: int = 0, r: float = SMOOTH_R, ridge: float = SMOOTH_RIDGE,
+                          out: Path = SMOOTH_OUT) -> NetDesign:
+    """The same plant and sets with a controller meant to be verification-friendly: a gentler
+    LQR (``R = r I``) smoothly saturated, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``
+    (no kink; thrusts in ``(0, m g)``), fitted with ``ridge`` (low cancellation: the
+    interval-propagated gain ``|W3| D2 |W2| D1 |W1|`` stays close to ``|du/dx|``).  A
+    measurement, not a shipped benchmark: it did not certify (docs/verifier.md), so it is
+    written to ``out`` (default ``build/measurements/``, git-ignored), not to
+    ``models/benchmarks/``."""
+    from feasibility_quadratic_form import cancellation
+    A, B = quad_ab()
+    K, _ = lqr(A, B, np.eye(6), r * np.eye(2))
+    hover = QUAD["m"] * QUAD["g"] / 2
+    d = fit_controller("quadrotor2d_smooth", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
+                       ["u1", "u2"], [hover, hover], seed, 1500, points=8000,
+                       law=smooth_saturated(K, hover), ridge=ridge)
+    d.law = "smoothly saturated"
+    d.cancellation = cancellation(d.net, np.zeros(len(Q_STATES)))
+    source = QUAD_CLIPPED[:-2] + [
+        f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
+        f"R = {r:g} I;",
+        "#   the law u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2)) keeps each thrust in "
+        "(0, m g).",
+        "#   Same plant and sets as quadrotor2d_tanh; the controller differs: chosen so that "
+        "interval",
+        "#   bounds are tight (a gentler LQR, a smooth saturation instead of a kink, ridge "
+        f"{ridge:g} in",
+        f"#   the fit; cancellation of the network at x = 0, entry sum of |W3| D2 |W2| D1 |W1|"
+        f" over |du/dx|: {d.cancellation:.3g}).",
+    ]
+    return write_quadrotor(d, "a smoothly saturated gentle LQR law around hover", source, out)
+
+
+def write_quadrotor(d: NetDesign, law: str, source: list[str], out: Path = OUT) -> NetDesign:
+    (out / "controllers").mkdir(parents=True, exist_ok=True)
+    d.net.save(out / f"controllers/{d.name}.yaml")
+    path = out / f"{d.name}.yaml"
     for final in (False, True):
-        path.write_text(quad_text(d, final))
+        path.write_text(quad_text(d, final, law, source))
         if not final:
             add_evidence(d, path, Q_X0, Q_DOMAIN, samples=500, iters=(60, 1500))
     return d
 
 
-def quad_text(d: NetDesign, final: bool) -> str:
+def quad_text(d: NetDesign, final: bool, law: str, source: list[str]) -> str:
     q = QUAD
     head = net_header(d) if final else []
     lines = [
         "symbarrier: 1",
-        "name: quadrotor2d_tanh",
-        "description: Planar quadrotor (nonlinear) with a 6-64-64-2 tanh network fitted to "
-        "a saturated LQR law around hover",
+        f"name: {d.name}",
+        f"description: Planar quadrotor (nonlinear) with a 6-64-64-2 tanh network fitted to "
+        f"{law}",
         "# Source: dynamics of R. Tedrake, Underactuated Robotics (MIT course notes), ch. 3, "
         "the planar",
-        "#   quadrotor: x'' = -(u1+u2) sin(theta)/m, z'' = (u1+u2) cos(theta)/m - g, "
-        "theta'' = L (u1-u2)/I,",
-        "#   u1, u2 the rotor thrusts; parameters m = 0.486 kg, L = 0.25 m, I = 0.00383 kg m^2,",
-        "#   g = 9.81 (Bouadi, Bouchoucha, Tadjine 2007, as used by FOSSIL's Quadrotor2d in "
-        f"{FOSSIL},",
-        f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
-        "R = I;",
-        "#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].",
+        *source,
         "# U = outside the box |px|, |pz| <= 1 m, |theta| <= pi/4, |vx|, |vz| <= 1.5 m/s,",
         "#   |omega| <= 4 rad/s; the domain is that box.",
         *head,
@@ -592,7 +658,7 @@ def quad_text(d: NetDesign, final: bool) -> str:
         "  vz: (u1 + u2)*cos(theta)/m - g",
         "  omega: L*(u1 - u2)/I",
         "controller:",
-        "  network: controllers/quadrotor2d_tanh.yaml",
+        f"  network: controllers/{d.name}.yaml",
         "sets:",
         f"  initial: {{box: {box_text(Q_STATES, Q_X0)}}}",
         f"  unsafe:  {{outside_box: {box_text(Q_STATES, Q_DOMAIN)}}}",
@@ -632,8 +698,12 @@ def simulation_check(path: Path, count: int = 200, horizon: float = 20.0) -> str
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="*", default=["chains", "cartpole", "quadrotor"],
-                   choices=["chains", "cartpole", "quadrotor"])
+                   choices=["chains", "cartpole", "quadrotor", "quadrotor_smooth"])
     p.add_argument("--seed", type=int, default=0, help="seed of the fits (default 0)")
+    p.add_argument("--smooth-r", type=float, default=SMOOTH_R,
+                   help=f"quadrotor_smooth: LQR R = r I (default {SMOOTH_R:g})")
+    p.add_argument("--smooth-ridge", type=float, default=SMOOTH_RIDGE,
+                   help=f"quadrotor_smooth: ridge of the fit (default {SMOOTH_RIDGE:g})")
     args = p.parse_args()
     (OUT / "controllers").mkdir(parents=True, exist_ok=True)
     if "chains" in args.only:
@@ -641,12 +711,16 @@ def main() -> None:
             d = design_chain(n)
             print(f"{write_chain(d).relative_to(ROOT)}: l = {d.level:.6g}, U ratio "
                   f"{d.u_ratio:.4g}, face ratio {d.face_ratio:.4g}, domain {d.domain.tolist()}")
-    for key, make in (("cartpole", make_cartpole), ("quadrotor", make_quadrotor)):
+    for key, make in (("cartpole", make_cartpole), ("quadrotor", make_quadrotor),
+                      ("quadrotor_smooth", lambda seed: make_quadrotor_smooth(
+                          seed, args.smooth_r, args.smooth_ridge))):
         if key in args.only:
             d = make(args.seed)
-            print(f"models/benchmarks/{d.name}.yaml: fit max {d.fit_max:.3g} RMS "
+            where = SMOOTH_OUT if key == "quadrotor_smooth" else OUT
+            print(f"{(where / d.name).relative_to(ROOT)}.yaml: fit max {d.fit_max:.3g} RMS "
                   f"{d.fit_rms:.3g}; l = {d.level:.6g}, face ratio {d.face_ratio:.4g}, "
-                  f"max dV/dt / l on the level set {d.vdot:.4g}")
+                  f"max dV/dt / l on the level set {d.vdot:.4g}"
+                  + (f", cancellation {d.cancellation:.3g}" if d.cancellation else ""))
     for path in sorted(OUT.glob("*.yaml")):
         print(f"{path.relative_to(ROOT)}: {simulation_check(path)}")
 
