@@ -30,7 +30,8 @@ What it makes (numbers: see the header comment of each model file and docs/bench
   same plant and sets with a network fitted to a smooth law meant to make interval bounds
   tight, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``, LQR ``R = --smooth-r`` I
   (default 10), ridge ``--smooth-ridge`` (default 1e-4); written to ``build/measurements/``.
-  It does not certify in 60 s either (docs/verifier.md, "A smooth controller").
+  It certifies (R = 10: 212 297 boxes, 266 s, with 20x the default verifier budget) but not
+  in 60 s (docs/verifier.md, "A smooth controller").
 
 For the networks the output bias is shifted after the fit so that the network gives exactly
 0 N (cart-pole) or the hover thrust (quadrotor) at the origin, which stays the equilibrium.
@@ -595,7 +596,7 @@ def make_quadrotor_smooth(seed: int = 0, r: float = SMOOTH_R, ridge: float = SMO
     LQR (``R = r I``) smoothly saturated, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``
     (no kink; thrusts in ``(0, m g)``), fitted with ``ridge`` (low cancellation: the
     interval-propagated gain ``|W3| D2 |W2| D1 |W1|`` stays close to ``|du/dx|``).  A
-    measurement, not a shipped benchmark: it did not certify (docs/verifier.md), so it is
+    measurement, not a shipped benchmark: it did not certify in 60 s (docs/verifier.md), so it is
     written to ``out`` (default ``build/measurements/``, git-ignored), not to
     ``models/benchmarks/``."""
     from feasibility_quadratic_form import cancellation
