@@ -32,10 +32,10 @@ from symbarrier.graph.arb_eval import ArbEval
 from symbarrier.graph.program import compile_function
 from symbarrier.interval import _arb_fast as fast
 from symbarrier.interval import rigorous as rg
+from symbarrier.system.enclosures_arb import NetworkArb
 from symbarrier.verifiers import network_hessian as nh
 from symbarrier.verifiers import recheck_parallel, recheck_triage
 from symbarrier.verifiers.recheck import recheck_certificate, recheck_query
-from symbarrier.system.enclosures_arb import NetworkArb
 from symbarrier.verifiers.second_order_arb import _tanh_dd, enclose2
 
 from .conftest import MODELS
@@ -356,6 +356,7 @@ def _hard_valid_query() -> Query:
     """``goal(x, u(x)) < 0`` with a 1e-15 margin at one point (a network term keeps it from
     being a quadratic the second-order test bounds exactly): many boxes, never refuted."""
     from symbarrier.system.sets import Ball
+
     from .test_second_order_network import _problem
     rng = np.random.default_rng(7)
     n, K = 3, 0.003

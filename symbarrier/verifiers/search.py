@@ -21,9 +21,9 @@ from ..graph.program import Program, compile_function
 from ..interval.boxes import bisect as bisect_boxes
 from ..model.spec import VerifierBudget
 from ..verdicts import Verdict
+from .band_range import BandRange
 from .base import QueryResult
 from .progress import Ticker
-from .band_range import BandRange
 from .second_order import MIN_STATES, SecondOrder
 
 

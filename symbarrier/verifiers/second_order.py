@@ -205,7 +205,7 @@ class SecondOrder:
     def _at_points(self, x, parts):
         """``parts`` with the values and gradients of every function taken at the points
         ``x`` (plain and chain modes)."""
-        B, out = len(x), [list(p) for p in parts]
+        out = [list(p) for p in parts]
         if self.mode == "plain":
             outs = self.program.interval([x.T], [x.T])
         else:
