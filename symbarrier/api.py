@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import numbers
+import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -105,11 +106,12 @@ def _save_cover(out: LoopOutcome, path: str | Path) -> None:
     np.savez(path, **arrays)
 
 
-def _check_outputs(certificate, smt2_dir, cover) -> None:
+def _check_outputs(certificate, smt2_dir, cover, inputs: tuple = ()) -> None:
     """The output paths, checked before any work (:mod:`symbarrier.outpaths`)."""
     from .outpaths import check_distinct, check_output_dir, check_output_file
     check_distinct([(f"keyword argument '{k}'", k, v) for k, v in
-                    (("certificate", certificate), ("cover", cover), ("smt2_dir", smt2_dir))])
+                    (("certificate", certificate), ("cover", cover), ("smt2_dir", smt2_dir))],
+                   inputs=inputs)
     if certificate is not None:
         check_output_file(certificate, "keyword argument 'certificate'", key="certificate")
     if cover is not None:
@@ -195,7 +197,8 @@ def verify(model: Model, *, seed: int = 0,
     """
     t0 = time.perf_counter()
     check_seed(seed)
-    _check_outputs(certificate, smt2_dir, cover)
+    _check_outputs(certificate, smt2_dir, cover,
+                   (model,) if isinstance(model, (str, os.PathLike)) else ())
     spec = model_spec(model)
     from .verifiers.registry import get_verifier, verifier_class
     plugin = verifier if isinstance(verifier, Verifier) or (

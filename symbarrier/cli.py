@@ -293,9 +293,10 @@ def cmd_verify(args) -> int:
     spec = _load_model(args.model)
     dims = _plot_request(spec, args.plot, "--plot", args.axes, args.method)
     from .outpaths import check_distinct, check_output_dir, check_output_file
-    check_distinct([(o, o.lstrip("-"), v) for o, v in
+    check_distinct([(o, o.lstrip("-").replace("-", "_"), v) for o, v in
                     (("--certificate", args.certificate), ("--cover", args.cover),
-                     ("--smt2-dir", args.smt2_dir), ("--plot", args.plot))])
+                     ("--smt2-dir", args.smt2_dir), ("--plot", args.plot))],
+                   inputs=(args.model,))
     if args.certificate is not None:
         check_output_file(args.certificate, "--certificate")
     if args.cover is not None:

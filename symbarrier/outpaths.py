@@ -12,6 +12,17 @@ from .errors import UsageError
 
 def check_output_file(path: str | Path, option: str, suffix: str | None = None,
                       key: str | None = None) -> Path:
+    """:func:`_check_output_file`, with an operating-system error while looking at the path
+    (a name too long, a permission) a :class:`UsageError` naming the option too."""
+    try:
+        return _check_output_file(path, option, suffix, key)
+    except OSError as err:
+        raise UsageError(f"{option} {path}: {err.strerror or err}",
+                         key=key or option.lstrip("-")) from err
+
+
+def _check_output_file(path: str | Path, option: str, suffix: str | None = None,
+                       key: str | None = None) -> Path:
     """``path`` as a :class:`Path` that a file can be written to: not ending in a separator,
     not an existing folder, its parent folder existing, and ending in ``suffix`` (exactly:
     ``numpy.savez`` appends ``.npz`` to any other name) when one is given."""
@@ -45,24 +56,56 @@ def _check_text(text: str, option: str, key: str, what: str) -> None:
         raise UsageError(f"{option} {text!r}: the name contains a NUL byte", key=key)
 
 
-def check_distinct(paths: list[tuple[str, str, str | Path | None]]) -> None:
+def check_distinct(paths: list[tuple[str, str, str | Path | None]],
+                   inputs: tuple[str | Path | None, ...] = (), smt2_files: tuple[str, ...] = (
+                       "lie.smt2", "initial.smt2", "unsafe.smt2", "faces.smt2")) -> None:
     """The output paths ``(label, key, path)`` (``path`` ``None``: not given) name different
-    files or folders: writing one would overwrite another."""
-    seen: dict[Path, str] = {}
+    files (after ``..`` and symbolic links are resolved), none of them an input file, and no
+    file is one that an ``smt2_dir`` output (key ``smt2_dir``) will write."""
+    seen: dict[str, str] = {}
+    sources = {_real(p) for p in inputs} - {None}
     for label, key, path in paths:
-        if path is None or not isinstance(path, (str, os.PathLike)):
+        real = _real(path)
+        if real is None:
             continue           # not given, or refused with its own message by the checks
-        text = os.fspath(path)
-        if not isinstance(text, str) or not text or "\0" in text:
-            continue
-        p = Path(text).absolute()
-        if p in seen:
-            raise UsageError(f"{seen[p]} and {label} name the same path {text}: one would "
+        if real in seen:
+            raise UsageError(f"{seen[real]} and {label} name the same path {path}: one would "
                              "overwrite the other", key=key)
-        seen[p] = label
+        if real in sources:
+            raise UsageError(f"{label} {path}: is an input file of this run; writing it "
+                             "would destroy it", key=key)
+        seen[real] = label
+    written = {os.path.join(real, name): label for label, key, path in paths
+               if key == "smt2_dir" and (real := _real(path)) is not None for name in smt2_files}
+    for label, key, path in paths:      # an output that the smt2 export would overwrite
+        real = _real(path)
+        if real in written:
+            raise UsageError(f"{label} {path}: {written[real]} writes a file of that name; "
+                             "one would overwrite the other", key=key)
+
+
+def _real(path) -> str | None:
+    if path is None or not isinstance(path, (str, os.PathLike)):
+        return None
+    text = os.fspath(path)
+    if not isinstance(text, str) or not text or "\0" in text:
+        return None
+    try:
+        return os.path.realpath(text)
+    except (OSError, ValueError):
+        return None
 
 
 def check_output_dir(path: str | Path, option: str, key: str | None = None) -> Path:
+    """:func:`_check_output_dir`, operating-system errors as in :func:`check_output_file`."""
+    try:
+        return _check_output_dir(path, option, key)
+    except OSError as err:
+        raise UsageError(f"{option} {path}: {err.strerror or err}",
+                         key=key or option.lstrip("-")) from err
+
+
+def _check_output_dir(path: str | Path, option: str, key: str | None = None) -> Path:
     """``path`` as a :class:`Path` of a folder that files can be written into: an existing
     folder, or a new one whose nearest existing ancestor is a writable folder (it is created
     when the files are written).  An existing file of that name is an error."""

@@ -38,7 +38,8 @@ def _query(search, center, radius, ex_lo, ex_hi, band: bool) -> Query:
        seed=st.integers(0, 2**31 - 1))
 def test_region_tests_follow_the_definition(search, center, radius, ex, band, tol, seed):
     """in_region = (in some search box) ∧ (in the ball) ∧ (not in the excluded box)
-    ∧ (|x1^2 + x2^2 - 1| <= tol (1 + max|x_i|) when there is a band), point by point."""
+    ∧ (|x1^2 + x2^2 - 1| <= tol (1 + max|x_i|) |grad| when there is a band: within
+    ``tol (1 + max|x_i|)`` of it to first order, :func:`near_band`), point by point."""
     q = _query(search, center, radius, *ex, band)
     P = np.random.default_rng(seed).uniform(-2.5, 2.5, size=(400, 2))
     P = np.concatenate([P, *(np.array(b) for b in search)])        # box corners too
@@ -48,7 +49,9 @@ def test_region_tests_follow_the_definition(search, center, radius, ex, band, to
         ok &= (p[0] - center[0]) ** 2 + (p[1] - center[1]) ** 2 <= radius ** 2
         ok &= not (ex[0][0] <= p[0] <= ex[1][0] and ex[0][1] <= p[1] <= ex[1][1])
         if band:
-            ok &= abs(p[0] ** 2 + p[1] ** 2 - 1.0) <= tol * (1.0 + max(abs(p[0]), abs(p[1])))
+            grad = 2.0 * np.hypot(p[0], p[1])
+            ok &= abs(p[0] ** 2 + p[1] ** 2 - 1.0) <= tol * (1.0 + max(abs(p[0]),
+                                                                     abs(p[1]))) * grad
         want.append(ok)
     np.testing.assert_array_equal(q.in_region(P, band_tol=tol), np.array(want))
     mask, g = q.violations(P, band_tol=tol)

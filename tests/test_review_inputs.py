@@ -558,3 +558,55 @@ def test_recheck_limits_name_the_cli_option(tmp_path, capsys, args, option):
     assert main(["recheck", str(tmp_path / "no.yaml"), str(tmp_path / "no.json"), *args]) == 2
     err = capsys.readouterr().err
     assert f"error: {option}:" in err and "keyword argument" not in err
+
+
+def test_output_clashes_through_dotdot_symlinks_smt2_files_and_the_model(tmp_path, capsys,
+                                                                          monkeypatch):
+    """Second hostile review: ``sub/../x.npz`` and a symbolic link name the same file, a
+    certificate named ``DIR/lie.smt2`` would be overwritten by ``--smt2-dir DIR``, and
+    ``--certificate MODEL`` would destroy the model; a 300-character name is a usage error
+    naming the option."""
+    monkeypatch.chdir(tmp_path)
+    model = tmp_path / "m.yaml"
+    model.write_text(DRIFT)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "d").mkdir()
+    (tmp_path / "link.npz").symlink_to(tmp_path / "z.npz")
+    cases = [(["--certificate", "x.npz", "--cover", "sub/../x.npz"], "name the same path"),
+             (["--certificate", "z.npz", "--cover", "link.npz"], "name the same path"),
+             (["--certificate", "d/lie.smt2", "--smt2-dir", "d"], "--smt2-dir writes a file"),
+             (["--certificate", "m.yaml"], "is an input file"),
+             (["--certificate", "a" * 300 + ".json"], "--certificate")]
+    for args, words in cases:
+        assert main(["verify", "m.yaml", *args]) == 2, args
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err, (args, err)
+    assert model.read_text() == DRIFT
+    with pytest.raises(UsageError) as info:
+        symbarrier.verify(model, certificate=model)
+    assert info.value.key == "certificate"
+
+
+def test_a_huge_ball_built_in_python_does_not_overflow():
+    from symbarrier.system.sets import Ball
+    b = Ball(np.array([0.0, 0.0]), 1e200)
+    assert b.contains(np.array([[1e100, 0.0], [0.0, 0.0]])).all()
+
+
+@pytest.mark.parametrize("s", [1e-12, 1e-150, 1.0, 1e100, 1e160])
+def test_band_samples_at_any_scale(s):
+    """``sample_band`` on ``s (x^2 + y^2 - 1)``: Newton steps and the convergence test do
+    not depend on the scale (points lie on the circle), and no overflow warnings."""
+    import warnings
+
+    import casadi as ca
+
+    from symbarrier.conditions.band import band_and_gradient, sample_band
+    x = ca.SX.sym("x", 2)
+    f = band_and_gradient(x, s * (x[0] ** 2 + x[1] ** 2) - s)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P = sample_band(f, np.array([-2.0, -2.0]), np.array([2.0, 2.0]),
+                        np.random.default_rng(0), 500)
+    assert len(P) >= 450
+    assert np.max(np.abs(np.hypot(P[:, 0], P[:, 1]) - 1.0)) < 1e-8

@@ -41,14 +41,15 @@ def newton_project(f: ca.Function, X: np.ndarray, steps: int = 8,
     n = P.shape[1]
     for _ in range(steps):
         b, g = f(P.T)
-        b = np.asarray(b).ravel()
-        g = np.asarray(g).reshape(n, -1).T
-        norm2 = np.sum(g * g, axis=1)
-        ok = np.isfinite(b) & np.isfinite(norm2) & (norm2 > 0)
-        step = np.where(ok, b / np.where(ok, norm2, 1.0), 0.0)
-        P = P - step[:, None] * np.where(ok[:, None], g, 0.0)
-        if np.all(np.abs(b[ok]) <= tol * (1.0 + np.max(np.abs(P[ok]), axis=1))):
+        b, g = np.asarray(b).ravel(), np.asarray(g).reshape(n, -1).T
+        if near_band(b, g, P, tol).all():
             break
+        with np.errstate(all="ignore"):     # b g / |g|^2 with g scaled by max |g_i|
+            m = np.max(np.abs(g), axis=1)
+            gs = g / np.where(m > 0, m, 1.0)[:, None]
+            step = (b / np.where(m > 0, m, 1.0))[:, None] * gs / np.sum(gs * gs, axis=1)[:, None]
+            ok = (m > 0) & np.all(np.isfinite(step), axis=1)
+        P = P - np.where(ok[:, None], step, 0.0)
     b, g = f(P.T)
     return P, near_band(np.asarray(b).ravel(), np.asarray(g).reshape(n, -1).T, P, tol)
 

@@ -240,7 +240,8 @@ class Ball(StateSet):
 
     def contains(self, X):
         X = np.atleast_2d(X)
-        return np.sum((X - self.center) ** 2, axis=1) <= self.radius ** 2
+        with np.errstate(over="ignore"):     # a huge ball (built in Python): r^2 = inf
+            return np.sum((X - self.center) ** 2, axis=1) <= np.float64(self.radius) ** 2
 
     def classify(self, lo, hi):
         lo, hi = _as_boxes(lo, hi)
@@ -262,7 +263,8 @@ class Ball(StateSet):
         return bool(d <= r2), bool(d > r2)
 
     def formula(self, x):
-        return ("le", ca.sumsqr(x - ca.DM(self.center)) - self.radius ** 2)
+        with np.errstate(over="ignore"):
+            return ("le", ca.sumsqr(x - ca.DM(self.center)) - float(np.float64(self.radius) ** 2))
 
     def smooth_constraints(self, x, inside=True):
         """``|x - c|^2 - R_up <= 0`` inside and ``R_down - |x - c|^2 < 0`` on the complement,

@@ -109,13 +109,14 @@ def _loop(search: Search, pool: _Pool, key, source, queue: deque, state: dict, w
     running: dict = {}
     state["running"] = running           # still running when the loop returns: killed
     while queue or running:
-        if deadline is not None and time.perf_counter() > deadline:
+        late = deadline is not None and time.perf_counter() > deadline
+        if late and not any(f.done() for f in running):     # finished tasks count first
             return ("undecided", f"time limit {seconds:.3g} s reached (raise --seconds)")
         if state["boxes"] >= max_boxes:
             return ("undecided", f"box budget {max_boxes} spent (raise --max-boxes)")
         if state["losses"] > MAX_LOSSES:
             return ("undecided", f"{state['losses']} tasks lost with their workers")
-        while queue and len(running) < workers:
+        while queue and len(running) < workers and not late:
             lo, hi = queue.popleft()
             left = max(max_boxes - state["boxes"], 1)
             running[pool.submit(key, source, lo, hi, scale, left, SLICE_S, min_width)] = (lo, hi)
