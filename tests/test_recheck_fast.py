@@ -40,7 +40,7 @@ from symbarrier.verifiers.second_order_arb import _tanh_dd, enclose2
 
 from .conftest import MODELS
 from .test_second_order import _band_problem
-from .test_second_order_network import _problem
+from .test_second_order_network import _problem, network_derivatives
 
 SETTINGS = dict(derandomize=True, deadline=None)
 _mid = st.floats(-1e3, 1e3, allow_nan=False)
@@ -143,12 +143,8 @@ def test_arb_eval_encloses_sampled_values_and_flags_the_same_kinks(seed, log_w):
 @given(seed=st.integers(0, 10 ** 6), scale=st.sampled_from([0.3, 1.0, 3.0]),
        log_width=st.sampled_from([-6, -2, -1, 0]), m=st.sampled_from([1, 2]))
 def test_arb_network_hessian_contains_the_true_one_and_is_tight(seed, scale, log_width, m):
-    rng = np.random.default_rng(seed)
     n = 3
-    x, u, factor, _, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], scale, m)
-    u_sx = net.sx(y)
-    f = ca.Function("f", [x], [u_sx, ca.jacobian(u_sx, x)]
-                    + [ca.hessian(u_sx[k], x)[0] for k in range(m)])
+    rng, factor, f = network_derivatives(seed, scale, m, n)
     c = rng.uniform(-2, 2, n)
     w = 10.0 ** log_width * rng.uniform(0.1, 1, n)
     U, Ju, Tu = enclose2(NetworkArb(factor), [rg.to_arb(a, b) for a, b in zip(c - w, c + w)])

@@ -45,16 +45,23 @@ def _problem(rng, n, acts, scale, m=1):
     return x, u, factor, goal_xu, goal, net, y
 
 
-@settings(max_examples=40, **SETTINGS)
-@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
-       log_width=st.sampled_from([-6, -2, -1, 0]), m=st.sampled_from([1, 2]))
-def test_network_hessian_contains_the_true_one(seed, scale, log_width, m):
+def network_derivatives(seed: int, scale: float, m: int, n: int = 3):
+    """``(rng, factor, f)``: a random 3-layer tanh network of :func:`_problem` and
+    ``f = x -> (u, du/dx, d2u_k/dx2 for each output k)`` in CasADi, for enclosure tests."""
     rng = np.random.default_rng(seed)
-    n = 3
     x, u, factor, _, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], scale, m)
     u_sx = net.sx(y)
     f = ca.Function("f", [x], [u_sx, ca.jacobian(u_sx, x)]
                     + [ca.hessian(u_sx[k], x)[0] for k in range(m)])
+    return rng, factor, f
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-6, -2, -1, 0]), m=st.sampled_from([1, 2]))
+def test_network_hessian_contains_the_true_one(seed, scale, log_width, m):
+    n = 3
+    rng, factor, f = network_derivatives(seed, scale, m, n)
     B = 6
     c = rng.uniform(-2, 2, (B, n))
     w = 10.0 ** log_width * rng.uniform(0.1, 1, (B, n))
