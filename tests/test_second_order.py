@@ -14,8 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from symbarrier.conditions.query import Query
-from symbarrier.interval.quadratic import (_ldl_positive_arb, lambda_upper, lambda_upper_arb,
-                                           ldl_positive)
+from symbarrier.interval.quadratic import _ldl_positive_arb, lambda_upper, ldl_positive
 from symbarrier.system.sets import Ball, Box, Inequalities, OutsideBox, Union
 from symbarrier.verifiers.second_order import SecondOrder
 
@@ -154,8 +153,11 @@ def test_lambda_upper_covers_every_matrix_of_the_interval(seed, n, log_rad, log_
     lo, hi = C - R, C + R
     lam = lambda_upper(lo[None], hi[None])[0]
     from flint import arb
-    lam_a = lambda_upper_arb([[arb(0.5 * (a + b), 0.5 * (b - a)) for a, b in zip(r1, r2)]
-                              for r1, r2 in zip(lo, hi)])
+
+    from symbarrier.verifiers.second_order_arb import scaled_lambdas
+    got = scaled_lambdas([[arb(0.5 * (a + b), 0.5 * (b - a)) for a, b in zip(r1, r2)]
+                          for r1, r2 in zip(lo, hi)], -np.ones(n), np.ones(n))   # s = 1
+    lam_a = np.inf if got is None else float(got[0])
     for _ in range(200):
         E = rng.uniform(-1, 1, size=(n, n))
         M = C + R * 0.5 * (E + E.T)
@@ -242,9 +244,9 @@ def test_verifier_and_recheck_do_not_prove_a_band_query_with_a_violation():
     """End to end: the branch-and-prune and the arb re-check keep a 3-state band query with
     a real violation unproved."""
     from symbarrier.model.spec import VerifierBudget
+    from symbarrier.verdicts import Verdict
     from symbarrier.verifiers.branch_and_prune import BranchAndPrune
     from symbarrier.verifiers.recheck import recheck_query
-    from symbarrier.verdicts import Verdict
     rng = np.random.default_rng(3)
     x, band, goal, p, delta = _band_problem(rng, 3)
     q = Query("lie", x, goal, ((-2.0 * np.ones(3), 2.0 * np.ones(3)),), band_sx=band)
@@ -289,10 +291,11 @@ def test_no_second_order_where_the_goal_may_not_be_c1():
 @pytest.mark.parametrize("n", [3, 4])
 def test_search_path_uses_the_test(n):
     """The branch-and-prune proves the chain query in very few boxes."""
-    from symbarrier.model.spec import VerifierBudget
-    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
-    from symbarrier.verdicts import Verdict
     from scipy.linalg import solve_continuous_lyapunov
+
+    from symbarrier.model.spec import VerifierBudget
+    from symbarrier.verdicts import Verdict
+    from symbarrier.verifiers.branch_and_prune import BranchAndPrune
     A = np.diag(np.ones(n - 1), 1)
     A[-1] = -np.arange(1, n + 1)
     A = A - 2 * np.eye(n) * (np.max(np.linalg.eigvals(A).real) >= 0)

@@ -1,4 +1,5 @@
-"""Rigorous concave-quadratic (second-order) upper bounds on boxes, float64 and arb.
+"""Rigorous concave-quadratic (second-order) upper bounds on boxes in float64 (the arb forms
+of the re-check: :mod:`symbarrier.verifiers.second_order_arb`).
 
 For a C^2 function ``G`` on a box ``B = [lo, hi]``, an expansion point ``x0`` in ``B`` and a
 number ``lam`` with ``lam >= lambda_max(H)`` for every Hessian ``H = G''(x)``, x in B,
@@ -174,52 +175,7 @@ def quadratic_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, lo: np.n
     return np.where(bad, np.inf, ub)
 
 
-# -- the same bounds in arb (one box), for the rigorous re-check -----------------------------
-def lambda_upper_arb(H: list[list]) -> float:
-    """An upper bound (a double) of ``lambda_max`` of every symmetric matrix in the arb
-    interval matrix ``H`` (``n x n`` balls), or ``inf``: the float centre's ``mu`` is
-    certified by an arb LDL^T of ``mu I - Hc`` and the radius enters as ``||Hr||_F`` (arb)."""
-    from flint import arb
-
-    from . import rigorous as rg
-    n = len(H)
-    lo, hi = np.empty((n, n)), np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            both = H[i][j].intersection(H[j][i]) if H[i][j].overlaps(H[j][i]) else None
-            if both is None or not both.is_finite():
-                return np.inf
-            lo[i, j], hi[i, j] = rg.from_arb(both)
-    Hc, _ = symmetric_mid_rad(lo[None], hi[None])
-    Hc = Hc[0]
-    fro2 = arb(0)
-    for i in range(n):
-        for j in range(n):
-            r = (H[i][j].intersection(H[j][i]) - arb(float(Hc[i, j]))).abs_upper()
-            fro2 += r * r
-    top = float(np.linalg.eigvalsh(Hc)[-1])
-    scale = float(np.sqrt(np.sum(Hc * Hc))) + 1e-300
-    for margin in MARGINS:
-        mu = float(ru(np.float64(top + margin * scale)))
-        if _ldl_positive_arb([[arb(mu if i == j else 0.0) - arb(float(Hc[i, j]))
-                               for j in range(n)] for i in range(n)]):
-            return rg.from_arb(arb(mu) + fro2.sqrt())[1]
-    return np.inf
-
-
-def scaled_lambdas_arb(H: list[list], s: np.ndarray) -> list[float]:
-    """:func:`scaled_lambdas` for one arb interval matrix (doubles, rounded up)."""
-    from flint import arb
-
-    from . import rigorous as rg
-    n = len(H)
-    Hs = [[H[i][j] * arb(float(s[i])) * arb(float(s[j])) for j in range(n)] for i in range(n)]
-    lam = lambda_upper_arb(Hs)
-    if not np.isfinite(lam):
-        return [np.inf] * n
-    return [rg.from_arb(arb(lam) / (arb(float(si)) ** 2))[1] for si in s]
-
-
+# -- the arb LDL^T used by the re-check's bounds (symbarrier/verifiers/second_order_arb.py) --
 def _ldl_positive_arb(M: list[list]) -> bool:
     """True only when the symmetric exact matrix ``M`` (arb points) is certainly positive
     definite: every pivot of its arb LDL^T is certainly > 0."""
@@ -234,27 +190,3 @@ def _ldl_positive_arb(M: list[list]) -> bool:
         for i in range(k + 1, n):
             L[i][k] = (M[i][k] - sum((L[i][j] * L[k][j] * D[j] for j in range(k)), 0)) / d
     return True
-
-
-def quadratic_bound_arb(value, grad: list, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray,
-                        lam: list[float]):
-    """An arb upper bound (its ``upper()`` end counts) of ``G`` on the box, from the balls
-    ``G(x0) in value``, ``G'(x0) in grad`` and doubles ``lam_i`` with ``d^T G''(x) d <=
-    sum_i lam_i d_i^2`` on the box (as :func:`quadratic_bound`)."""
-    from flint import arb
-    if not all(np.isfinite(lam)) or not all(g.is_finite() for g in grad):
-        return arb("inf")
-    total = value
-    for g, l, h, c, lam_i in zip(grad, lo, hi, x0, lam):
-        L = arb(float(lam_i))
-        a, b = arb(float(l)) - arb(float(c)), arb(float(h)) - arb(float(c))
-        best = None
-        for ge in (arb(g.lower()), arb(g.upper())):
-            e = (ge * a + L / 2 * a * a).max(ge * b + L / 2 * b * b)
-            if lam_i < 0:
-                vert = ge / (-L)
-                peak = ge * ge / (-2 * L)
-                e = e if (vert < a or vert > b) else peak
-            best = e if best is None else best.max(e)
-        total = total + best
-    return total
