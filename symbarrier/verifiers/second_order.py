@@ -65,6 +65,7 @@ import numpy as np
 from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
+from ..interval.qp_bound import qp_bound
 from ..interval.quadratic import box_scales, quadratic_bound, scaled_lambdas
 from . import network_hessian
 from .multipliers import choose_multipliers
@@ -317,11 +318,15 @@ class SecondOrder:
             t = iv.const(tau[:, j])
             v = iv.sub(v, iv.mul(t, cv))
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
-            if not again:
-                H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
         if not again:
             lam = scaled_lambdas(*H, box_scales(lo, hi))
         ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
+        # the dual (Shor) bound of the same model where the separable one does not prove
+        k = np.flatnonzero(~(ub < 0))
+        if len(k):
+            ub2 = qp_bound(v[1][k], g[0][k], g[1][k], H[0][k], H[1][k], lo[k], hi[k], c[k])
+            ub[k] = np.fmin(ub[k], ub2)
         return ub, tau, (c if again else _newton(g, H, lo, hi, c)), lam
 
     # -- arb (the re-check) -----------------------------------------------------------------

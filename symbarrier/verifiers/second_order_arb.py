@@ -36,6 +36,7 @@ from flint import arb, arb_mat
 from ..graph.arb_eval import ArbEval
 from ..interval import _arb_fast as fast
 from ..interval import rigorous as rg
+from ..interval.qp_bound import choose_shifts
 from ..interval.quadratic import MARGINS, _ldl_positive_arb
 from ..system.enclosures_arb import NetworkArb
 
@@ -204,9 +205,11 @@ class SecondOrderArb:
         if not (value.is_finite() and all(g.is_finite() for g in grad)):
             return arb("nan")
         lam = scaled_lambdas(H, lo, hi)
-        if lam is None:
-            return arb("nan")
-        return quadratic_bound(value, grad, lo, hi, x0, lam)
+        ub = arb("nan") if lam is None else quadratic_bound(value, grad, lo, hi, x0, lam)
+        if ub < 0:
+            return ub
+        dual = qp_bound_arb(value, grad, H, lo, hi, x0)
+        return dual if (dual < 0 or not ub.is_finite()) else ub
 
     def proves(self, lo: np.ndarray, hi: np.ndarray, points, tau) -> bool:
         """Whether the bound is certainly negative at one of the expansion ``points``.
@@ -299,4 +302,67 @@ def quadratic_bound(value: arb, grad: list, lo, hi, x0, lam: list) -> arb:
                     e = ge * ge / (-2 * L)
             best = e if best is None else best.max(e)
         total = total + best
+    return total
+
+
+def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0) -> arb:
+    """The dual (Shor) bound of :mod:`symbarrier.interval.qp_bound` in arb: ``G <= G(x0) +
+    gt . y - y^T K y / 2 + |gt - K y|^2 / (2 mu) - sum D_i a_i b_i / 2 + sb^T Mr sb / 2`` with
+    ``K = D - Mc``, ``gt = g + D (a + b) / 2``, ``Mc`` the double midpoints of ``H`` and
+    ``|H - Mc| <= Mr``; ``D`` (shifts), ``y`` and ``mu`` are float hints, and ``mu`` is
+    certified by an arb LDL^T of ``K - mu I`` (``K`` exact); a non-finite ball where not."""
+    n = len(H)
+    a = [arb(float(l)) - arb(float(c)) for l, c in zip(lo, x0)]
+    b = [arb(float(h)) - arb(float(c)) for h, c in zip(hi, x0)]
+    Mc = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            e = H[i][j]
+            if j != i:
+                if not e.overlaps(H[j][i]):
+                    return arb("nan")
+                e = e.intersection(H[j][i])
+            if not e.is_finite():
+                return arb("nan")
+            Mc[i, j] = Mc[j, i] = float(e.mid())
+    if not (value.is_finite() and all(g.is_finite() for g in grad)):
+        return arb("nan")
+    gm = np.array([float(g.mid()) for g in grad])
+    af = np.array([float(v.mid()) for v in a])
+    bf = np.array([float(v.mid()) for v in b])
+    w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
+    w = np.where(w > 0, w, 1.0)
+    D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None])[0]
+    K = [[arb(float(D[i]) if i == j else 0.0) - arb(Mc[i, j]) for j in range(n)]
+         for i in range(n)]
+    Kf = np.diag(D) - Mc
+    with np.errstate(all="ignore"):
+        ev = float(np.linalg.eigvalsh(Kf)[0])
+    if not (np.isfinite(ev) and ev > 0):
+        return arb("nan")
+    mu = None
+    for frac in (0.5, 0.9):
+        m0 = arb(frac * ev)
+        if _ldl_positive_arb([[K[i][j] - (m0 if i == j else 0) for j in range(n)]
+                              for i in range(n)]):
+            mu = m0
+            break
+    if mu is None:
+        return arb("nan")
+    gt = [grad[i] + arb(float(D[i])) * (a[i] + b[i]) / 2 for i in range(n)]
+    y = np.linalg.solve(Kf, np.array([float(g.mid()) for g in gt]))
+    if not np.all(np.isfinite(y)):
+        return arb("nan")
+    ya = [arb(float(v)) for v in y]
+    Ky = [sum((K[i][j] * ya[j] for j in range(n)), arb(0)) for i in range(n)]
+    total = value
+    for i in range(n):
+        r = gt[i] - Ky[i]
+        total = total + gt[i] * ya[i] - ya[i] * Ky[i] / 2 + r * r / (2 * mu) \
+            - arb(float(D[i])) * a[i] * b[i] / 2
+    sb = [a[i].abs_upper().max(b[i].abs_upper()) for i in range(n)]
+    for i in range(n):
+        for j in range(n):
+            r = (H[i][j] - arb(Mc[i, j])).abs_upper()
+            total = total + r * sb[i] * sb[j] / 2
     return total
