@@ -66,48 +66,56 @@ def supported(factor) -> bool:
     return all(ca.hessian(y[i], factor.x)[0].nnz() == 0 for i in range(int(y.numel())))
 
 
-def _outer(Jz):
-    """``Jz_{k,i} Jz_{k,j}`` ``(B, q, n, n)`` (squares on the diagonal)."""
+def _pairs(n: int):
+    """The upper triangle ``(I, J)`` (``i <= j``, row by row) and the index of each square
+    entry ``(i, j)`` in it."""
+    I, J = np.triu_indices(n)
+    where = np.empty((n, n), dtype=int)
+    where[I, J] = where[J, I] = np.arange(len(I))
+    return I, J, where
+
+
+def _outer(Jz, I, J):
+    """``Jz_{k,i} Jz_{k,j}`` for the pairs ``i <= j`` ``(B, q, p)`` (squares where
+    ``i = j``)."""
     lo, hi = Jz
-    P = iv.mul((lo[..., :, None], hi[..., :, None]), (lo[..., None, :], hi[..., None, :]))
-    n = lo.shape[-1]
-    d = iv.sq(Jz)
-    eye = np.eye(n, dtype=bool)
-    return (np.where(eye, d[0][..., :, None], P[0]), np.where(eye, d[1][..., :, None], P[1]))
+    P = iv.mul((lo[..., I], hi[..., I]), (lo[..., J], hi[..., J]))
+    d = iv.sq((lo[..., I], hi[..., I]))
+    diag = I == J
+    return np.where(diag, d[0], P[0]), np.where(diag, d[1], P[1])
 
 
 def enclose2(factor, lo: np.ndarray, hi: np.ndarray):
     """``(u, Ju, Tu)``: intervals ``(B, m)``, ``(B, m, n)``, ``(B, m, n, n)`` of the network
-    output, its Jacobian and Hessian (in ``x``) over the boxes (module docstring)."""
+    output, its Jacobian and Hessian (in ``x``) over the boxes (module docstring).  The
+    Hessians are symmetric: the recursion keeps the upper triangle only."""
     (ylo, yhi), (jlo, jhi) = factor._y_program().interval([lo.T], [hi.T])
     B, n = lo.shape
     net = factor.network
     q = len(net.inputs)
+    I, J, where = _pairs(n)
     v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)), iv.const(net.input_gain))
-    J = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
-    J = iv.mul(J, iv.const(net.input_gain[None, :, None]))
+    Jm = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
+    Jm = iv.mul(Jm, iv.const(net.input_gain[None, :, None]))
     T = None    # exactly zero: the inputs y(x) are affine (:func:`supported`)
     for layer in net.layers:
         act = ACTIVATIONS[layer.activation]
         z = affine(layer.weights, layer.bias, v)
-        Jz = affine_jacobian(layer.weights, J)
-        k = layer.weights.shape[0]
+        Jz = affine_jacobian(layer.weights, Jm)
         v = act.interval(z)
         d1 = act.derivative(z, v)
         d2 = SECOND[act.name](v)
-        J = iv.mul((d1[0][:, :, None], d1[1][:, :, None]), Jz)
-        curv = iv.mul((d2[0][:, :, None, None], d2[1][:, :, None, None]), _outer(Jz))
+        Jm = iv.mul((d1[0][:, :, None], d1[1][:, :, None]), Jz)
+        curv = iv.mul((d2[0][:, :, None], d2[1][:, :, None]), _outer(Jz, I, J))
         if T is None:       # Tz = W T = 0
             T = curv
             continue
-        Tz = affine_jacobian(layer.weights, (T[0].reshape(B, -1, n * n),
-                                             T[1].reshape(B, -1, n * n)))
-        Tz = (Tz[0].reshape(B, k, n, n), Tz[1].reshape(B, k, n, n))
-        T = iv.add(curv, iv.mul((d1[0][:, :, None, None], d1[1][:, :, None, None]), Tz))
+        Tz = affine_jacobian(layer.weights, T)
+        T = iv.add(curv, iv.mul((d1[0][:, :, None], d1[1][:, :, None]), Tz))
     if T is None:
-        T = (np.zeros((B, q, n, n)), np.zeros((B, q, n, n)))
+        T = (np.zeros((B, q, len(I))), np.zeros((B, q, len(I))))
     og = net.output_gain
     u = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
-    J = iv.mul(J, iv.const(og[None, :, None]))
-    T = iv.mul(T, iv.const(og[None, :, None, None]))
-    return u, J, T
+    Jm = iv.mul(Jm, iv.const(og[None, :, None]))
+    T = iv.mul(T, iv.const(og[None, :, None]))
+    return u, Jm, (T[0][..., where], T[1][..., where])
