@@ -39,7 +39,7 @@ from ._base import EPS, rd, ru
 from .quadratic import frobenius_up, ldl_positive, symmetric_mid_rad
 
 #: projected Newton steps of the float search for ``D``
-NEWTON_STEPS = 8
+NEWTON_STEPS = 3
 #: step lengths tried by the line search of each Newton step
 STEPS = (1.0, 0.5, 0.25, 0.0625)
 
@@ -58,10 +58,11 @@ def _dual(gs, Ms, al, be, D):
 
 
 def choose_shifts(g: np.ndarray, Mc: np.ndarray, a: np.ndarray, b: np.ndarray,
-                  s: np.ndarray) -> np.ndarray:
+                  s: np.ndarray, steps: int = NEWTON_STEPS) -> np.ndarray:
     """Float diagonal shifts ``D`` ``(B, n)`` (unscaled) that make the dual bound small, for
-    float data ``g`` ``(B, n)``, ``Mc`` ``(B, n, n)``, box ``[a, b]`` and scales ``s``.  A
-    float heuristic: every ``D >= 0`` with ``D - Mc`` positive definite is valid."""
+    float data ``g`` ``(B, n)``, ``Mc`` ``(B, n, n)``, box ``[a, b]`` and scales ``s``, after
+    ``steps`` Newton steps from the separable start.  A float heuristic: every ``D >= 0``
+    with ``D - Mc`` positive definite is valid."""
     B, n = g.shape
     with np.errstate(all="ignore"):
         Ms = Mc * s[:, :, None] * s[:, None, :]
@@ -74,7 +75,7 @@ def choose_shifts(g: np.ndarray, Mc: np.ndarray, a: np.ndarray, b: np.ndarray,
         m = 0.5 * (al + be)
         D = _separable_start(gs, lam, al, be, m)
         phi, y, ok, K = _dual(gs, Ms, al, be, D)
-        for _ in range(NEWTON_STEPS):
+        for _ in range(steps):
             grad = -0.5 * (y - al) * (y - be)
             Kinv = np.linalg.inv(K)
             w = y - m
