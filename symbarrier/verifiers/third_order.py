@@ -1,0 +1,359 @@
+"""A rigorous bound of the third-order Taylor remainder of the factored goal over boxes.
+
+For ``G(x) = goal_xu(x, u(x)) - sum_j tau_j c_j(x)`` on a box ``B``, an expansion point
+``c`` in ``B`` and ``d`` in ``D = B - c`` (Lagrange's remainder along the segment ``c -> c +
+d``, which stays in ``B``)::
+
+    G(c + d) = G(c) + G'(c) d + d^T G''(c) d / 2 + G'''(xi)[d, d, d] / 6,  xi in B.
+
+:meth:`ThirdOrder.remainder` bounds ``R3 >= sup_{xi in B, d in D} G'''(xi)[d, d, d] / 6``.
+Method: a multivariate Taylor polynomial of degree 3 in ``dx`` around every ``xi`` of the
+box, with interval coefficients (valid for all ``xi in B`` at once), so ``d`` enters only at
+the very end and every product of its coordinates is exact:
+
+* the network: ``u(xi + dx) = u0 + c1 . dx + c2 . dx^2 + c3 . dx^3 + O(dx^4)`` (``c2``,
+  ``c3``: the monomial coefficients over the 21 pairs ``i <= j`` and 56 triples ``i <= j <=
+  k``).  A layer ``z = W v + b`` maps the coefficients linearly (:func:`affine`, outward
+  rounded), and ``a = act(z)`` with ``z = z0 + L + Q + C`` (degree 1, 2, 3 parts) is, to
+  degree 3, ``act(z0) + s1 (L + Q + C) + s2 (L + Q)^2 + s3 L^3`` with ``s_k = act^(k)(z0)
+  / k!``: ``a1 = s1 L``, ``a2 = s1 Q + s2 L^2``, ``a3 = s1 C + 2 s2 L Q + s3 L^3``.  For
+  tanh, with ``t = tanh z0``: ``s1 = 1 - t^2``, ``s2 = t^3 - t``, ``s3 = -t^4 + 4/3 t^2 -
+  1/3``, exact ranges over the interval of ``t`` (ends and turning points, rounded
+  outward: :func:`tanh_taylor`);
+* the plant: CasADi's third derivatives of ``goal_xu(xi + dx, u(dx))`` with ``u(dx)`` the
+  polynomial above, at ``dx = 0`` (a :class:`Program` of ``xi, u0, c1, c2, c3``, outward
+  rounded, with the kink tests of :meth:`Program.interval_kinks`); the constraints alike
+  (those whose third derivative is structurally zero, e.g. a quadratic band, are skipped);
+* ``R3 = sup_D sum_t C_t d^t`` over the 56 cubic monomials ``d^t`` (exact interval ranges:
+  ``d_i^3``, ``d_i^2 d_j``, ``d_i d_j d_k`` of independent coordinates).
+
+Applies (:meth:`ThirdOrder.of`) to factored queries whose activations are tanh or linear and
+whose network inputs ``y(x)`` have a structurally zero Hessian; a box where a point at which
+an op of the plant, the constraints or ``y`` is not C^1 may lie gets ``inf`` (every other op
+is analytic where defined, so ``G`` is C^3 on the box).
+
+Measured (quadrotor2d_smooth band Lie query, hard boxes, see ``docs`` of the lead's test):
+the direction-wise interval Taylor form (``d`` carried as an interval through the network
+and the plant) was 3.4x above the sampled supremum; this form is 1.1-1.3x above it.
+The arb twin is :mod:`.third_order_arb`.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import casadi as ca
+import numpy as np
+
+from .. import interval as iv
+from ..conditions.query import Query
+from ..graph.program import Program, compile_function
+from ..system.activations import ACTIVATIONS
+from ..system.enclosures import affine
+
+#: turning points of the tanh Taylor factors (as functions of ``t = tanh z``), bracketed
+#: ``[crit - _NEAR, crit + _NEAR]``: far above the few ulps of the float ``sqrt``
+_NEAR = 1e-9
+
+
+def index_sets(n: int):
+    """``(pairs, triples)``: the sorted index pairs ``i <= j`` and triples ``i <= j <= k``."""
+    pairs = list(itertools.combinations_with_replacement(range(n), 2))
+    triples = list(itertools.combinations_with_replacement(range(n), 3))
+    return pairs, triples
+
+
+class Monomials:
+    """Index plans of degree-2 and degree-3 monomial products in ``n`` variables."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.pairs, self.triples = index_sets(n)
+        pos = {p: k for k, p in enumerate(self.pairs)}
+        self.pair_pos = pos
+        P = np.array(self.pairs)
+        self.p_diag = P[:, 0] == P[:, 1]
+        self.pi, self.pj = P[:, 0], P[:, 1]
+        T = np.array(self.triples)
+        self.ti, self.tj, self.tk = T[:, 0], T[:, 1], T[:, 2]
+        # a triple as (repeated, other) for the kinds iii / iij / ijj / ijk
+        self.kind = np.where((T[:, 0] == T[:, 1]) & (T[:, 1] == T[:, 2]), 0,
+                             np.where((T[:, 0] == T[:, 1]) | (T[:, 1] == T[:, 2]), 1, 2))
+        self.rep = np.where(T[:, 0] == T[:, 1], T[:, 0], T[:, 2])
+        self.oth = np.where(T[:, 0] == T[:, 1], T[:, 2], T[:, 0])
+        # L Q coefficient of triple t: sum over the distinct e in t of L_e Q_{t - e}
+        self.splits = []                       # up to 3 (e index, pair position, mask)
+        for slot in range(3):
+            e_idx, p_idx, mask = [], [], []
+            for t in self.triples:
+                distinct = sorted(set(t))
+                if slot < len(distinct):
+                    e = distinct[slot]
+                    rest = list(t)
+                    rest.remove(e)
+                    e_idx.append(e)
+                    p_idx.append(pos[tuple(rest)])
+                    mask.append(True)
+                else:
+                    e_idx.append(0)
+                    p_idx.append(0)
+                    mask.append(False)
+            self.splits.append((np.array(e_idx), np.array(p_idx), np.array(mask)))
+        #: the Taylor coefficient of ``d^t`` is ``G_t / fact_t`` (``G_t`` the derivative)
+        self.fact = np.where(self.kind == 0, 6.0, np.where(self.kind == 1, 2.0, 1.0))
+
+    def square(self, L):
+        """Monomial coefficients of ``(sum_i L_i dx_i)^2`` over the pairs (last axis)."""
+        Li = (L[0][..., self.pi], L[1][..., self.pi])
+        Lj = (L[0][..., self.pj], L[1][..., self.pj])
+        off = iv.twice(iv.mul(Li, Lj))
+        d = iv.sq(Li)
+        return np.where(self.p_diag, d[0], off[0]), np.where(self.p_diag, d[1], off[1])
+
+    def cube(self, L):
+        """Monomial coefficients of ``(sum_i L_i dx_i)^3`` over the triples (last axis):
+        ``L_i^3``, ``3 L_i^2 L_j``, ``6 L_i L_j L_k`` (tight powers of one coordinate)."""
+        take = lambda idx: (L[0][..., idx], L[1][..., idx])    # noqa: E731
+        c = iv.pow_int(take(self.ti), 3)
+        two = iv.mul(iv.mul(iv.sq(take(self.rep)), take(self.oth)), iv.const(3.0))
+        six = iv.mul(iv.mul(iv.mul(take(self.ti), take(self.tj)), take(self.tk)),
+                     iv.const(6.0))
+        lo = np.where(self.kind == 0, c[0], np.where(self.kind == 1, two[0], six[0]))
+        hi = np.where(self.kind == 0, c[1], np.where(self.kind == 1, two[1], six[1]))
+        return lo, hi
+
+    def linear_times_quadratic(self, L, Q):
+        """Monomial coefficients of ``(sum_i L_i dx_i)(sum_p Q_p dx^p)`` over the triples."""
+        acc = None
+        for e, p, mask in self.splits:
+            term = iv.mul((L[0][..., e], L[1][..., e]), (Q[0][..., p], Q[1][..., p]))
+            term = (np.where(mask, term[0], 0.0), np.where(mask, term[1], 0.0))
+            acc = term if acc is None else iv.add(acc, term)
+        return acc
+
+    def cubic_range(self, D):
+        """Intervals of the monomials ``d^t`` over the box ``D`` ``(B, n)`` -> ``(B, 56)``
+        (exact ranges up to rounding: the coordinates are independent)."""
+        take = lambda idx: (D[0][:, idx], D[1][:, idx])    # noqa: E731
+        c = iv.pow_int(take(self.ti), 3)
+        two = iv.mul(iv.sq(take(self.rep)), take(self.oth))
+        six = iv.mul(iv.mul(take(self.ti), take(self.tj)), take(self.tk))
+        lo = np.where(self.kind == 0, c[0], np.where(self.kind == 1, two[0], six[0]))
+        hi = np.where(self.kind == 0, c[1], np.where(self.kind == 1, two[1], six[1]))
+        return lo, hi
+
+
+def _poly_at(coeffs, t):
+    """``sum_k coeffs[k] t^k`` at thin points ``t`` in interval arithmetic (rigorous)."""
+    T = iv.const(t)
+    acc = iv.const(np.full_like(t, coeffs[-1]))
+    for a in coeffs[-2::-1]:            # Horner
+        acc = iv.add(iv.mul(acc, T), iv.const(np.full_like(t, a)))
+    return acc
+
+
+#: ``s2(t) = t^3 - t`` and ``6 s3(t) = -6 t^4 + 8 t^2 - 2`` (coefficients, low to high)
+_S2 = (0.0, -1.0, 0.0, 1.0)
+_S3x6 = (-2.0, 0.0, 8.0, 0.0, -6.0)
+#: turning points (floats near them) and the exact extreme values there (as intervals)
+_S2_TURN = ((1 / np.sqrt(3.0), "min"), (-1 / np.sqrt(3.0), "max"))
+_S3_TURN = ((0.0, "min"), (np.sqrt(2.0 / 3.0), "max"), (-np.sqrt(2.0 / 3.0), "max"))
+
+
+def _range(coeffs, t, turns, values):
+    """The range of a polynomial over ``t = [lo, hi]``: the hull of its enclosures at the
+    ends and of its extreme values ``values[kind]`` at the turning points that may lie in
+    ``t`` (the extremes of a polynomial on an interval are at ends or turning points)."""
+    lo, hi = t
+    a, b = _poly_at(coeffs, lo), _poly_at(coeffs, hi)
+    out_lo, out_hi = np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
+    for p, kind in turns:
+        inside = (lo <= p + _NEAR) & (hi >= p - _NEAR)
+        if kind == "min":
+            out_lo = np.where(inside, np.minimum(out_lo, values["min"]), out_lo)
+        else:
+            out_hi = np.where(inside, np.maximum(out_hi, values["max"]), out_hi)
+    return out_lo, out_hi
+
+
+#: ``s2`` at ``t = -+1/sqrt 3``: ``-+2 / (3 sqrt 3)`` (upper end of its outward enclosure)
+_S2_TOP = float(iv.div(iv.const(2.0), iv.mul(iv.const(3.0), iv.sqrt(iv.const(3.0))))[1])
+_S2_EXT = {"min": -_S2_TOP, "max": _S2_TOP}
+#: ``6 s3`` at ``t = 0``: -2 (exact); at ``t^2 = 2/3``: 2/3 (upper end of its enclosure)
+_S3x6_EXT = {"min": -2.0, "max": float(iv.div(iv.const(2.0), iv.const(3.0))[1])}
+
+
+def tanh_taylor(t):
+    """``(s1, s2, s3)`` intervals: ``tanh^(k)(z) / k!`` over ``tanh z in t``, as polynomials
+    in ``t``: ``1 - t^2``, ``t^3 - t``, ``(-6 t^4 + 8 t^2 - 2) / 6`` (exact ranges, outward;
+    the tanh interval is clipped to ``[-1, 1]``, where it lies)."""
+    t = (np.clip(t[0], -1.0, 1.0), np.clip(t[1], -1.0, 1.0))
+    s1 = iv.sub(iv.const(np.ones_like(t[0])), iv.sq(t))
+    s1 = (np.maximum(s1[0], 0.0), np.minimum(s1[1], 1.0))
+    s2 = _range(_S2, t, _S2_TURN, _S2_EXT)
+    s3 = iv.div(_range(_S3x6, t, _S3_TURN, _S3x6_EXT), iv.const(6.0))
+    return s1, s2, s3
+
+
+def _zero(a):
+    return np.zeros_like(a[0]), np.zeros_like(a[0])
+
+
+def taylor_factors(name: str, z, a):
+    """``(s1, s2, s3)`` of an activation (``None`` for an unsupported one)."""
+    if name == "tanh":
+        return tanh_taylor(a)
+    if name == "linear":
+        return iv.const(np.ones_like(z[0])), _zero(z), _zero(z)
+    return None
+
+
+def _bcast(s):
+    return s[0][..., None], s[1][..., None]
+
+
+def _layer_map(W, v):
+    """``W v`` for coefficient arrays ``(B, q, r)`` -> ``(B, k, r)`` (``affine``, outward)."""
+    lo, hi = v
+    B, q, r = lo.shape
+    flat = (lo.transpose(0, 2, 1).reshape(B * r, q), hi.transpose(0, 2, 1).reshape(B * r, q))
+    zl, zh = affine(W, np.zeros(W.shape[0]), flat)
+    k = W.shape[0]
+    return zl.reshape(B, r, k).transpose(0, 2, 1), zh.reshape(B, r, k).transpose(0, 2, 1)
+
+
+def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray):
+    """``((u0, c1, c2, c3), bad)``: intervals ``(B, m)``, ``(B, m, n)``, ``(B, m, 21)``, ``(B,
+    m, 56)`` of the Taylor coefficients of ``u(xi + dx)`` valid for every ``xi`` in the boxes
+    (module docstring), and ``(B,)`` "a kink of ``y(x)`` may lie in the box"."""
+    ((ylo, yhi), (jlo, jhi)), bad = factor._y_program().interval_kinks([lo.T], [hi.T])
+    B, n = lo.shape
+    net = factor.network
+    q = len(net.inputs)
+    v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)), iv.const(net.input_gain))
+    c1 = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
+    c1 = iv.mul(c1, iv.const(net.input_gain[None, :, None]))
+    c2 = c3 = None      # zero: y is affine
+    for layer in net.layers:
+        act = ACTIVATIONS[layer.activation]
+        W = layer.weights
+        z = affine(W, layer.bias, v)
+        L = _layer_map(W, c1)
+        Q = None if c2 is None else _layer_map(W, c2)
+        C = None if c3 is None else _layer_map(W, c3)
+        v = act.interval(z)
+        s1, s2, s3 = (_bcast(s) for s in taylor_factors(act.name, z, v))
+        c1 = iv.mul(s1, L)
+        c2 = iv.mul(s2, mono.square(L))
+        c3 = iv.mul(s3, mono.cube(L))
+        if Q is not None:
+            c2 = iv.add(c2, iv.mul(s1, Q))
+            c3 = iv.add(c3, iv.twice(iv.mul(s2, mono.linear_times_quadratic(L, Q))))
+        if C is not None:
+            c3 = iv.add(c3, iv.mul(s1, C))
+    og = net.output_gain
+    u0 = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
+    g = iv.const(og[None, :, None])
+    return (u0, iv.mul(c1, g), iv.mul(c2, g), iv.mul(c3, g)), bad
+
+
+def third_derivatives(expr: ca.SX, dx: ca.SX, triples) -> list[ca.SX]:
+    """``d^3 expr / dx_i dx_j dx_k`` for the triples (CasADi SX, symbolic)."""
+    n = int(dx.numel())
+    pairs, _ = index_sets(n)
+    H = ca.jacobian(ca.gradient(expr, dx), dx)
+    rows = ca.jacobian(ca.vertcat(*[H[i, j] for i, j in pairs]), dx)
+    pos = {p: k for k, p in enumerate(pairs)}
+    return [rows[pos[(i, j)], k] for i, j, k in triples]
+
+
+def _affine_in(y: ca.SX, x: ca.SX) -> bool:
+    return all(ca.hessian(y[i], x)[0].nnz() == 0 for i in range(int(y.numel())))
+
+
+class ThirdOrder:
+    """The third-order remainder bound of one factored query (module docstring); build with
+    :meth:`of`.  ``kinds`` are the non-affine constraints of ``query.constraints()``, in the
+    order of :class:`~.second_order.SecondOrder` (the columns of ``tau``)."""
+
+    def __init__(self, query: Query) -> None:
+        x, u, n = query.x, query.u, query.n
+        self.n, self.m, self.factor = n, int(u.numel()), query.factor
+        self.mono = mono = Monomials(n)
+        m = self.m
+        cons = [(k, c) for k, c in query.constraints() if ca.hessian(c, x)[0].nnz()]
+        self.kinds = tuple(k for k, _ in cons)
+        dx = ca.SX.sym("dx", n)
+        c1, c2, c3 = (ca.SX.sym(f"c{d}", m * w) for d, w in
+                      ((1, n), (2, len(mono.pairs)), (3, len(mono.triples))))
+        poly = []
+        for k in range(m):
+            e = u[k] + ca.dot(c1[k * n:(k + 1) * n], dx)
+            e += sum((c2[k * len(mono.pairs) + p] * dx[i] * dx[j]
+                      for p, (i, j) in enumerate(mono.pairs)), ca.SX(0))
+            e += sum((c3[k * len(mono.triples) + t] * dx[i] * dx[j] * dx[kk]
+                      for t, (i, j, kk) in enumerate(mono.triples)), ca.SX(0))
+            poly.append(e)
+        g = ca.substitute(query.goal_xu_sx, ca.vertcat(x, u), ca.vertcat(x + dx, *poly))
+        D = ca.substitute(ca.vertcat(*third_derivatives(g, dx, mono.triples)), dx,
+                          ca.DM.zeros(n))
+        self.plant: Program = compile_function(
+            ca.Function("third_plant", [x, u, c1, c2, c3], [query.goal_xu_sx, D]))
+        #: constraints with a structurally nonzero third derivative: (column of tau, D)
+        outs, self.active = [], []
+        for j, (_, c) in enumerate(cons):
+            Dc = ca.vertcat(*third_derivatives(c, x, mono.triples))
+            if Dc.nnz():
+                self.active.append(j)
+                outs += [c, ca.densify(Dc)]
+        self.cons: Program | None = None
+        if outs:
+            self.cons = compile_function(ca.Function("third_cons", [x], outs))
+
+    @classmethod
+    def of(cls, query: Query) -> ThirdOrder | None:
+        """The bound, or ``None`` when it does not apply: no network factor, an activation
+        other than tanh / linear, or network inputs ``y(x)`` that are not affine."""
+        fac = query.factor
+        if fac is None or query.goal_xu_sx is None:
+            return None
+        if not all(ACTIVATIONS[layer.activation].name in ("tanh", "linear")
+                   for layer in fac.network.layers):
+            return None
+        return cls(query) if _affine_in(fac.y_sx, fac.x) else None
+
+    def coefficients(self, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray):
+        """``(C, bad)``: intervals ``(B, 56)`` of the cubic Taylor coefficients of ``G``
+        (``G'''_t / fact_t`` per triple ``t``) valid for every ``xi`` in the boxes, and ``(B,)``
+        "a kink may lie in the box"."""
+        B = len(lo)
+        (u0, c1, c2, c3), bad = network_taylor(self.factor, self.mono, lo, hi)
+        flat = lambda a: a.reshape(B, -1).T     # noqa: E731
+        outs, kink = self.plant.interval_kinks(
+            [lo.T, u0[0].T, flat(c1[0]), flat(c2[0]), flat(c3[0])],
+            [hi.T, u0[1].T, flat(c1[1]), flat(c2[1]), flat(c3[1])])
+        bad = bad | kink
+        total = (outs[1][0].T, outs[1][1].T)
+        if self.cons is not None:
+            cout, ckink = self.cons.interval_kinks([lo.T], [hi.T])
+            bad = bad | ckink
+            for slot, j in enumerate(self.active):
+                Dc = cout[2 * slot + 1]
+                t = iv.const(np.asarray(tau, float).reshape(B, -1)[:, j:j + 1])
+                total = iv.sub(total, iv.mul(t, (Dc[0].T, Dc[1].T)))
+        return iv.div(total, iv.const(self.mono.fact)), bad
+
+    def remainder(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray,
+                  tau: np.ndarray) -> np.ndarray:
+        """``(B,)`` upper bounds of ``sup G'''(xi)[d, d, d] / 6`` over ``xi`` in ``[lo, hi]``
+        and ``d`` in ``[lo - c, hi - c]`` (``inf`` where a kink may lie in the box or a
+        value is not finite); ``tau`` ``(B, len(kinds))`` the multipliers of ``G``."""
+        lo, hi, c = (np.atleast_2d(np.asarray(a, float)) for a in (lo, hi, c))
+        with np.errstate(all="ignore"):
+            coef, bad = self.coefficients(lo, hi, tau)
+            terms = iv.mul(coef, self.mono.cubic_range(iv.sub((lo, hi), (c, c))))
+            acc = (terms[0][:, 0], terms[1][:, 0])
+            for t in range(1, terms[0].shape[1]):
+                acc = iv.add(acc, (terms[0][:, t], terms[1][:, t]))
+        r3 = acc[1]
+        return np.where(bad | ~np.isfinite(r3), np.inf, r3)
