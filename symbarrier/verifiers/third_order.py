@@ -343,6 +343,19 @@ class ThirdOrder:
                 total = iv.sub(total, iv.mul(t, (Dc[0].T, Dc[1].T)))
         return iv.div(total, iv.const(self.mono.fact)), bad
 
+    def arb(self):
+        """The arb form (:class:`.third_order_arb.ThirdOrderArb`), built once."""
+        if not hasattr(self, "_arb"):
+            from .third_order_arb import ThirdOrderArb
+            self._arb = ThirdOrderArb(self)
+        return self._arb
+
+    def remainder_arb(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray, tau):
+        """The arb twin of :meth:`remainder` for ONE box (``lo, hi, c`` of shape ``(n,)``,
+        ``tau`` ``(len(kinds),)``): an arb ball whose upper end bounds ``R3``, ``arb("nan")``
+        where the bound does not apply (:meth:`.ThirdOrderArb.remainder_arb`)."""
+        return self.arb().remainder_arb(lo, hi, c, tau)
+
     def remainder(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray,
                   tau: np.ndarray) -> np.ndarray:
         """``(B,)`` upper bounds of ``sup G'''(xi)[d, d, d] / 6`` over ``xi`` in ``[lo, hi]``
