@@ -49,6 +49,7 @@ from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
 from ..system.activations import ACTIVATIONS
+from ..interval._base import rd, ru
 from ..system.enclosures import affine
 
 #: turning points of the tanh Taylor factors (as functions of ``t = tanh z``), bracketed
@@ -63,84 +64,121 @@ def index_sets(n: int):
     return pairs, triples
 
 
+def mul(a, b):
+    """``a * b`` of intervals produced by the :mod:`symbarrier.interval` rules (no NaN,
+    ``lo <= hi``, broadcastable): the four endpoint products, one ulp outward; a NaN
+    product (``0 * inf``) or end makes the result whole.  ``iv.mul`` without its input
+    cleaning (the hot path of the network's coefficients)."""
+    al, ah = a
+    bl, bh = b
+    with np.errstate(all="ignore"):
+        p, q, r, t = al * bl, al * bh, ah * bl, ah * bh
+        lo = np.minimum(np.minimum(p, q), np.minimum(r, t))
+        hi = np.maximum(np.maximum(p, q), np.maximum(r, t))
+        return _whole_nan(rd(lo), ru(hi))
+
+
+def add(a, b):
+    """``a + b`` of such intervals, one ulp outward (``inf - inf`` makes it whole)."""
+    with np.errstate(all="ignore"):
+        return _whole_nan(rd(a[0] + b[0]), ru(a[1] + b[1]))
+
+
+def _whole_nan(lo, hi):
+    nan = np.isnan(lo) | np.isnan(hi)
+    if nan.any():
+        lo, hi = np.where(nan, -np.inf, lo), np.where(nan, np.inf, hi)
+    return lo, hi
+
+
+def _take(a, idx):
+    return a[0][..., idx], a[1][..., idx]
+
+
+def _scatter(shape, parts):
+    """An interval array of ``shape`` with ``parts`` ``(positions, interval)`` along the last
+    axis filled in (every position covered once)."""
+    lo, hi = np.empty(shape), np.empty(shape)
+    for pos, (a, b) in parts:
+        lo[..., pos], hi[..., pos] = a, b
+    return lo, hi
+
+
 class Monomials:
-    """Index plans of degree-2 and degree-3 monomial products in ``n`` variables."""
+    """Index plans of degree-2 and degree-3 monomial products in ``n`` variables: the pairs
+    ``i <= j`` (diagonal ``ii`` / off-diagonal) and the triples ``i <= j <= k`` of the kinds
+    ``iii`` (0), two equal (1: ``rep, rep, oth``) and distinct (2)."""
 
     def __init__(self, n: int) -> None:
         self.n = n
         self.pairs, self.triples = index_sets(n)
         pos = {p: k for k, p in enumerate(self.pairs)}
-        self.pair_pos = pos
         P = np.array(self.pairs)
-        self.p_diag = P[:, 0] == P[:, 1]
-        self.pi, self.pj = P[:, 0], P[:, 1]
+        self.diag = np.flatnonzero(P[:, 0] == P[:, 1])
+        self.off = np.flatnonzero(P[:, 0] != P[:, 1])
+        self.off_i, self.off_j = P[self.off, 0], P[self.off, 1]
+        off_pos = {tuple(P[k]): s for s, k in enumerate(self.off)}
         T = np.array(self.triples)
-        self.ti, self.tj, self.tk = T[:, 0], T[:, 1], T[:, 2]
-        # a triple as (repeated, other) for the kinds iii / iij / ijj / ijk
-        self.kind = np.where((T[:, 0] == T[:, 1]) & (T[:, 1] == T[:, 2]), 0,
-                             np.where((T[:, 0] == T[:, 1]) | (T[:, 1] == T[:, 2]), 1, 2))
-        self.rep = np.where(T[:, 0] == T[:, 1], T[:, 0], T[:, 2])
-        self.oth = np.where(T[:, 0] == T[:, 1], T[:, 2], T[:, 0])
+        same01, same12 = T[:, 0] == T[:, 1], T[:, 1] == T[:, 2]
+        self.kind = np.where(same01 & same12, 0, np.where(same01 | same12, 1, 2))
+        self.k0, self.k1, self.k2 = (np.flatnonzero(self.kind == k) for k in range(3))
+        self.cube_i = T[self.k0, 0]
+        self.rep = np.where(same01, T[:, 0], T[:, 2])[self.k1]
+        self.oth = np.where(same01, T[:, 2], T[:, 0])[self.k1]
+        #: distinct triples as (position of the off-diagonal pair (i, j), k)
+        self.d_pair = np.array([off_pos[(i, j)] for i, j, _ in T[self.k2]], int)
+        self.d_k = T[self.k2, 2]
         # L Q coefficient of triple t: sum over the distinct e in t of L_e Q_{t - e}
-        self.splits = []                       # up to 3 (e index, pair position, mask)
+        self.splits = []                   # per slot: (triples with that many, e, pair)
         for slot in range(3):
-            e_idx, p_idx, mask = [], [], []
-            for t in self.triples:
-                distinct = sorted(set(t))
+            ts, es, ps = [], [], []
+            for t, tri in enumerate(self.triples):
+                distinct = sorted(set(tri))
                 if slot < len(distinct):
-                    e = distinct[slot]
-                    rest = list(t)
-                    rest.remove(e)
-                    e_idx.append(e)
-                    p_idx.append(pos[tuple(rest)])
-                    mask.append(True)
-                else:
-                    e_idx.append(0)
-                    p_idx.append(0)
-                    mask.append(False)
-            self.splits.append((np.array(e_idx), np.array(p_idx), np.array(mask)))
+                    rest = list(tri)
+                    rest.remove(distinct[slot])
+                    ts.append(t)
+                    es.append(distinct[slot])
+                    ps.append(pos[tuple(rest)])
+            self.splits.append((np.array(ts), np.array(es), np.array(ps)))
         #: the Taylor coefficient of ``d^t`` is ``G_t / fact_t`` (``G_t`` the derivative)
         self.fact = np.where(self.kind == 0, 6.0, np.where(self.kind == 1, 2.0, 1.0))
 
-    def square(self, L):
-        """Monomial coefficients of ``(sum_i L_i dx_i)^2`` over the pairs (last axis)."""
-        Li = (L[0][..., self.pi], L[1][..., self.pi])
-        Lj = (L[0][..., self.pj], L[1][..., self.pj])
-        off = iv.twice(iv.mul(Li, Lj))
-        d = iv.sq(Li)
-        return np.where(self.p_diag, d[0], off[0]), np.where(self.p_diag, d[1], off[1])
-
-    def cube(self, L):
-        """Monomial coefficients of ``(sum_i L_i dx_i)^3`` over the triples (last axis):
-        ``L_i^3``, ``3 L_i^2 L_j``, ``6 L_i L_j L_k`` (tight powers of one coordinate)."""
-        take = lambda idx: (L[0][..., idx], L[1][..., idx])    # noqa: E731
-        c = iv.pow_int(take(self.ti), 3)
-        two = iv.mul(iv.mul(iv.sq(take(self.rep)), take(self.oth)), iv.const(3.0))
-        six = iv.mul(iv.mul(iv.mul(take(self.ti), take(self.tj)), take(self.tk)),
-                     iv.const(6.0))
-        lo = np.where(self.kind == 0, c[0], np.where(self.kind == 1, two[0], six[0]))
-        hi = np.where(self.kind == 0, c[1], np.where(self.kind == 1, two[1], six[1]))
-        return lo, hi
+    def powers(self, L, s2, s3):
+        """``s2 (L . dx)^2`` and ``s3 (L . dx)^3`` as monomial coefficients (pairs, triples;
+        last axis): ``s2 L_i^2``, ``(2 s2) L_i L_j``; ``s3 L_i^3``, ``(3 s3) L_i^2 L_j``,
+        ``(6 s3) L_i L_j L_k`` (one coordinate's powers by the tight power rules; the integer
+        factors go on the per-neuron ``s``)."""
+        sq = iv.sq(L)
+        prod = mul(_take(L, self.off_i), _take(L, self.off_j))
+        shape = np.broadcast_shapes(L[0].shape[:-1], s2[0].shape[:-1])
+        square = _scatter(shape + (len(self.pairs),),
+                          [(self.diag, mul(s2, sq)), (self.off, mul(iv.twice(s2), prod))])
+        two = mul(_take(sq, self.rep), _take(L, self.oth))
+        six = mul(_take(prod, self.d_pair), _take(L, self.d_k))
+        cube = _scatter(shape + (len(self.triples),),
+                        [(self.k0, mul(s3, iv.pow_int(_take(L, self.cube_i), 3))),
+                         (self.k1, mul(iv.mul(s3, iv.const(3.0)), two)),
+                         (self.k2, mul(iv.mul(s3, iv.const(6.0)), six))])
+        return square, cube
 
     def linear_times_quadratic(self, L, Q):
         """Monomial coefficients of ``(sum_i L_i dx_i)(sum_p Q_p dx^p)`` over the triples."""
-        acc = None
-        for e, p, mask in self.splits:
-            term = iv.mul((L[0][..., e], L[1][..., e]), (Q[0][..., p], Q[1][..., p]))
-            term = (np.where(mask, term[0], 0.0), np.where(mask, term[1], 0.0))
-            acc = term if acc is None else iv.add(acc, term)
+        ts, es, ps = self.splits[0]            # every triple has a first distinct element
+        acc = mul(_take(L, es), _take(Q, ps))
+        for ts, es, ps in self.splits[1:]:
+            part = add(_take(acc, ts), mul(_take(L, es), _take(Q, ps)))
+            acc[0][..., ts], acc[1][..., ts] = part
         return acc
 
     def cubic_range(self, D):
         """Intervals of the monomials ``d^t`` over the box ``D`` ``(B, n)`` -> ``(B, 56)``
         (exact ranges up to rounding: the coordinates are independent)."""
-        take = lambda idx: (D[0][:, idx], D[1][:, idx])    # noqa: E731
-        c = iv.pow_int(take(self.ti), 3)
-        two = iv.mul(iv.sq(take(self.rep)), take(self.oth))
-        six = iv.mul(iv.mul(take(self.ti), take(self.tj)), take(self.tk))
-        lo = np.where(self.kind == 0, c[0], np.where(self.kind == 1, two[0], six[0]))
-        hi = np.where(self.kind == 0, c[1], np.where(self.kind == 1, two[1], six[1]))
-        return lo, hi
+        prod = iv.mul(_take(D, self.off_i), _take(D, self.off_j))
+        return _scatter((len(D[0]), len(self.triples)),
+                        [(self.k0, iv.pow_int(_take(D, self.cube_i), 3)),
+                         (self.k1, iv.mul(iv.sq(_take(D, self.rep)), _take(D, self.oth))),
+                         (self.k2, iv.mul(_take(prod, self.d_pair), _take(D, self.d_k)))])
 
 
 def _poly_at(coeffs, t):
@@ -242,15 +280,20 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray):
         Q = None if c2 is None else _layer_map(W, c2)
         C = None if c3 is None else _layer_map(W, c3)
         v = act.interval(z)
+        if act.name == "linear":        # s1 = 1, s2 = s3 = 0
+            c1, c2, c3 = L, Q, C
+            continue
         s1, s2, s3 = (_bcast(s) for s in taylor_factors(act.name, z, v))
-        c1 = iv.mul(s1, L)
-        c2 = iv.mul(s2, mono.square(L))
-        c3 = iv.mul(s3, mono.cube(L))
+        c1 = mul(s1, L)
+        c2, c3 = mono.powers(L, s2, s3)
         if Q is not None:
-            c2 = iv.add(c2, iv.mul(s1, Q))
-            c3 = iv.add(c3, iv.twice(iv.mul(s2, mono.linear_times_quadratic(L, Q))))
+            c2 = add(c2, mul(s1, Q))
+            c3 = add(c3, mul(iv.twice(s2), mono.linear_times_quadratic(L, Q)))
         if C is not None:
-            c3 = iv.add(c3, iv.mul(s1, C))
+            c3 = add(c3, mul(s1, C))
+    zero = lambda r: (np.zeros((B, v[0].shape[1], r)),) * 2    # noqa: E731
+    c2 = zero(len(mono.pairs)) if c2 is None else c2
+    c3 = zero(len(mono.triples)) if c3 is None else c3
     og = net.output_gain
     u0 = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
     g = iv.const(og[None, :, None])

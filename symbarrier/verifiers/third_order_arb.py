@@ -67,10 +67,18 @@ class ThirdOrderArb:
             test.cons, [2 * s + 1 for s in range(len(test.active))], checks="kinks")
         mono = test.mono
         self.pairs, self.triples = mono.pairs, mono.triples
-        self.splits = [[(int(e[t]), int(p[t])) for e, p, mask in mono.splits if mask[t]]
-                       for t in range(len(mono.triples))]
+        pos = {p: k for k, p in enumerate(self.pairs)}
         self.kind = mono.kind.tolist()
-        self.rep, self.oth = mono.rep.tolist(), mono.oth.tolist()
+        self.rep, self.oth, self.splits = [], [], []
+        for i, j, k in self.triples:            # (repeated, other) of two equal; L Q splits
+            self.rep.append(i if i == j else k)
+            self.oth.append(k if i == j else i)
+            split = []
+            for e in sorted({i, j, k}):
+                rest = [i, j, k]
+                rest.remove(e)
+                split.append((e, pos[tuple(rest)]))
+            self.splits.append(split)
         self.fact = [arb(float(f)) for f in mono.fact]
 
     def _powers(self, L: list):
