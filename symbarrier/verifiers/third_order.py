@@ -154,6 +154,8 @@ class Monomials:
         shape = np.broadcast_shapes(L[0].shape[:-1], s2[0].shape[:-1])
         square = _scatter(shape + (len(self.pairs),),
                           [(self.diag, mul(s2, sq)), (self.off, mul(iv.twice(s2), prod))])
+        if s3 is None:
+            return square, None
         two = mul(_take(sq, self.rep), _take(L, self.oth))
         six = mul(_take(prod, self.d_pair), _take(L, self.d_k))
         cube = _scatter(shape + (len(self.triples),),
@@ -260,10 +262,11 @@ def _layer_map(W, v):
     return zl.reshape(B, r, k).transpose(0, 2, 1), zh.reshape(B, r, k).transpose(0, 2, 1)
 
 
-def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray):
+def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, third: bool = True):
     """``((u0, c1, c2, c3), bad)``: intervals ``(B, m)``, ``(B, m, n)``, ``(B, m, 21)``, ``(B,
     m, 56)`` of the Taylor coefficients of ``u(xi + dx)`` valid for every ``xi`` in the boxes
-    (module docstring), and ``(B,)`` "a kink of ``y(x)`` may lie in the box"."""
+    (module docstring), and ``(B,)`` "a kink of ``y(x)`` may lie in the box"; without
+    ``third``, ``c3`` is ``None`` (not computed)."""
     ((ylo, yhi), (jlo, jhi)), bad = factor._y_program().interval_kinks([lo.T], [hi.T])
     B, n = lo.shape
     net = factor.network
@@ -285,19 +288,20 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray):
             continue
         s1, s2, s3 = (_bcast(s) for s in taylor_factors(act.name, z, v))
         c1 = mul(s1, L)
-        c2, c3 = mono.powers(L, s2, s3)
+        c2, c3 = mono.powers(L, s2, s3 if third else None)
         if Q is not None:
             c2 = add(c2, mul(s1, Q))
-            c3 = add(c3, mul(iv.twice(s2), mono.linear_times_quadratic(L, Q)))
+            if third:
+                c3 = add(c3, mul(iv.twice(s2), mono.linear_times_quadratic(L, Q)))
         if C is not None:
             c3 = add(c3, mul(s1, C))
     zero = lambda r: (np.zeros((B, v[0].shape[1], r)),) * 2    # noqa: E731
     c2 = zero(len(mono.pairs)) if c2 is None else c2
-    c3 = zero(len(mono.triples)) if c3 is None else c3
+    c3 = zero(len(mono.triples)) if c3 is None and third else c3
     og = net.output_gain
     u0 = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
     g = iv.const(og[None, :, None])
-    return (u0, iv.mul(c1, g), iv.mul(c2, g), iv.mul(c3, g)), bad
+    return (u0, iv.mul(c1, g), iv.mul(c2, g), None if c3 is None else iv.mul(c3, g)), bad
 
 
 def third_derivatives(expr: ca.SX, dx: ca.SX, triples) -> list[ca.SX]:
@@ -340,8 +344,16 @@ class ThirdOrder:
         g = ca.substitute(query.goal_xu_sx, ca.vertcat(x, u), ca.vertcat(x + dx, *poly))
         D = ca.substitute(ca.vertcat(*third_derivatives(g, dx, mono.triples)), dx,
                           ca.DM.zeros(n))
+        ins = [x, u, c1, c2, c3]
         self.plant: Program = compile_function(
-            ca.Function("third_plant", [x, u, c1, c2, c3], [query.goal_xu_sx, D]))
+            ca.Function("third_plant", ins, [query.goal_xu_sx, D]))
+        # the tangent's c3 (d c2 / dx at the mean-value point) is its own input: it is not
+        # the c3 of D's argument, so the affine forms must not merge the two
+        c3t = ca.SX.sym("c3t", m * len(mono.triples))
+        S = [ca.jtimes(D, ca.vertcat(*ins), ca.vertcat(*self._tangent(k, c1, c2, c3t)))
+             for k in range(n)]
+        self.plant_slope: Program = compile_function(ca.Function(
+            "third_plant_slope", [*ins, c3t], [query.goal_xu_sx, D, ca.vertcat(*S)]))
         #: constraints with a structurally nonzero third derivative: (column of tau, D)
         outs, self.active = [], []
         for j, (_, c) in enumerate(cons):
@@ -352,6 +364,26 @@ class ThirdOrder:
         self.cons: Program | None = None
         if outs:
             self.cons = compile_function(ca.Function("third_cons", [x], outs))
+
+    def _tangent(self, k: int, c1, c2, c3) -> list:
+        """``d/dxi_k`` of the plant's inputs ``(x, u0, c1, c2)`` along the network (``c3`` held
+        fixed): ``e_k``, ``du/dx_k = c1[:, k]``, ``dc1_i/dx_k = H_ik`` (``c2_ik``, ``2 c2_kk``)
+        and ``dc2_ij/dx_k = T_ijk / (2 if i == j)`` with ``T_t = fact_t c3_t``."""
+        n, m, mono = self.n, self.m, self.mono
+        P, T = len(mono.pairs), len(mono.triples)
+        pos = {p: q for q, p in enumerate(mono.pairs)}
+        tpos = {t: q for q, t in enumerate(mono.triples)}
+        key = lambda *idx: tuple(sorted(idx))      # noqa: E731
+        tx = [ca.SX(1.0 if i == k else 0.0) for i in range(n)]
+        tu = [c1[kk * n + k] for kk in range(m)]
+        t1 = [c2[kk * P + pos[key(i, k)]] * (2.0 if i == k else 1.0)
+              for kk in range(m) for i in range(n)]
+        t2 = []
+        for kk in range(m):
+            for i, j in mono.pairs:
+                t = tpos[key(i, j, k)]
+                t2.append(c3[kk * T + t] * float(mono.fact[t]) / (2.0 if i == j else 1.0))
+        return [*tx, *tu, *t1, *t2, ca.SX.zeros(m * T)]
 
     @classmethod
     def of(cls, query: Query) -> ThirdOrder | None:
@@ -369,14 +401,26 @@ class ThirdOrder:
         """``(C, bad)``: intervals ``(B, 56)`` of the cubic Taylor coefficients of ``G``
         (``G'''_t / fact_t`` per triple ``t``) valid for every ``xi`` in the boxes, and ``(B,)``
         "a kink may lie in the box"."""
-        B = len(lo)
+        B, n = lo.shape
         (u0, c1, c2, c3), bad = network_taylor(self.factor, self.mono, lo, hi)
         flat = lambda a: a.reshape(B, -1).T     # noqa: E731
-        outs, kink = self.plant.interval_kinks(
-            [lo.T, u0[0].T, flat(c1[0]), flat(c2[0]), flat(c3[0])],
-            [hi.T, u0[1].T, flat(c1[1]), flat(c2[1]), flat(c3[1])])
+        outs, kink = self.plant_slope.interval_kinks(
+            [lo.T, u0[0].T, flat(c1[0]), flat(c2[0]), flat(c3[0]), flat(c3[0])],
+            [hi.T, u0[1].T, flat(c1[1]), flat(c2[1]), flat(c3[1]), flat(c3[1])])
         bad = bad | kink
         total = (outs[1][0].T, outs[1][1].T)
+        # the centred form around the midpoints m: D(m, a(m), c3(B)) + S(B) (B - m)
+        m = 0.5 * (lo + hi)
+        (v0, d1, d2, _), _ = network_taylor(self.factor, self.mono, m, m, third=False)
+        (Dm,) = self.plant.interval([m.T, v0[0].T, flat(d1[0]), flat(d2[0]), flat(c3[0])],
+                                    [m.T, v0[1].T, flat(d1[1]), flat(d2[1]), flat(c3[1])])[1:]
+        S = (outs[2][0].T.reshape(B, n, -1), outs[2][1].T.reshape(B, n, -1))
+        dm = iv.sub((lo, hi), (m, m))
+        slope = mul(S, (dm[0][:, :, None], dm[1][:, :, None]))
+        cen = (Dm[0].T, Dm[1].T)
+        for k in range(n):
+            cen = add(cen, (slope[0][:, k], slope[1][:, k]))
+        total = (np.maximum(total[0], cen[0]), np.minimum(total[1], cen[1]))
         if self.cons is not None:
             cout, ckink = self.cons.interval_kinks([lo.T], [hi.T])
             bad = bad | ckink

@@ -50,6 +50,16 @@ def _s3x6(t: arb) -> arb:
     return out
 
 
+def _meet(a: arb, b: arb) -> arb:
+    """The intersection of two enclosures of the same value (``nan`` if they are disjoint,
+    which two valid enclosures never are)."""
+    if not a.is_finite():
+        return b
+    if not b.is_finite():
+        return a
+    return a.intersection(b) if a.overlaps(b) else arb("nan")
+
+
 def tanh_taylor_arb(t: arb) -> tuple[arb, arb]:
     """``(s2, s3) = (tanh'' / 2, tanh''' / 6)`` over the ball ``t`` of ``tanh z``."""
     return _tanh_dd(t) / 2, _s3x6(t) / 6
@@ -62,7 +72,8 @@ class ThirdOrderArb:
         self.t = test
         self.net = NetworkArb(test.factor)
         self.y_eval = ArbEval.of(test.factor._y_program(), checks="kinks")
-        self.plant = ArbEval.of(test.plant, [1], checks="kinks")
+        self.plant = ArbEval.of(test.plant, [1])                  # at the midpoint
+        self.slope = ArbEval.of(test.plant_slope, [1, 2], checks="kinks")   # on the box
         self.cons = None if test.cons is None else ArbEval.of(
             test.cons, [2 * s + 1 for s in range(len(test.active))], checks="kinks")
         mono = test.mono
@@ -139,13 +150,20 @@ class ThirdOrderArb:
         return (u0, [rows(c1, k) for k in range(len(v))], [rows(c2, k) for k in range(len(v))],
                 [rows(c3, k) for k in range(len(v))], bad)
 
-    def coefficients(self, box: list, tau) -> tuple[list, bool]:
-        """``(C, bad)``: the 56 cubic Taylor coefficients of ``G`` over the box (balls)."""
+    def coefficients(self, box: list, mid: list, tau) -> tuple[list, bool]:
+        """``(C, bad)``: the 56 cubic Taylor coefficients of ``G`` over the box (balls): the
+        plant's third derivatives on the box met with their centred form around the point
+        ``mid`` (:meth:`.ThirdOrder.coefficients`)."""
         u0, c1, c2, c3, bad = self.network_taylor(box)
         flat = lambda rows: [e for row in rows for e in row]    # noqa: E731
-        (D,), kink = self.plant([box, u0, flat(c1), flat(c2), flat(c3)])
+        (D, S), kink = self.slope([box, u0, flat(c1), flat(c2), flat(c3), flat(c3)])
+        v0, d1, d2, _, _ = self.network_taylor(mid)
+        (Dm,), _ = self.plant([mid, v0, flat(d1), flat(d2), flat(c3)])
         bad = bad or kink
-        D = list(D)
+        T, n = len(self.triples), len(box)
+        dm = [b - p for b, p in zip(box, mid)]
+        D = [_meet(D[t], Dm[t] + sum((fast.mul(S[k * T + t], dm[k]) for k in range(n)), _ZERO))
+             for t in range(T)]
         if self.cons is not None:
             outs, ckink = self.cons([box])
             bad = bad or ckink
@@ -163,7 +181,8 @@ class ThirdOrderArb:
             return arb("nan")
         lo, hi, c = (np.asarray(a, float).reshape(-1) for a in (lo, hi, c))
         box = [rg.to_arb(a, b) for a, b in zip(lo, hi)]
-        C, bad = self.coefficients(box, tau)
+        mid = [arb(float(v)) for v in 0.5 * (lo + hi)]       # a point of the box
+        C, bad = self.coefficients(box, mid, tau)
         if bad:
             return arb("nan")
         d = [(arb(float(a)) - arb(float(m))).union(arb(float(b)) - arb(float(m)))
