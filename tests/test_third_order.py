@@ -266,3 +266,34 @@ def test_arb_not_applicable():
     test = ThirdOrder.of(q)
     assert not test.remainder_arb(lo, hi, 0.5 * (lo + hi), [np.nan]).is_finite()
     assert test.remainder_arb(lo, hi, 0.5 * (lo + hi), [2.0]).is_finite()
+
+
+@settings(max_examples=30, **SETTINGS)
+@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-3, -2, -1]), m=st.sampled_from([1, 2]))
+def test_both_plant_forms_contain_the_true_third_derivatives(seed, scale, log_width, m):
+    """The box form and the centred form of :meth:`ThirdOrder.plant_forms` each hold
+    CasADi's third derivatives of the expanded goal at sampled points of the box (float and
+    arb: :meth:`ThirdOrderArb.coefficients` with the centred form alone)."""
+    rng = np.random.default_rng(seed)
+    n = 3
+    q, x, goal, _ = _query(rng, n, scale, m, "none")
+    test = ThirdOrder.of(q)
+    f = ca.Function("d3", [x], [ca.vertcat(*to.third_derivatives(goal, x, test.mono.triples))])
+    cen = rng.uniform(-1, 1, (2, n))
+    w = 10.0 ** log_width * rng.uniform(0.2, 1, (2, n))
+    box, centred, bad = test.plant_forms(cen - w, cen + w)
+    assert not bad.any()
+    P = cen[:, None] + w[:, None] * rng.choice([-1.0, 1.0, 0.3], size=(2, 40, n))
+    for b in range(2):
+        ref = np.asarray(f(P[b].T)).T                      # (40, 56)
+        for lo_, hi_ in (box, centred):
+            assert np.all(lo_[b] <= ref) and np.all(ref <= hi_[b])
+    arb_test = test.arb()
+    from symbarrier.interval import rigorous as rg
+    balls = [rg.to_arb(a, c) for a, c in zip(cen[0] - w[0], cen[0] + w[0])]
+    C, bad = arb_test.coefficients(balls, [rg.to_arb(v, v) for v in cen[0]], [],
+                                   meet=False)
+    got = [float(c.lower()) for c in C], [float(c.upper()) for c in C]
+    ref = np.asarray(f(P[0].T)).T / test.mono.fact
+    assert not bad and np.all(got[0] <= ref) and np.all(ref <= got[1])

@@ -397,19 +397,18 @@ class ThirdOrder:
             return None
         return cls(query) if _affine_in(fac.y_sx, fac.x) else None
 
-    def coefficients(self, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray):
-        """``(C, bad)``: intervals ``(B, 56)`` of the cubic Taylor coefficients of ``G``
-        (``G'''_t / fact_t`` per triple ``t``) valid for every ``xi`` in the boxes, and ``(B,)``
-        "a kink may lie in the box"."""
+    def plant_forms(self, lo: np.ndarray, hi: np.ndarray):
+        """``(box, centred, bad)``: two enclosures ``(B, 56)`` of the plant's third
+        derivatives ``D_t`` of ``goal_xu(x, u(x))`` for all ``xi`` in the boxes: over the box,
+        and centred at the midpoints ``m``, ``D(m, a(m), c3(B)) + S(B) (B - m)`` (``a = (u0,
+        c1, c2)``, ``S_k = dD/dxi_k`` along ``a`` with ``c3`` held in ``c3(B)``: the mean
+        value theorem for ``xi -> D(xi, a(xi), gamma)``, each ``gamma`` in ``c3(B)``)."""
         B, n = lo.shape
         (u0, c1, c2, c3), bad = network_taylor(self.factor, self.mono, lo, hi)
         flat = lambda a: a.reshape(B, -1).T     # noqa: E731
         outs, kink = self.plant_slope.interval_kinks(
             [lo.T, u0[0].T, flat(c1[0]), flat(c2[0]), flat(c3[0]), flat(c3[0])],
             [hi.T, u0[1].T, flat(c1[1]), flat(c2[1]), flat(c3[1]), flat(c3[1])])
-        bad = bad | kink
-        total = (outs[1][0].T, outs[1][1].T)
-        # the centred form around the midpoints m: D(m, a(m), c3(B)) + S(B) (B - m)
         m = 0.5 * (lo + hi)
         (v0, d1, d2, _), _ = network_taylor(self.factor, self.mono, m, m, third=False)
         (Dm,) = self.plant.interval([m.T, v0[0].T, flat(d1[0]), flat(d2[0]), flat(c3[0])],
@@ -420,7 +419,15 @@ class ThirdOrder:
         cen = (Dm[0].T, Dm[1].T)
         for k in range(n):
             cen = add(cen, (slope[0][:, k], slope[1][:, k]))
-        total = (np.maximum(total[0], cen[0]), np.minimum(total[1], cen[1]))
+        return (outs[1][0].T, outs[1][1].T), cen, bad | kink
+
+    def coefficients(self, lo: np.ndarray, hi: np.ndarray, tau: np.ndarray):
+        """``(C, bad)``: intervals ``(B, 56)`` of the cubic Taylor coefficients of ``G``
+        (``G'''_t / fact_t`` per triple ``t``) valid for every ``xi`` in the boxes (the plant's
+        two forms met, :meth:`plant_forms`), and ``(B,)`` "a kink may lie in the box"."""
+        B = len(lo)
+        box, cen, bad = self.plant_forms(lo, hi)
+        total = (np.maximum(box[0], cen[0]), np.minimum(box[1], cen[1]))
         if self.cons is not None:
             cout, ckink = self.cons.interval_kinks([lo.T], [hi.T])
             bad = bad | ckink

@@ -150,10 +150,12 @@ class ThirdOrderArb:
         return (u0, [rows(c1, k) for k in range(len(v))], [rows(c2, k) for k in range(len(v))],
                 [rows(c3, k) for k in range(len(v))], bad)
 
-    def coefficients(self, box: list, mid: list, tau) -> tuple[list, bool]:
+    def coefficients(self, box: list, mid: list, tau,
+                     meet: bool = True) -> tuple[list, bool]:
         """``(C, bad)``: the 56 cubic Taylor coefficients of ``G`` over the box (balls): the
         plant's third derivatives on the box met with their centred form around the point
-        ``mid`` (:meth:`.ThirdOrder.coefficients`)."""
+        ``mid`` in the box (:meth:`.ThirdOrder.plant_forms`; without ``meet``, the centred
+        form alone)."""
         u0, c1, c2, c3, bad = self.network_taylor(box)
         flat = lambda rows: [e for row in rows for e in row]    # noqa: E731
         (D, S), kink = self.slope([box, u0, flat(c1), flat(c2), flat(c3), flat(c3)])
@@ -162,8 +164,9 @@ class ThirdOrderArb:
         bad = bad or kink
         T, n = len(self.triples), len(box)
         dm = [b - p for b, p in zip(box, mid)]
-        D = [_meet(D[t], Dm[t] + sum((fast.mul(S[k * T + t], dm[k]) for k in range(n)), _ZERO))
-             for t in range(T)]
+        cen = [Dm[t] + sum((fast.mul(S[k * T + t], dm[k]) for k in range(n)), _ZERO)
+               for t in range(T)]
+        D = [_meet(a, b) for a, b in zip(D, cen)] if meet else cen
         if self.cons is not None:
             outs, ckink = self.cons([box])
             bad = bad or ckink
