@@ -92,15 +92,24 @@ def _whole_nan(lo, hi):
 
 
 def _take(a, idx):
+    """Entries ``idx`` of the last axis."""
     return a[0][..., idx], a[1][..., idx]
 
 
-def _scatter(shape, parts):
-    """An interval array of ``shape`` with ``parts`` ``(positions, interval)`` along the last
-    axis filled in (every position covered once)."""
+def _rows(a, idx):
+    """Entries ``idx`` of the monomial axis (the next to last) of network coefficients."""
+    return a[0][..., idx, :], a[1][..., idx, :]
+
+
+def _scatter(shape, parts, axis=-1):
+    """An interval array of ``shape`` with ``parts`` ``(positions, interval)`` along ``axis``
+    (the last, or -2: the monomial axis) filled in (every position covered once)."""
     lo, hi = np.empty(shape), np.empty(shape)
     for pos, (a, b) in parts:
-        lo[..., pos], hi[..., pos] = a, b
+        if axis == -1:
+            lo[..., pos], hi[..., pos] = a, b
+        else:
+            lo[..., pos, :], hi[..., pos, :] = a, b
     return lo, hi
 
 
@@ -145,32 +154,33 @@ class Monomials:
         self.fact = np.where(self.kind == 0, 6.0, np.where(self.kind == 1, 2.0, 1.0))
 
     def powers(self, L, s2, s3):
-        """``s2 (L . dx)^2`` and ``s3 (L . dx)^3`` as monomial coefficients (pairs, triples;
-        last axis): ``s2 L_i^2``, ``(2 s2) L_i L_j``; ``s3 L_i^3``, ``(3 s3) L_i^2 L_j``,
+        """``s2 (L . dx)^2`` and ``s3 (L . dx)^3`` as monomial coefficients (``L`` ``(B, n,
+        k)`` -> pairs / triples on the axis -2, neurons last): ``s2 L_i^2``, ``(2 s2) L_i L_j``; ``s3 L_i^3``, ``(3 s3) L_i^2 L_j``,
         ``(6 s3) L_i L_j L_k`` (one coordinate's powers by the tight power rules; the integer
         factors go on the per-neuron ``s``)."""
         sq = iv.sq(L)
-        prod = mul(_take(L, self.off_i), _take(L, self.off_j))
-        shape = np.broadcast_shapes(L[0].shape[:-1], s2[0].shape[:-1])
-        square = _scatter(shape + (len(self.pairs),),
-                          [(self.diag, mul(s2, sq)), (self.off, mul(iv.twice(s2), prod))])
+        prod = mul(_rows(L, self.off_i), _rows(L, self.off_j))
+        lead = np.broadcast_shapes(L[0].shape[:-2], s2[0].shape[:-2])
+        k = L[0].shape[-1]
+        square = _scatter(lead + (len(self.pairs), k),
+                          [(self.diag, mul(s2, sq)), (self.off, mul(iv.twice(s2), prod))], -2)
         if s3 is None:
             return square, None
-        two = mul(_take(sq, self.rep), _take(L, self.oth))
-        six = mul(_take(prod, self.d_pair), _take(L, self.d_k))
-        cube = _scatter(shape + (len(self.triples),),
-                        [(self.k0, mul(s3, iv.pow_int(_take(L, self.cube_i), 3))),
+        two = mul(_rows(sq, self.rep), _rows(L, self.oth))
+        six = mul(_rows(prod, self.d_pair), _rows(L, self.d_k))
+        cube = _scatter(lead + (len(self.triples), k),
+                        [(self.k0, mul(s3, iv.pow_int(_rows(L, self.cube_i), 3))),
                          (self.k1, mul(iv.mul(s3, iv.const(3.0)), two)),
-                         (self.k2, mul(iv.mul(s3, iv.const(6.0)), six))])
+                         (self.k2, mul(iv.mul(s3, iv.const(6.0)), six))], -2)
         return square, cube
 
     def linear_times_quadratic(self, L, Q):
         """Monomial coefficients of ``(sum_i L_i dx_i)(sum_p Q_p dx^p)`` over the triples."""
         ts, es, ps = self.splits[0]            # every triple has a first distinct element
-        acc = mul(_take(L, es), _take(Q, ps))
+        acc = mul(_rows(L, es), _rows(Q, ps))
         for ts, es, ps in self.splits[1:]:
-            part = add(_take(acc, ts), mul(_take(L, es), _take(Q, ps)))
-            acc[0][..., ts], acc[1][..., ts] = part
+            part = add(_rows(acc, ts), mul(_rows(L, es), _rows(Q, ps)))
+            acc[0][..., ts, :], acc[1][..., ts, :] = part
         return acc
 
     def cubic_range(self, D):
@@ -249,17 +259,15 @@ def taylor_factors(name: str, z, a):
 
 
 def _bcast(s):
-    return s[0][..., None], s[1][..., None]
+    return s[0][:, None, :], s[1][:, None, :]
 
 
 def _layer_map(W, v):
-    """``W v`` for coefficient arrays ``(B, q, r)`` -> ``(B, k, r)`` (``affine``, outward)."""
+    """``W v`` for coefficient arrays ``(B, r, q)`` -> ``(B, r, k)`` (``affine``, outward)."""
     lo, hi = v
-    B, q, r = lo.shape
-    flat = (lo.transpose(0, 2, 1).reshape(B * r, q), hi.transpose(0, 2, 1).reshape(B * r, q))
-    zl, zh = affine(W, np.zeros(W.shape[0]), flat)
-    k = W.shape[0]
-    return zl.reshape(B, r, k).transpose(0, 2, 1), zh.reshape(B, r, k).transpose(0, 2, 1)
+    B, r, q = lo.shape
+    zl, zh = affine(W, np.zeros(W.shape[0]), (lo.reshape(B * r, q), hi.reshape(B * r, q)))
+    return zl.reshape(B, r, -1), zh.reshape(B, r, -1)
 
 
 def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, third: bool = True):
@@ -272,8 +280,9 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, thir
     net = factor.network
     q = len(net.inputs)
     v = iv.mul(iv.sub((ylo.T, yhi.T), iv.const(net.input_offset)), iv.const(net.input_gain))
-    c1 = (jlo.reshape(n, q, B).transpose(2, 1, 0), jhi.reshape(n, q, B).transpose(2, 1, 0))
-    c1 = iv.mul(c1, iv.const(net.input_gain[None, :, None]))
+    # coefficient arrays are (B, monomials, neurons); dy/dx rows are stacked per state
+    c1 = (jlo.reshape(n, q, B).transpose(2, 0, 1), jhi.reshape(n, q, B).transpose(2, 0, 1))
+    c1 = iv.mul(c1, iv.const(net.input_gain[None, None, :]))
     c2 = c3 = None      # zero: y is affine
     for layer in net.layers:
         act = ACTIVATIONS[layer.activation]
@@ -295,13 +304,15 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, thir
                 c3 = add(c3, mul(iv.twice(s2), mono.linear_times_quadratic(L, Q)))
         if C is not None:
             c3 = add(c3, mul(s1, C))
-    zero = lambda r: (np.zeros((B, v[0].shape[1], r)),) * 2    # noqa: E731
+    zero = lambda r: (np.zeros((B, r, v[0].shape[1])),) * 2    # noqa: E731
     c2 = zero(len(mono.pairs)) if c2 is None else c2
     c3 = zero(len(mono.triples)) if c3 is None and third else c3
     og = net.output_gain
     u0 = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
-    g = iv.const(og[None, :, None])
-    return (u0, iv.mul(c1, g), iv.mul(c2, g), None if c3 is None else iv.mul(c3, g)), bad
+    g = iv.const(og[None, None, :])
+    out = lambda c: tuple(np.ascontiguousarray(e.transpose(0, 2, 1))    # noqa: E731
+                          for e in iv.mul(c, g))                       # (B, m, monomials)
+    return (u0, out(c1), out(c2), None if c3 is None else out(c3)), bad
 
 
 def third_derivatives(expr: ca.SX, dx: ca.SX, triples) -> list[ca.SX]:
