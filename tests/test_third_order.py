@@ -297,3 +297,22 @@ def test_both_plant_forms_contain_the_true_third_derivatives(seed, scale, log_wi
     got = [float(c.lower()) for c in C], [float(c.upper()) for c in C]
     ref = np.asarray(f(P[0].T)).T / test.mono.fact
     assert not bad and np.all(got[0] <= ref) and np.all(ref <= got[1])
+
+
+def test_guards():
+    """An expansion point outside the box, NaN boxes and multipliers give ``inf`` / a
+    non-finite ball; no boxes give an empty result."""
+    rng = np.random.default_rng(4)
+    q, *_ = _query(rng, 3, 1.0, 1, "quartic")
+    test = ThirdOrder.of(q)
+    lo, hi = np.zeros((3, 3)), np.full((3, 3), 0.1)
+    c = np.array([[0.05] * 3, [0.2, 0.05, 0.05], [0.05] * 3])
+    tau = np.array([[1.0], [1.0], [np.nan]])
+    r3 = test.remainder(lo, hi, c, tau)
+    assert np.isfinite(r3[0]) and r3[1] == np.inf and r3[2] == np.inf
+    nan_box = test.remainder(np.full((1, 3), np.nan), hi[:1], c[:1], tau[:1])
+    assert nan_box[0] == np.inf
+    assert test.remainder(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                          np.zeros((0, 1))).shape == (0,)
+    assert test.remainder_arb(lo[0], hi[0], c[0], tau[0]).is_finite()
+    assert not test.remainder_arb(lo[1], hi[1], c[1], tau[1]).is_finite()

@@ -465,13 +465,22 @@ class ThirdOrder:
                   tau: np.ndarray) -> np.ndarray:
         """``(B,)`` upper bounds of ``sup G'''(xi)[d, d, d] / 6`` over ``xi`` in ``[lo, hi]``
         and ``d`` in ``[lo - c, hi - c]`` (``inf`` where a kink may lie in the box or a
-        value is not finite); ``tau`` ``(B, len(kinds))`` the multipliers of ``G``."""
+        value is not finite, and where ``c`` is not in the box); ``tau`` ``(B, len(kinds))``
+        the multipliers of ``G`` (``None``: zeros)."""
         lo, hi, c = (np.atleast_2d(np.asarray(a, float)) for a in (lo, hi, c))
+        B = len(lo)
+        tau = np.zeros((B, len(self.kinds))) if tau is None else \
+            np.asarray(tau, float).reshape(B, len(self.kinds))
+        if B == 0:
+            return np.zeros(0)
+        # Lagrange's point lies on the segment c -> c + d only if c is in the box
+        bad = ~(np.all((lo <= c) & (c <= hi), axis=1) & np.all(np.isfinite(tau), axis=1))
         with np.errstate(all="ignore"):
-            coef, bad = self.coefficients(lo, hi, tau)
+            coef, kink = self.coefficients(lo, hi, tau)
             terms = iv.mul(coef, self.mono.cubic_range(iv.sub((lo, hi), (c, c))))
             acc = (terms[0][:, 0], terms[1][:, 0])
             for t in range(1, terms[0].shape[1]):
                 acc = iv.add(acc, (terms[0][:, t], terms[1][:, t]))
         r3 = acc[1]
+        bad |= kink
         return np.where(bad | ~np.isfinite(r3), np.inf, r3)

@@ -178,11 +178,14 @@ class ThirdOrderArb:
     def remainder_arb(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray, tau) -> arb:
         """An arb ball whose upper end bounds ``sup G'''(xi)[d, d, d] / 6`` over ``xi`` in
         the box ``[lo, hi]`` and ``d`` in ``[lo - c, hi - c]``; ``arb("nan")`` where a kink
-        may lie in the box, the multipliers are not finite or a value is not finite."""
+        may lie in the box, ``c`` is not in the box, the multipliers are not finite or a
+        value is not finite."""
         tau = np.asarray(tau, float).reshape(-1)
         if len(tau) != len(self.t.kinds) or not np.all(np.isfinite(tau)):
             return arb("nan")
         lo, hi, c = (np.asarray(a, float).reshape(-1) for a in (lo, hi, c))
+        if not np.all((lo <= c) & (c <= hi)):      # Lagrange's point must stay in the box
+            return arb("nan")
         box = [rg.to_arb(a, b) for a, b in zip(lo, hi)]
         mid = [arb(float(v)) for v in 0.5 * (lo + hi)]       # a point of the box
         C, bad = self.coefficients(box, mid, tau)
