@@ -48,8 +48,8 @@ import numpy as np
 from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
-from ..system.activations import ACTIVATIONS
 from ..interval._base import rd, ru
+from ..system.activations import ACTIVATIONS
 from ..system.enclosures import affine
 
 #: turning points of the tanh Taylor factors (as functions of ``t = tanh z``), bracketed
@@ -155,9 +155,9 @@ class Monomials:
 
     def powers(self, L, s2, s3):
         """``s2 (L . dx)^2`` and ``s3 (L . dx)^3`` as monomial coefficients (``L`` ``(B, n,
-        k)`` -> pairs / triples on the axis -2, neurons last): ``s2 L_i^2``, ``(2 s2) L_i L_j``; ``s3 L_i^3``, ``(3 s3) L_i^2 L_j``,
-        ``(6 s3) L_i L_j L_k`` (one coordinate's powers by the tight power rules; the integer
-        factors go on the per-neuron ``s``)."""
+        k)`` -> pairs / triples on the axis -2, neurons last): ``s2 L_i^2``, ``(2 s2) L_i
+        L_j``; ``s3 L_i^3``, ``(3 s3) L_i^2 L_j``, ``(6 s3) L_i L_j L_k`` (one coordinate's
+        powers by the tight power rules; the integer factors go on the per-neuron ``s``)."""
         sq = iv.sq(L)
         prod = mul(_rows(L, self.off_i), _rows(L, self.off_j))
         lead = np.broadcast_shapes(L[0].shape[:-2], s2[0].shape[:-2])
