@@ -32,9 +32,22 @@ whose network inputs ``y(x)`` have a structurally zero Hessian; a box where a po
 an op of the plant, the constraints or ``y`` is not C^1 may lie gets ``inf`` (every other op
 is analytic where defined, so ``G`` is C^3 on the box).
 
-Measured (quadrotor2d_smooth band Lie query, hard boxes, see ``docs`` of the lead's test):
-the direction-wise interval Taylor form (``d`` carried as an interval through the network
-and the plant) was 3.4x above the sampled supremum; this form is 1.1-1.3x above it.
+The plant's third derivatives are enclosed twice, and the two enclosures met: over the box,
+and centred at the box midpoint ``m``: ``D(m, a(m), c3(B)) + S(B) (B - m)`` with ``a = (u0,
+c1, c2)`` at the point and ``S_k`` the derivative of ``D`` in ``xi_k`` along ``a`` (``du0 =
+c1``, ``dc1`` from ``c2``, ``dc2`` from ``c3``; CasADi ``jtimes``) with ``c3`` held in
+``c3(B)`` (the mean value theorem for ``xi -> D(xi, a(xi), gamma)``, each ``gamma`` in
+``c3(B)``; the ``c3`` inside ``S`` is a separate program input, so no affine form couples
+the two).  It removes most of the dependency between the network's curvature ``c2`` and
+the plant's other factors, the main loss of the box form.
+
+Measured on the band Lie query of ``quadrotor2d_smooth`` (6 states, 6-64-64-2 tanh), the
+prototype's hardest boxes of the band (half widths ``h/4, h/8, h/16`` of the ellipsoid's,
+median of 6 boxes), against the sampled supremum (``G'''`` by CasADi AD at 100 ``xi`` of the
+box, ``d`` at the 64 vertices of ``D`` and 300 inside): the prototype's direction-wise form
+(``d`` an interval through the network and the plant) is 3.8x / 3.6x / 3.4x above it, this
+polynomial form with the box enclosure alone 2.4x / 2.1x / 1.7x, met with the centred form
+1.9x / 1.5x / 1.24x.  About 1.2-1.7 s per 512 boxes there (2-3x the second-order bound).
 The arb twin is :mod:`.third_order_arb`.
 """
 
@@ -245,19 +258,6 @@ def tanh_taylor(t):
     return s1, s2, s3
 
 
-def _zero(a):
-    return np.zeros_like(a[0]), np.zeros_like(a[0])
-
-
-def taylor_factors(name: str, z, a):
-    """``(s1, s2, s3)`` of an activation (``None`` for an unsupported one)."""
-    if name == "tanh":
-        return tanh_taylor(a)
-    if name == "linear":
-        return iv.const(np.ones_like(z[0])), _zero(z), _zero(z)
-    return None
-
-
 def _bcast(s):
     return s[0][:, None, :], s[1][:, None, :]
 
@@ -295,7 +295,9 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, thir
         if act.name == "linear":        # s1 = 1, s2 = s3 = 0
             c1, c2, c3 = L, Q, C
             continue
-        s1, s2, s3 = (_bcast(s) for s in taylor_factors(act.name, z, v))
+        if act.name != "tanh":
+            raise ValueError(f"no Taylor rules for the activation {act.name!r}")
+        s1, s2, s3 = (_bcast(s) for s in tanh_taylor(v))
         c1 = mul(s1, L)
         c2, c3 = mono.powers(L, s2, s3 if third else None)
         if Q is not None:
