@@ -316,3 +316,36 @@ def test_guards():
                           np.zeros((0, 1))).shape == (0,)
     assert test.remainder_arb(lo[0], hi[0], c[0], tau[0]).is_finite()
     assert not test.remainder_arb(lo[1], hi[1], c[1], tau[1]).is_finite()
+
+
+@settings(max_examples=15, **SETTINGS)
+@given(seed=st.integers(0, 10**6), log_width=st.sampled_from([-2, -1, 0]),
+       band=st.sampled_from(["quadratic", "quartic"]))
+def test_the_lead_s_third_order_model_is_above_the_goal(seed, log_width, band):
+    """The intended use: with the point data of :meth:`SecondOrder._chain_parts` at the
+    centre ``c`` and the same multipliers, ``G(c) + G'(c) d + d^T G''(c) d / 2 + R3 >=
+    G(c + d)`` at sampled ``d`` (``G = goal - sum tau_j c_j``, the expanded goal)."""
+    from symbarrier.verifiers.second_order import SecondOrder
+    rng = np.random.default_rng(seed)
+    n = 3
+    q, x, goal, cons = _query(rng, n, 1.0, 2, band)
+    so, test = SecondOrder.of(q), ThirdOrder.of(q)
+    assert so.kinds == test.kinds
+    cen = rng.uniform(-1, 1, n)
+    w = 10.0 ** log_width * rng.uniform(0.2, 1, n)
+    lo, hi = (cen - w)[None], (cen + w)[None]
+    tau = rng.normal(0, 2, (1, len(test.kinds)))
+    parts, bad, _ = so._chain_parts(cen[None], cen[None], cen[None])
+    (v, g, H) = parts[0]
+    G_c, grad, hess = v[1][0], g[1][0], H[1][0]
+    for j, (cv, cg, cH) in enumerate(parts[1:]):
+        G_c, grad, hess = G_c - tau[0, j] * cv[1][0], grad - tau[0, j] * cg[1][0], \
+            hess - tau[0, j] * cH[1][0]
+    r3 = test.remainder(lo, hi, cen[None], tau)[0]
+    G = ca.Function("G", [x], [goal - sum((tau[0, j] * c for j, c in enumerate(cons)),
+                                          ca.SX(0))])
+    _, d = samples(rng, lo[0], hi[0], cen, 200)
+    model = G_c + d @ grad + 0.5 * np.einsum("bi,ij,bj->b", d, hess, d) + r3
+    true = np.asarray(G((cen + d).T)).ravel()
+    assert not bad[0]
+    assert np.all(true <= model + 1e-9 * (1 + np.abs(true))), np.max(true - model)
