@@ -47,8 +47,12 @@ def samples(rng, lo, hi, c, count):
     return np.concatenate([xi, xi]), d
 
 
-def _query(rng, n, scale, m, band):
-    x, u, factor, goal_xu, _, net, y = _problem(rng, n, ["tansig", "tanh", "purelin"], scale, m)
+#: layer activations of the random networks: a linear hidden layer exercises the pass-through
+ACTS = (("tansig", "tanh", "purelin"), ("purelin", "tanh", "tanh"))
+
+
+def _query(rng, n, scale, m, band, acts=ACTS[0]):
+    x, u, factor, goal_xu, _, net, y = _problem(rng, n, list(acts), scale, m)
     a = rng.normal(size=3)       # plant terms nonlinear in x and coupled with u
     goal_xu = (goal_xu + a[0] * u[0] * ca.sin(x[0]) * x[1] + a[1] * ca.cos(x[1] * u[-1])
                + a[2] * x[2] ** 3 * u[0])
@@ -63,11 +67,12 @@ def _query(rng, n, scale, m, band):
 @settings(max_examples=40, **SETTINGS)
 @given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
        log_width=st.sampled_from([-4, -2, -1, 0]), m=st.sampled_from([1, 2]),
-       band=st.sampled_from(["none", "quadratic", "quartic"]))
-def test_remainder_is_above_the_sampled_third_derivative(seed, scale, log_width, m, band):
+       band=st.sampled_from(["none", "quadratic", "quartic"]), acts=st.sampled_from(ACTS))
+def test_remainder_is_above_the_sampled_third_derivative(seed, scale, log_width, m, band,
+                                                         acts):
     rng = np.random.default_rng(seed)
     n = 3
-    q, x, goal, cons = _query(rng, n, scale, m, band)
+    q, x, goal, cons = _query(rng, n, scale, m, band, acts)
     test = ThirdOrder.of(q)
     assert test.kinds == (() if band == "none" else ("eq",))
     assert test.active == ([0] if band == "quartic" else [])   # a quadratic band is skipped
@@ -110,13 +115,13 @@ def test_tanh_taylor_turning_values_are_outward():
 
 @settings(max_examples=25, **SETTINGS)
 @given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
-       log_width=st.sampled_from([-3, -1, 0]))
-def test_network_taylor_contains_the_true_coefficients(seed, scale, log_width):
+       log_width=st.sampled_from([-3, -1, 0]), acts=st.sampled_from(ACTS))
+def test_network_taylor_contains_the_true_coefficients(seed, scale, log_width, acts):
     """The network's coefficient intervals hold CasADi's ``du``, ``d2u / fact`` and ``d3u /
     fact`` at sampled points of the box (monomial coefficients of the Taylor polynomial)."""
     rng = np.random.default_rng(seed)
     n, m = 3, 2
-    q, x, goal, _ = _query(rng, n, scale, m, "none")
+    q, x, goal, _ = _query(rng, n, scale, m, "none", acts)
     fac = q.factor
     mono = to.Monomials(n)
     usx = fac.network.sx(fac.y_sx)
@@ -211,14 +216,14 @@ def test_quadrotor_remainder_is_above_the_sampled_third_derivative():
 @settings(max_examples=12, **SETTINGS)
 @given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
        log_width=st.sampled_from([-3, -1, 0]), m=st.sampled_from([1, 2]),
-       band=st.sampled_from(["none", "quartic"]))
+       band=st.sampled_from(["none", "quartic"]), acts=st.sampled_from(ACTS))
 def test_arb_remainder_is_above_the_samples_and_near_the_float_one(seed, scale, log_width, m,
-                                                                   band):
+                                                                   band, acts):
     """The arb bound of one box is above every sampled ``G'''[d, d, d] / 6`` and within 2% of
     the float bound (same math, different rounding)."""
     rng = np.random.default_rng(seed)
     n = 3
-    q, x, goal, cons = _query(rng, n, scale, m, band)
+    q, x, goal, cons = _query(rng, n, scale, m, band, acts)
     test = ThirdOrder.of(q)
     cen = rng.uniform(-1, 1, n)
     w = 10.0 ** log_width * rng.uniform(0.2, 1, n)
