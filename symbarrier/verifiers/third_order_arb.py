@@ -20,7 +20,6 @@ from ..interval import _arb_fast as fast
 from ..interval import rigorous as rg
 from ..system.enclosures_arb import NetworkArb
 from .second_order_arb import _tanh_dd
-from .third_order import ThirdOrder
 
 _ZERO = arb(0)
 _S3_TURN = (arb(2) / 3).sqrt()
@@ -68,7 +67,7 @@ def tanh_taylor_arb(t: arb) -> tuple[arb, arb]:
 class ThirdOrderArb:
     """The arb form of one :class:`~.third_order.ThirdOrder` bound (module docstring)."""
 
-    def __init__(self, test: ThirdOrder) -> None:
+    def __init__(self, test) -> None:          # a third_order.ThirdOrder
         self.t = test
         self.net = NetworkArb(test.factor)
         self.y_eval = ArbEval.of(test.factor._y_program(), checks="kinks")
