@@ -85,9 +85,26 @@ def mul(a, b):
     al, ah = a
     bl, bh = b
     with np.errstate(all="ignore"):
-        p, q, r, t = al * bl, al * bh, ah * bl, ah * bh
-        lo = np.minimum(np.minimum(p, q), np.minimum(r, t))
-        hi = np.maximum(np.maximum(p, q), np.maximum(r, t))
+        p, q = al * bl, al * bh
+        lo = np.minimum(p, q)
+        hi = np.maximum(p, q, out=p)
+        np.multiply(ah, bl, out=q)
+        np.minimum(lo, q, out=lo)
+        np.maximum(hi, q, out=hi)
+        np.multiply(ah, bh, out=q)
+        np.minimum(lo, q, out=lo)
+        np.maximum(hi, q, out=hi)
+        return _whole_nan(rd(lo), ru(hi))
+
+
+def mul_nonneg(a, b):
+    """``a * b`` as :func:`mul` for ``a >= 0``: ``[min(al bl, ah bl), max(al bh, ah bh)]``
+    (for ``a >= 0`` the product increases in ``b`` and is linear in ``a``)."""
+    al, ah = a
+    bl, bh = b
+    with np.errstate(all="ignore"):
+        lo = np.minimum(al * bl, ah * bl)
+        hi = np.maximum(al * bh, ah * bh)
         return _whole_nan(rd(lo), ru(hi))
 
 
@@ -283,6 +300,8 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, thir
     # coefficient arrays are (B, monomials, neurons); dy/dx rows are stacked per state
     c1 = (jlo.reshape(n, q, B).transpose(2, 0, 1), jhi.reshape(n, q, B).transpose(2, 0, 1))
     c1 = iv.mul(c1, iv.const(net.input_gain[None, None, :]))
+    if np.all(c1[0] == c1[0][:1]) and np.all(c1[1] == c1[1][:1]):
+        c1 = (c1[0][:1], c1[1][:1])     # the same on every box: one row, broadcast later
     c2 = c3 = None      # zero: y is affine
     for layer in net.layers:
         act = ACTIVATIONS[layer.activation]
@@ -298,14 +317,15 @@ def network_taylor(factor, mono: Monomials, lo: np.ndarray, hi: np.ndarray, thir
         if act.name != "tanh":
             raise ValueError(f"no Taylor rules for the activation {act.name!r}")
         s1, s2, s3 = (_bcast(s) for s in tanh_taylor(v))
-        c1 = mul(s1, L)
+        c1 = mul_nonneg(s1, L)          # s1 = 1 - t^2 in [0, 1]
         c2, c3 = mono.powers(L, s2, s3 if third else None)
         if Q is not None:
-            c2 = add(c2, mul(s1, Q))
+            c2 = add(c2, mul_nonneg(s1, Q))
             if third:
                 c3 = add(c3, mul(iv.twice(s2), mono.linear_times_quadratic(L, Q)))
         if C is not None:
-            c3 = add(c3, mul(s1, C))
+            c3 = add(c3, mul_nonneg(s1, C))
+    c1 = tuple(np.broadcast_to(e, (B,) + e.shape[1:]) for e in c1)
     zero = lambda r: (np.zeros((B, r, v[0].shape[1])),) * 2    # noqa: E731
     c2 = zero(len(mono.pairs)) if c2 is None else c2
     c3 = zero(len(mono.triples)) if c3 is None and third else c3
