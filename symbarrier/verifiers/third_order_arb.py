@@ -5,9 +5,12 @@ coefficients valid for every ``xi`` of the box (``arb_mat`` layer products, per-
 rules ``a1 = s1 L``, ``a2 = s1 Q + s2 L^2``, ``a3 = s1 C + 2 s2 L Q + s3 L^3`` with ``s_k =
 tanh^(k) / k!`` as exact ranges of polynomials in ``t = tanh z0``: ends and turning
 points), the plant's and the constraints' third derivatives from their programs
-(:class:`~symbarrier.graph.arb_eval.ArbEval`, with the kink tests of every output), and
-``R3 = sum_t C_t d^t`` over the cubic monomials of ``d in box - c``.  Nothing is taken from
-floats but the box, the expansion point and the multipliers (exact doubles).
+(:class:`~symbarrier.graph.arb_eval.ArbEval`, with the kink tests of every output), the
+plant's box enclosure met with its centred form around the box midpoint (the network's
+``u0, c1, c2`` at the point, the slope program on the box), and ``R3 = sum_t C_t d^t`` over
+the cubic monomials of ``d in box - c``.  Nothing is taken from floats but the box, its
+midpoint, the expansion point and the multipliers (exact doubles).  About 0.1 s per box on
+the 6-64-64-2 quadrotor network; the upper end agrees with the float bound to ~1e-7.
 """
 
 from __future__ import annotations
