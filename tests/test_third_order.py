@@ -192,7 +192,9 @@ def quadrotor_query():
 def test_quadrotor_remainder_is_above_the_sampled_third_derivative():
     """The real model (6 states, 64 x 64 tanh network, sin/cos plant): on boxes of half
     width ``h / 16`` and ``h / 4`` around points of the band, ``R3`` is above the AD
-    reference at 1500 sampled ``(xi, d)`` pairs per box and at most a few times above it."""
+    reference at 1528 sampled ``(xi, d)`` pairs per box, and the arb bound of one box is above
+    them too and within 2% of the float one.  (Not a tightness test: this network's output
+    cancels strongly: R3 is 17-51x above the samples at ``h / 16``, 120-190x at ``h / 4``.)"""
     q, h = quadrotor_query()
     test = ThirdOrder.of(q)
     assert test.kinds == ("eq",) and test.active == []
