@@ -147,8 +147,8 @@ def test_arb_network_hessian_contains_the_true_one_and_is_tight(seed, scale, log
     rng, factor, f = network_derivatives(seed, scale, m, n)
     c = rng.uniform(-2, 2, n)
     w = 10.0 ** log_width * rng.uniform(0.1, 1, n)
-    U, Ju, Tu = enclose2(NetworkArb(factor), [rg.to_arb(a, b) for a, b in zip(c - w, c + w)])
-    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi) = nh.enclose2(factor, (c - w)[None], (c + w)[None])
+    U, Ju, Tu, _ = enclose2(NetworkArb(factor), [rg.to_arb(a, b) for a, b in zip(c - w, c + w)])
+    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi), _ = nh.enclose2(factor, (c - w)[None], (c + w)[None])
     for p in c - w + 2 * w * rng.uniform(size=(20, n)):
         vals = [np.asarray(v) for v in f(p)]
         for k in range(m):

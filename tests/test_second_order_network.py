@@ -65,7 +65,8 @@ def test_network_hessian_contains_the_true_one(seed, scale, log_width, m):
     B = 6
     c = rng.uniform(-2, 2, (B, n))
     w = 10.0 ** log_width * rng.uniform(0.1, 1, (B, n))
-    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi) = nh.enclose2(factor, c - w, c + w)
+    (ulo, uhi), (Jlo, Jhi), (Tlo, Thi), kink = nh.enclose2(factor, c - w, c + w)
+    assert not kink.any()
     for _ in range(20):
         P = c - w + 2 * w * rng.uniform(size=c.shape)
         for b in range(B):
@@ -165,3 +166,77 @@ def test_search_batch_grows_only_for_small_second_order_queries():
                   factor=factor, u=u, goal_xu_sx=goal_xu)
         sizes[(n, width)] = _Search(owner, _Compiled(q), VerifierBudget(), 1, 0.0).batch
     assert sizes == {(2, 5): 512, (3, 5): 2048, (3, 400): 512}
+
+
+@settings(max_examples=30, **SETTINGS)
+@given(seed=st.integers(0, 10**6), scale=st.sampled_from([0.3, 1.0, 3.0]),
+       log_width=st.sampled_from([-4, -2, -1, 0]))
+def test_third_order_bound_is_above_the_sampled_maximum(seed, scale, log_width):
+    """The third-order form (point Hessian at the centre + the cubic remainder) bounds
+    ``G = goal - tau band`` on the whole box for any ``tau`` (float, and arb with the same
+    terms); on small boxes it is within a few times the box's own range of the maximum, so
+    a goal shifted to be negative there is proved (float and arb)."""
+    rng = np.random.default_rng(seed)
+    n = 3
+    x, u, factor, goal_xu, goal, _, _ = _problem(rng, n, ["tansig", "tanh", "purelin"], scale)
+    band = ca.sumsqr(x) - 1.0
+    c = rng.uniform(-1, 1, n)
+    w = 10.0 ** log_width * rng.uniform(0.2, 1, n)
+    lo, hi = c - w, c + w
+    q = Query("lie", x, goal, ((lo, hi),), (), (), band, factor=factor, u=u,
+              goal_xu_sx=goal_xu)
+    test = SecondOrder.of(q)
+    assert test.third() is not None and test.kinds == ("eq",)
+    tau = rng.normal(size=(1, 1)) * 3
+    G = ca.Function("G", [x], [goal - float(tau[0, 0]) * band])
+    X = np.concatenate([rng.uniform(lo, hi, size=(4000, n)), c[None],
+                        np.where(rng.uniform(size=(64, n)) < 0.5, lo, hi)])
+    top = float(np.max(np.asarray(G(X.T))))
+    ub3 = test.third_bound(lo[None], hi[None], c[None], tau)[0]
+    assert ub3 >= top
+    ar = test.arb()
+    terms = ar.box_terms(c, c)
+    arb_ub = ar.bound(terms, lo, hi, c, tau[0]) + test.third().remainder_arb(lo, hi, c, tau[0])
+    assert arb_ub.is_finite() and float(arb_ub.upper()) >= top
+    if log_width <= -2:     # strength: proves a goal whose maximum here is -|range|
+        shift = -top - 0.5 * (top - float(np.min(np.asarray(G(X.T)))))
+        q2 = Query("lie", x, goal + shift, ((lo, hi),), (), (), band, factor=factor, u=u,
+                   goal_xu_sx=goal_xu + shift)
+        t2 = SecondOrder.of(q2)
+        assert t2.third_bound(lo[None], hi[None], c[None], tau)[0] < 0
+        assert t2.arb().proves_third(lo, hi, tau[0])
+
+
+def test_network_inputs_with_a_jump_never_use_the_chain_forms():
+    """``y = (10 floor(x0), x1, x2)`` has a structurally zero Hessian but jumps at ``x0 = 0``:
+    the chain-mode bounds (second order, the mean-value form of ``bound_first``, the third
+    order) must not treat the enclosures as derivatives there (found by review: the
+    second-order bound was -1.5 where the goal reaches -0.5)."""
+    x = ca.SX.sym("x", 3)
+    y = ca.vertcat(10 * ca.floor(x[0]), x[1], x[2])
+    net = Network(("y0", "y1", "y2"), ("u",),
+                  (Layer(np.eye(3), np.zeros(3), "tanh"),
+                   Layer(np.array([[1.0, 0.0, 0.0]]), np.zeros(1), "purelin")),
+                  np.zeros(3), np.ones(3), np.ones(1), np.zeros(1))
+    factor = NetworkFactor(net, x, y)
+    u = ca.SX.sym("u", 1)
+    goal_xu = u[0] - 0.5 - 0.01 * ca.sumsqr(x)
+    goal = ca.substitute(goal_xu, u, net.sx(y))
+    lo, hi = np.array([-0.15, -0.1, -0.1]), np.array([0.05, 0.1, 0.1])
+    q = Query("q", x, goal, ((lo, hi),), factor=factor, u=u, goal_xu_sx=goal_xu)
+    test = SecondOrder.of(q)
+    assert test.mode == "chain"
+    rng = np.random.default_rng(0)
+    X = rng.uniform(lo, hi, size=(4000, 3))
+    top = float(np.max(np.asarray(ca.Function("g", [x], [goal])(X.T))))
+    assert top > -0.51
+    assert test.bound(lo[None], hi[None])[0] >= top
+    ub1, _, ub = test.bound_first(lo[None], hi[None])
+    assert ub1[0] >= top and ub[0] >= top
+    tau = np.zeros((1, len(test.kinds)))
+    c = 0.5 * (lo + hi)
+    assert test.third_bound(lo[None], hi[None], c[None], tau)[0] >= top
+    shifted = Query("q", x, goal - top - 0.1, ((lo, hi),), factor=factor, u=u,
+                    goal_xu_sx=goal_xu - top - 0.1)
+    t2 = SecondOrder.of(shifted)        # the arb chain terms refuse the box too
+    assert t2.arb().box_terms(lo, hi) is None

@@ -40,11 +40,14 @@ class NetworkArb:
         self.out_gain = [rg.const(g) for g in net.output_gain]
         self.out_offset = [rg.const(v) for v in net.output_offset]
 
-    def inputs(self, x: list):
+    def inputs(self, x: list, kinks: bool = False):
         """``(v, dv/dx, jump)``: the scaled network inputs ``(y(x) - offset) * gain`` over
         the balls ``x``, their Jacobian as a ``q x n`` ``arb_mat`` (dy rows are stacked per
-        state: ``dy[i*q + j] = dy_j/dx_i``), and whether a jump of ``y`` may lie in ``x``."""
-        (y, dy), jump = self.y_eval([x])
+        state: ``dy[i*q + j] = dy_j/dx_i``), and whether a jump of ``y`` (with ``kinks``: a
+        point where an op of ``y`` is not C^1) may lie in ``x``."""
+        if kinks and not hasattr(self, "y_kinks"):
+            self.y_kinks = ArbEval.of(self.y_program, checks="kinks")
+        (y, dy), jump = (self.y_kinks if kinks else self.y_eval)([x])
         q, n, gain = len(self.in_gain), len(x), self.in_gain
         v = [(y[j] - self.in_offset[j]) * gain[j] for j in range(q)]
         J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])

@@ -86,10 +86,13 @@ def _outer(Jz, I, J):
 
 
 def enclose2(factor, lo: np.ndarray, hi: np.ndarray):
-    """``(u, Ju, Tu)``: intervals ``(B, m)``, ``(B, m, n)``, ``(B, m, n, n)`` of the network
-    output, its Jacobian and Hessian (in ``x``) over the boxes (module docstring).  The
+    """``(u, Ju, Tu, kink)``: intervals ``(B, m)``, ``(B, m, n)``, ``(B, m, n, n)`` of the
+    network output, its Jacobian and Hessian (in ``x``) over the boxes (module docstring),
+    and ``(B,)`` "a point where an op of ``y(x)`` is not C^1 may lie in the box" (a
+    structurally zero Hessian does not make ``y`` smooth: ``floor``, ``fabs``; there the
+    enclosures are not derivatives and the second-order test must not use them).  The
     Hessians are symmetric: the recursion keeps the upper triangle only."""
-    (ylo, yhi), (jlo, jhi) = factor._y_program().interval([lo.T], [hi.T])
+    ((ylo, yhi), (jlo, jhi)), kink = factor._y_program().interval_kinks([lo.T], [hi.T])
     B, n = lo.shape
     net = factor.network
     q = len(net.inputs)
@@ -118,4 +121,4 @@ def enclose2(factor, lo: np.ndarray, hi: np.ndarray):
     u = iv.add(iv.mul(v, iv.const(og)), iv.const(net.output_offset))
     Jm = iv.mul(Jm, iv.const(og[None, :, None]))
     T = iv.mul(T, iv.const(og[None, :, None]))
-    return u, Jm, (T[0][..., where], T[1][..., where])
+    return u, Jm, (T[0][..., where], T[1][..., where]), kink

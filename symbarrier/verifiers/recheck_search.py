@@ -119,12 +119,12 @@ class Rigorous:
             return self.naive(lo, hi)
         if test == triage.MEAN_VALUE:
             return self.mean_value(lo, hi)
-        points = ("c",) if test == triage.SECOND_C else ("x1",)
+        points = {triage.SECOND_C: ("c",), triage.THIRD: ("third",)}.get(test, ("x1",))
         so = self.second()
         return so is not None and so.proves_arb(lo, hi, hint, points)
 
     def proves(self, lo, hi, hint=None) -> bool:
-        """Every arb form in turn: naive, mean-value, second-order at both points."""
+        """Every arb form in turn: naive, mean-value, second-order at both points, third-order."""
         box = _box_arb(lo, hi)
         got = self._goal_and_gradient(box)
         if got[0] < 0 or self.mean_value(lo, hi, box, got):

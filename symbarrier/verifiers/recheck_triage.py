@@ -2,8 +2,8 @@
 
 The float bounds of the verifier (outward-rounded interval arithmetic over many boxes at
 once: about 0.1 ms per box in batches of a few hundred) predict which arb test will prove a
-box, so that arb runs that one test only: the naive form, the mean-value form, or the
-second-order form at the centre or at its second expansion point.  A box that no float form
+box, so that arb runs that one test only: the naive form, the mean-value form, the
+second-order form at the centre or at its second expansion point, or the third-order form.  A box that no float form
 proves is split without any arb work (in the cart-pole's Lie query that is half of all
 boxes), and the float region test says which boxes are worth the arb region test.
 
@@ -32,6 +32,8 @@ from ..conditions.query import Query
 X1_FLOATS = 16
 #: the arb tests, in the order the float bounds are looked at (cheapest first)
 NAIVE, MEAN_VALUE, SECOND_C, SECOND_X1 = "naive", "mean-value", "second-c", "second-x1"
+#: the third-order form (:meth:`.SecondOrder.third_bound`), tried after the others
+THIRD = "third"
 #: the second-order arb test at ``x1`` tried without a float prediction (see
 #: :data:`X1_FLOATS`): when it fails, the other arb forms are not tried again
 TRY_X1 = "second-x1-try"
@@ -117,12 +119,13 @@ class Triage:
         # the second-order floats only where needed: not on boxes the region test drops
         todo = np.flatnonzero([t is None and not out for t, out in zip(test, outside)])
         if self.second is not None and len(todo):
-            ub_c, ub_x1, tau, x1 = self.second.triage(lo[todo], hi[todo],
-                                                      len(todo) >= X1_FLOATS)
+            ub_c, ub_x1, tau, x1, ub_3 = self.second.triage(lo[todo], hi[todo],
+                                                            len(todo) >= X1_FLOATS)
             for k, i in enumerate(todo):
                 hint[i] = (tau[k], x1[k])
                 test[i] = (SECOND_C if ub_c[k] < 0 else TRY_X1 if ub_x1[k] == -np.inf
-                           else SECOND_X1 if ub_x1[k] < 0 else None)
+                           else SECOND_X1 if ub_x1[k] < 0 else THIRD if ub_3[k] < 0
+                           else None)
         return Plan(outside, test, sens, hint)
 
     def violations(self, lo: np.ndarray, hi: np.ndarray) -> list:

@@ -69,6 +69,7 @@ from ..interval.qp_bound import qp_bound
 from ..interval.quadratic import box_scales, quadratic_bound, scaled_lambdas
 from . import network_hessian
 from .multipliers import choose_multipliers
+from .third_order import ThirdOrder
 
 #: the test runs on queries with at least this many states (the 2-state Dubins models of
 #: Table 1 are proved fast by the first-order forms)
@@ -94,7 +95,7 @@ class SecondOrder:
 
     def __init__(self, query: Query) -> None:
         x, n = query.x, query.n
-        self.n, self.factor = n, query.factor
+        self.n, self.factor, self.query = n, query.factor, query
         cons = [(k, c) for k, c in query.constraints() if not _is_affine(c, x)]
         self.kinds = tuple(k for k, _ in cons)
         goal = query.goal_sx if self.factor is None else query.goal_xu_sx
@@ -163,7 +164,8 @@ class SecondOrder:
         the model is concave; the smaller one (both are valid)."""
         c = 0.5 * (lo + hi)
         ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
-        return self._again(lo, hi, c, ub, tau, x1, parts, lam)
+        ub = self._again(lo, hi, c, ub, tau, x1, parts, lam)
+        return np.fmin(ub, self._third_where(lo, hi, c, ub, tau, parts))
 
     def bound_first(self, lo: np.ndarray, hi: np.ndarray):
         """Chain mode: ``(ub1, sens, ub)`` from one evaluation of the network and the
@@ -187,7 +189,58 @@ class SecondOrder:
             sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
             u, tau, x1, lam = self._finish(sub, lo[k], hi[k], c[k])
             ub[k] = self._again(lo[k], hi[k], c[k], u, tau, x1, sub, lam)
+            ub[k] = np.fmin(ub[k], self._third_where(lo[k], hi[k], c[k], ub[k], tau, sub))
         return ub1, sens, ub
+
+    def _third_where(self, lo, hi, c, ub, tau, parts) -> np.ndarray:
+        """:meth:`third_bound` on the boxes where it may prove (``inf`` elsewhere): not
+        proved yet, ``G(c) < 0`` and the second-order bound ``ub`` above ``G(c)`` by less
+        than ``|G(c)|`` (measured on the quadrotor's band Lie query: 907 of the 912 boxes the
+        third-order form proved, for half of its evaluations)."""
+        out = np.full(len(lo), np.inf)
+        if self.third() is None:
+            return out
+        v = parts[0][0]
+        for j, part in enumerate(parts[1:]):
+            v = iv.sub(v, iv.mul(iv.const(tau[:, j]), part[0]))
+        t = np.flatnonzero(~(ub < 0) & (v[1] < 0) & (ub < -v[1]))
+        if len(t):
+            out[t] = self.third_bound(lo[t], hi[t], c[t], tau[t])
+        return out
+
+    def third(self) -> ThirdOrder | None:
+        """The third-order remainder bound of the query (chain mode), built on first use."""
+        if not hasattr(self, "_third"):
+            self._third = ThirdOrder.of(self.query) if self.mode == "chain" else None
+        return self._third
+
+    def third_bound(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray,
+                    tau: np.ndarray) -> np.ndarray:
+        """``(B,)`` upper bounds of ``G`` on the boxes by the third-order form: the quadratic
+        model at ``c`` with the point Hessian ``G''(c)`` maximised over the box (separable and
+        dual bounds), plus ``R3 >= sup G'''(xi)[d, d, d] / 6`` (:mod:`.third_order`);
+        ``inf`` where it does not apply."""
+        test = self.third()
+        if test is None or not len(lo):
+            return np.full(len(lo), np.inf)
+        parts, bad, _ = self._chain_parts(c, c, c)
+        v, g, H = self._combine(parts, tau)
+        q = quadratic_bound(v[1], g[0], g[1], lo, hi, c,
+                            scaled_lambdas(*H, box_scales(lo, hi)))
+        q = np.fmin(q, qp_bound(v[1], g[0], g[1], H[0], H[1], lo, hi, c))
+        with np.errstate(all="ignore"):
+            ub = iv.add(iv.const(q), iv.const(test.remainder(lo, hi, c, tau)))[1]
+        return np.where(bad | np.isnan(ub), np.inf, ub)
+
+    def _combine(self, parts, tau):
+        """``(v, g, H)`` of ``G = goal - sum_j tau_j c_j`` from the per-function parts."""
+        (v, g, H) = parts[0]
+        for j, (cv, cg, cH) in enumerate(parts[1:]):
+            t = iv.const(tau[:, j])
+            v = iv.sub(v, iv.mul(t, cv))
+            g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
+            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+        return v, g, H
 
     def _again(self, lo, hi, c, ub, tau, x1, parts, lam):
         """``ub`` lowered by the bound at the second expansion point ``x1`` (same ``tau``)."""
@@ -257,7 +310,7 @@ class SecondOrder:
         """``(parts, kink, (naive, J))`` of :meth:`_bound_chain`, with the naive upper bound
         ``goal_xu(B, U(B))`` and the total gradient ``J = g_x + Ju^T g_u`` over the boxes."""
         B, n, m = len(lo), self.n, self.m
-        U, Ju, Tu = network_hessian.enclose2(self.factor, lo, hi)
+        U, Ju, Tu, y_kink = network_hessian.enclose2(self.factor, lo, hi)
         (uc_lo, uc_hi), Jc = self.factor.enclose(c, c)
         outs, kink = self.program.interval_kinks(
             [np.concatenate([lo, c]).T, np.concatenate([U[0], uc_lo]).T],
@@ -291,7 +344,7 @@ class SecondOrder:
         for k in range(m):
             J = iv.add(J, iv.mul((gu_b[0][:, k, None], gu_b[1][:, k, None]),
                                  (Ju[0][:, k], Ju[1][:, k])))
-        return parts, kink.reshape(-1, B).any(axis=0), (outs[0][1][0, :B], J)
+        return parts, kink.reshape(-1, B).any(axis=0) | y_kink, (outs[0][1][0, :B], J)
 
     def _parts_plain(self, outs, B: int):
         """``(value, grad, Hessian)`` per function from 2B columns: the Hessian from the
@@ -312,13 +365,8 @@ class SecondOrder:
         the model's Hessian centre is not negative definite; only computed with ``lam``)."""
         if tau is None:
             tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
-        (v, g, H) = parts[0]
         again = lam is not None
-        for j, (cv, cg, cH) in enumerate(parts[1:]):
-            t = iv.const(tau[:, j])
-            v = iv.sub(v, iv.mul(t, cv))
-            g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
-            H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
+        v, g, H = self._combine(parts, tau)
         if not again:
             lam = scaled_lambdas(*H, box_scales(lo, hi))
         ub = quadratic_bound(v[1], g[0], g[1], lo, hi, c, lam)
@@ -332,9 +380,10 @@ class SecondOrder:
     # -- arb (the re-check) -----------------------------------------------------------------
     def triage(self, lo: np.ndarray, hi: np.ndarray, second: bool = True):
         """Float hints for the arb re-check, for many boxes at once: ``(ub_c, ub_x1, tau,
-        x1)``, the float bounds expanded at the centre and at the second point ``x1`` (as in
-        :meth:`bound`; ``inf`` where not computed; without ``second``, ``-inf`` wherever
-        :meth:`bound` would compute it: "try it in arb"), the multipliers and ``x1``."""
+        x1, ub_3)``, the float bounds expanded at the centre and at the second point ``x1`` (as
+        in :meth:`bound`; ``inf`` where not computed; without ``second``, ``-inf`` wherever
+        :meth:`bound` would compute it: "try it in arb"), the multipliers, ``x1`` and the
+        third-order bound (:meth:`_third_where`, where neither of the first two proves)."""
         c = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
             ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
@@ -350,12 +399,15 @@ class SecondOrder:
                     sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
                     ub2[k] = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
                                           tau[k], lam[k])[0]
-        return ub, ub2, tau, x1
+            ub3 = np.full(len(lo), np.inf)
+            if self.mode == "chain" and second:
+                ub3 = self._third_where(lo, hi, c, np.fmin(ub, ub2), tau, parts)
+        return ub, ub2, tau, x1, ub3
 
     def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
         many boxes at once (see :meth:`triage`)."""
-        _, _, tau, x1 = self.triage(lo, hi)
+        _, _, tau, x1, _ = self.triage(lo, hi, second=False)
         return list(zip(tau, x1))
 
     def arb(self):
@@ -366,17 +418,19 @@ class SecondOrder:
         return self._arb
 
     def proves_arb(self, lo: np.ndarray, hi: np.ndarray, hint=None,
-                   points: tuple[str, ...] = ("c", "x1")) -> bool:
+                   points: tuple[str, ...] = ("c", "x1", "third")) -> bool:
         """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
-        centre and/or (``points``) at the float path's second expansion point, with the float
-        path's multipliers (``hint = (tau, x1)``, from :meth:`hints`; any multipliers are
-        sound, only the arb bound decides)."""
+        centre and/or (``points``) at the float path's second expansion point, or by the
+        third-order form (``"third"``), with the float path's multipliers (``hint = (tau,
+        x1)``, from :meth:`hints`; any multipliers are sound, only the arb bound decides)."""
         c = 0.5 * (lo + hi)
         tau, x1 = hint if hint is not None else self.hints(lo[None], hi[None])[0]
         pts = [c] if "c" in points else []
         if "x1" in points and np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)):
             pts.append(np.asarray(x1, float))
-        return bool(pts) and self.arb().proves(lo, hi, pts, tau)
+        if pts and self.arb().proves(lo, hi, pts, tau):
+            return True
+        return "third" in points and self.arb().proves_third(lo, hi, tau)
 
 
 def _newton(g, H, lo, hi, c) -> np.ndarray:

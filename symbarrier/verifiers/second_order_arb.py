@@ -44,6 +44,8 @@ from ..system.enclosures_arb import NetworkArb
 _CRIT = 1 / arb(3).sqrt()
 _TANH_DD_MAX = 4 / (3 * arb(3).sqrt())
 _ZERO = arb(0)
+#: Newton steps of the float shift search per box (one box at a time: numpy's fixed cost)
+ARB_STEPS = 1
 
 
 def _tanh_dd(t: arb) -> arb:
@@ -74,7 +76,7 @@ def enclose2(net: NetworkArb, x: list):
     n = len(x)
     mul, sq = fast.mul, fast.sq
     upper = [(i, j, i * n + j, j * n + i) for i in range(n) for j in range(i, n)]
-    v, J, _ = net.inputs(x)
+    v, J, kink = net.inputs(x, kinks=True)
     T = None                                  # the inputs are affine: zero Hessian
     for W, b, act in net.layers:
         zc = W * arb_mat([[a] for a in v])
@@ -100,7 +102,7 @@ def enclose2(net: NetworkArb, x: list):
     u, Ju = net.outputs(v, J, n)
     og = net.out_gain
     Tu = [[[T[k, i * n + j] * og[k] for j in range(n)] for i in range(n)] for k in range(len(v))]
-    return u, Ju, Tu
+    return u, Ju, Tu, kink
 
 
 class SecondOrderArb:
@@ -148,9 +150,9 @@ class SecondOrderArb:
             U, Ju, jump = self.net.enclose_balls(box)
             gu, bad = self._eval("gu")([box, U])
             return None if (jump or bad) else (box, None, None, (gu[0], Ju))
-        U, Ju, Tu = enclose2(self.net, box)
+        U, Ju, Tu, y_kink = enclose2(self.net, box)
         outs, bad = self._eval("box")([box, U])
-        if bad:
+        if bad or y_kink:
             return None
         (gxx, gu, gxu, guu), cons = outs[:4], outs[4:]
         m = len(U)
@@ -218,15 +220,39 @@ class SecondOrderArb:
         the region needs ``tau_j >= 0`` for every ``c_j <= 0`` ("le") constraint (any real
         for the band, "eq"), so a hint of the wrong shape, not finite, or negative on an
         "le" constraint proves nothing."""
-        tau = np.asarray(tau, float).reshape(-1)
-        kinds = self.t.kinds
-        if (len(tau) != len(kinds) or not np.all(np.isfinite(tau))
-                or any(k != "eq" and not v >= 0 for k, v in zip(kinds, tau))):
+        tau = self._trusted(tau)
+        if tau is None or not points:
             return False
         terms = self.box_terms(lo, hi)
         if terms is None:
             return False
         return any(bool(self.bound(terms, lo, hi, x0, tau) < 0) for x0 in points)
+
+    def _trusted(self, tau):
+        """``tau`` as a float vector, or ``None`` for a hint of the wrong shape, not finite,
+        or negative on an "le" constraint (:meth:`proves`)."""
+        tau = np.asarray(tau, float).reshape(-1)
+        kinds = self.t.kinds
+        if (len(tau) != len(kinds) or not np.all(np.isfinite(tau))
+                or any(k != "eq" and not v >= 0 for k, v in zip(kinds, tau))):
+            return None
+        return tau
+
+    def proves_third(self, lo: np.ndarray, hi: np.ndarray, tau) -> bool:
+        """The third-order form in arb (:meth:`.SecondOrder.third_bound`): ``G <= max over
+        the box of G(c) + G'(c) d + d^T G''(c) d / 2`` (the point Hessian at the centre ``c``,
+        :meth:`bound` on the box with the terms of the point) ``+ R3``
+        (:meth:`.ThirdOrder.remainder_arb`, which checks the box for kinks)."""
+        tau = self._trusted(tau)
+        third = self.t.third()
+        if tau is None or third is None:
+            return False
+        c = 0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
+        terms = self.box_terms(c, c)
+        if terms is None:
+            return False
+        total = self.bound(terms, lo, hi, c, tau) + third.remainder_arb(lo, hi, c, tau)
+        return bool(total < 0)
 
 
 def _square(flat: list, n: int) -> list[list]:
@@ -332,7 +358,7 @@ def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0) -> arb:
     bf = np.array([float(v.mid()) for v in b])
     w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
     w = np.where(w > 0, w, 1.0)
-    D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None])[0]
+    D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None], ARB_STEPS)[0]
     K = [[arb(float(D[i]) if i == j else 0.0) - arb(Mc[i, j]) for j in range(n)]
          for i in range(n)]
     Kf = np.diag(D) - Mc
