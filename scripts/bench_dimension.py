@@ -31,6 +31,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from symbarrier.cli import single_blas_thread  # noqa: E402
+
+single_blas_thread()    # as the CLI does (one BLAS thread unless set), before numpy loads
 import symbarrier  # noqa: E402
 
 BENCHMARKS = ("hi_ord_4", "hi_ord_6", "hi_ord_8", "cartpole_tanh", "quadrotor2d_tanh")

@@ -23,15 +23,16 @@ What it makes (numbers: see the header comment of each model file and docs/bench
   100000 fresh domain points (seed 0): max 0.52 N, RMS 0.112 N.
 * ``quadrotor2d_tanh``: the planar quadrotor (Tedrake, Underactuated Robotics, ch. 3;
   parameters of Bouadi et al. 2007 as in FOSSIL's Quadrotor2d; nonlinear plant) with a
-  6-64-64-2 tanh network fitted the same way (8000 points, 1500 L-BFGS iterations) to the
-  LQR law around hover (Q = I, R = I), saturated so that each rotor thrust stays in
-  [0, m g]: max 0.292 N, RMS 0.0451 N per rotor (hover thrust 2.384 N).
-* ``--only quadrotor_smooth`` (not in the default list; a measurement, not a benchmark): the
-  same plant and sets with a network fitted to a smooth law meant to make interval bounds
-  tight, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``, LQR ``R = --smooth-r`` I
-  (default 10), ridge ``--smooth-ridge`` (default 1e-4); written to ``build/measurements/``.
-  It certifies (R = 10: 212 297 boxes, 266 s, with 20x the default verifier budget) but not
-  in 60 s (docs/verifier.md, "A smooth controller").
+  6-64-64-2 tanh network fitted the same way (8000 points, 1500 L-BFGS iterations, ridge
+  ``--smooth-ridge``, default 1e-4) to a smoothly saturated gentle LQR law around hover,
+  ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))`` with ``Q = I``, ``R = --smooth-r`` I
+  (default 10), so that each rotor thrust stays in ``(0, m g)``.  Other ``--smooth-r`` /
+  ``--smooth-ridge`` values write a measurement to ``build/measurements/`` instead.
+* ``--only quadrotor_clipped`` (not in the default list; a measurement, not a benchmark):
+  the same plant and sets with the network fitted to the clipped LQR law ``Q = I, R = I``,
+  ``u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i`` (the shipped quadrotor before the smooth law;
+  max fit error 0.292 N, RMS 0.0451 N per rotor); written to ``build/measurements/``.  It is
+  not certified (docs/verifier.md, "A smooth controller").
 
 For the networks the output bias is shifted after the fit so that the network gives exactly
 0 N (cart-pole) or the hover thrust (quadrotor) at the origin, which stays the equilibrium.
@@ -566,61 +567,64 @@ def quad_ab() -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-QUAD_CLIPPED = [
+QUAD_SOURCE = [
     "#   quadrotor: x'' = -(u1+u2) sin(theta)/m, z'' = (u1+u2) cos(theta)/m - g, "
     "theta'' = L (u1-u2)/I,",
     "#   u1, u2 the rotor thrusts; parameters m = 0.486 kg, L = 0.25 m, I = 0.00383 kg m^2,",
     "#   g = 9.81 (Bouadi, Bouchoucha, Tadjine 2007, as used by FOSSIL's Quadrotor2d in "
     f"{FOSSIL},",
-    f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
-    "R = I;",
-    "#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].",
 ]
 SMOOTH_R = 10.0
 SMOOTH_RIDGE = 1e-4
-SMOOTH_OUT = ROOT / "build/measurements"
+MEASURE_OUT = ROOT / "build/measurements"
 
 
-def make_quadrotor(seed: int = 0) -> NetDesign:
-    A, B = quad_ab()
-    K, _ = lqr(A, B, np.eye(6), np.eye(2))
-    hover = QUAD["m"] * QUAD["g"] / 2
-    d = fit_controller("quadrotor2d_tanh", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
-                       ["u1", "u2"], [hover, hover], seed, 1500, points=8000)
-    return write_quadrotor(d, "a saturated LQR law around hover", QUAD_CLIPPED)
-
-
-def make_quadrotor_smooth(seed: int = 0, r: float = SMOOTH_R, ridge: float = SMOOTH_RIDGE,
-                          out: Path = SMOOTH_OUT) -> NetDesign:
-    """The same plant and sets with a controller meant to be verification-friendly: a gentler
-    LQR (``R = r I``) smoothly saturated, ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))``
-    (no kink; thrusts in ``(0, m g)``), fitted with ``ridge`` (low cancellation: the
-    interval-propagated gain ``|W3| D2 |W2| D1 |W1|`` stays close to ``|du/dx|``).  A
-    measurement, not a shipped benchmark: it did not certify in 60 s (docs/verifier.md), so it is
-    written to ``out`` (default ``build/measurements/``, git-ignored), not to
-    ``models/benchmarks/``."""
+def make_quadrotor(seed: int = 0, r: float = SMOOTH_R, ridge: float = SMOOTH_RIDGE,
+                   out: Path = OUT, name: str = "quadrotor2d_tanh") -> NetDesign:
+    """The shipped quadrotor: a gentle LQR (``R = r I``) smoothly saturated,
+    ``u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2))`` (no kink; thrusts in ``(0, m g)``),
+    fitted with ``ridge`` (low cancellation: the interval-propagated gain
+    ``|W3| D2 |W2| D1 |W1|`` stays close to ``|du/dx|``).  Why this law and not the clipped
+    ``R = I`` one (:func:`make_quadrotor_clipped`): docs/verifier.md, "A smooth controller"."""
     from feasibility_quadratic_form import cancellation
     A, B = quad_ab()
     K, _ = lqr(A, B, np.eye(6), r * np.eye(2))
     hover = QUAD["m"] * QUAD["g"] / 2
-    d = fit_controller("quadrotor2d_smooth", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
+    d = fit_controller(name, K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
                        ["u1", "u2"], [hover, hover], seed, 1500, points=8000,
                        law=smooth_saturated(K, hover), ridge=ridge)
     d.law = "smoothly saturated"
     d.cancellation = cancellation(d.net, np.zeros(len(Q_STATES)))
-    source = QUAD_CLIPPED[:-2] + [
+    source = QUAD_SOURCE + [
         f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
         f"R = {r:g} I;",
         "#   the law u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2)) keeps each thrust in "
         "(0, m g).",
-        "#   Same plant and sets as quadrotor2d_tanh; the controller differs: chosen so that "
-        "interval",
-        "#   bounds are tight (a gentler LQR, a smooth saturation instead of a kink, ridge "
-        f"{ridge:g} in",
-        f"#   the fit; cancellation of the network at x = 0, entry sum of |W3| D2 |W2| D1 |W1|"
-        f" over |du/dx|: {d.cancellation:.3g}).",
+        "#   The controller is chosen so that it can be verified: a gentle LQR, a smooth "
+        "saturation",
+        f"#   instead of a kink, ridge {ridge:g} in the fit; cancellation of the network at "
+        "x = 0 (entry",
+        f"#   sum of |W3| D2 |W2| D1 |W1| over |du/dx|): {d.cancellation:.3g}.",
     ]
     return write_quadrotor(d, "a smoothly saturated gentle LQR law around hover", source, out)
+
+
+def make_quadrotor_clipped(seed: int = 0, out: Path = MEASURE_OUT) -> NetDesign:
+    """The same plant and sets with the network fitted to the clipped ``R = I`` LQR law
+    ``u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i`` (the shipped quadrotor until the smooth law
+    replaced it).  A measurement, not a benchmark: not certified (docs/verifier.md); written
+    to ``out`` (default ``build/measurements/``, git-ignored)."""
+    A, B = quad_ab()
+    K, _ = lqr(A, B, np.eye(6), np.eye(2))
+    hover = QUAD["m"] * QUAD["g"] / 2
+    d = fit_controller("quadrotor2d_clipped", K, hover, Q_DOMAIN, Q_HIDDEN, Q_STATES,
+                       ["u1", "u2"], [hover, hover], seed, 1500, points=8000)
+    source = QUAD_SOURCE + [
+        f"#   {FOSSIL_MODELS}).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, "
+        "R = I;",
+        "#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].",
+    ]
+    return write_quadrotor(d, "a saturated LQR law around hover", source, out)
 
 
 def write_quadrotor(d: NetDesign, law: str, source: list[str], out: Path = OUT) -> NetDesign:
@@ -668,6 +672,10 @@ def quad_text(d: NetDesign, final: bool, law: str, source: list[str]) -> str:
         "  template: quadratic",
         "  seed_traces: 100",
         "  horizon: 10.0",
+        "  # each linearisation candidate gets a quarter of this: the first one's band Lie "
+        "query takes",
+        "  # 20-40 s on a 2-core machine (docs/benchmarks.md), over the default's 30 s",
+        "  verifier_budget: {seconds: 240}",
     ]
     return "\n".join(lines) + "\n"
 
@@ -699,12 +707,13 @@ def simulation_check(path: Path, count: int = 200, horizon: float = 20.0) -> str
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="*", default=["chains", "cartpole", "quadrotor"],
-                   choices=["chains", "cartpole", "quadrotor", "quadrotor_smooth"])
+                   choices=["chains", "cartpole", "quadrotor", "quadrotor_clipped"])
     p.add_argument("--seed", type=int, default=0, help="seed of the fits (default 0)")
     p.add_argument("--smooth-r", type=float, default=SMOOTH_R,
-                   help=f"quadrotor_smooth: LQR R = r I (default {SMOOTH_R:g})")
+                   help=f"quadrotor: LQR R = r I (default {SMOOTH_R:g}); another value writes "
+                        "quadrotor2d_smooth_r<r> to build/measurements/")
     p.add_argument("--smooth-ridge", type=float, default=SMOOTH_RIDGE,
-                   help=f"quadrotor_smooth: ridge of the fit (default {SMOOTH_RIDGE:g})")
+                   help=f"quadrotor: ridge of the fit (default {SMOOTH_RIDGE:g})")
     args = p.parse_args()
     (OUT / "controllers").mkdir(parents=True, exist_ok=True)
     if "chains" in args.only:
@@ -712,12 +721,17 @@ def main() -> None:
             d = design_chain(n)
             print(f"{write_chain(d).relative_to(ROOT)}: l = {d.level:.6g}, U ratio "
                   f"{d.u_ratio:.4g}, face ratio {d.face_ratio:.4g}, domain {d.domain.tolist()}")
-    for key, make in (("cartpole", make_cartpole), ("quadrotor", make_quadrotor),
-                      ("quadrotor_smooth", lambda seed: make_quadrotor_smooth(
-                          seed, args.smooth_r, args.smooth_ridge))):
+    default = args.smooth_r == SMOOTH_R and args.smooth_ridge == SMOOTH_RIDGE
+    quad_out = OUT if default else MEASURE_OUT
+    quad_name = "quadrotor2d_tanh" if default else \
+        f"quadrotor2d_smooth_r{args.smooth_r:g}_ridge{args.smooth_ridge:g}"
+    for key, make, where in (
+            ("cartpole", make_cartpole, OUT),
+            ("quadrotor", lambda seed: make_quadrotor(seed, args.smooth_r, args.smooth_ridge,
+                                                      quad_out, quad_name), quad_out),
+            ("quadrotor_clipped", make_quadrotor_clipped, MEASURE_OUT)):
         if key in args.only:
             d = make(args.seed)
-            where = SMOOTH_OUT if key == "quadrotor_smooth" else OUT
             print(f"{(where / d.name).relative_to(ROOT)}.yaml: fit max {d.fit_max:.3g} RMS "
                   f"{d.fit_rms:.3g}; l = {d.level:.6g}, face ratio {d.face_ratio:.4g}, "
                   f"max dV/dt / l on the level set {d.vdot:.4g}"

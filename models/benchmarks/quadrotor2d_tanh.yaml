@@ -1,21 +1,24 @@
 symbarrier: 1
 name: quadrotor2d_tanh
-description: Planar quadrotor (nonlinear) with a 6-64-64-2 tanh network fitted to a saturated LQR law around hover
+description: Planar quadrotor (nonlinear) with a 6-64-64-2 tanh network fitted to a smoothly saturated gentle LQR law around hover
 # Source: dynamics of R. Tedrake, Underactuated Robotics (MIT course notes), ch. 3, the planar
 #   quadrotor: x'' = -(u1+u2) sin(theta)/m, z'' = (u1+u2) cos(theta)/m - g, theta'' = L (u1-u2)/I,
 #   u1, u2 the rotor thrusts; parameters m = 0.486 kg, L = 0.25 m, I = 0.00383 kg m^2,
 #   g = 9.81 (Bouadi, Bouchoucha, Tadjine 2007, as used by FOSSIL's Quadrotor2d in oxford-oxcav/fossil,
-#   experiments/benchmarks/models.py).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, R = I;
-#   the law u_i = m g/2 + clip(-K x, -m g/2, m g/2)_i keeps each thrust in [0, m g].
+#   experiments/benchmarks/models.py).  NONLINEAR plant (sin, cos of theta).  LQR at hover: Q = I, R = 10 I;
+#   the law u_i = m g/2 + (m g/2) tanh((-K x)_i / (m g/2)) keeps each thrust in (0, m g).
+#   The controller is chosen so that it can be verified: a gentle LQR, a smooth saturation
+#   instead of a kink, ridge 0.0001 in the fit; cancellation of the network at x = 0 (entry
+#   sum of |W3| D2 |W2| D1 |W1| over |du/dx|): 1.16.
 # U = outside the box |px|, |pz| <= 1 m, |theta| <= pi/4, |vx|, |vz| <= 1.5 m/s,
 #   |omega| <= 4 rad/s; the domain is that box.
 #   Controller: controllers/quadrotor2d_tanh.yaml, 128 tanh neurons (64 x 64), linear output,
-#   fitted by scripts/make_benchmarks.py to the saturated LQR law (K = [[-0.7071,  0.7071,  3.9472, -1.0339,  0.9185,  0.7486], [ 0.7071,  0.7071, -3.9472,  1.0339,  0.9185, -0.7486]]);
-#   fit error on 100000 uniform points of the domain: max 0.292, RMS 0.0451.
+#   fitted by scripts/make_benchmarks.py to the smoothly saturated LQR law (K = [[-0.2236,  0.2236,  1.3199, -0.3319,  0.3983,  0.265 ], [ 0.2236,  0.2236, -1.3199,  0.3319,  0.3983, -0.265 ]]);
+#   fit error on 100000 uniform points of the domain: max 0.0409, RMS 0.00275.
 # Why it is plausibly safe (evidence, scripts/make_benchmarks.py): closed-loop linearisation J
-#   (eigenvalue real parts -84.5, -2.34, -2.22, -2.22, -1.15, -1.01); V = x^T P x with J^T P + P J = -L L^T
-#   (L tuned for a small ellipsoid), l = max V on X0 = 1; min V on the domain faces / l = 2.268
-#   (> 1: {V <= l} holds X0 and lies inside the domain); largest sampled dV/dt / l on {V = l}: -0.04384
+#   (eigenvalue real parts -29.3, -2.21, -2.21, -1, -0.82, -0.82); V = x^T P x with J^T P + P J = -L L^T
+#   (L tuned for a small ellipsoid), l = max V on X0 = 1; min V on the domain faces / l = 2.289
+#   (> 1: {V <= l} holds X0 and lies inside the domain); largest sampled dV/dt / l on {V = l}: -0.03821
 #   (< 0: V decreases there on 20000 samples with the real network; sampling, not a proof).
 states: [px, pz, theta, vx, vz, omega]
 inputs: [u1, u2]
@@ -37,3 +40,6 @@ synthesis:
   template: quadratic
   seed_traces: 100
   horizon: 10.0
+  # each linearisation candidate gets a quarter of this: the first one's band Lie query takes
+  # 20-40 s on a 2-core machine (docs/benchmarks.md), over the default's 30 s
+  verifier_budget: {seconds: 240}

@@ -54,7 +54,14 @@ What was tried, and what each bought (the numbers are in ``docs/verifier.md``):
   small boxes (5.8x at 1/64 of the domain) for 4.5x the program size (dropped); the ``split``
   and then the ``chain`` forms made the cart-pole's band query provable (49 163 boxes);
 * a fixed multiplier grid missed ``tau ~ -gamma/l``; a golden-section search on a log-like
-  scale spanning the value/gradient/Hessian ratios finds it and costs 3x less ``eigvalsh``.
+  scale spanning the value/gradient/Hessian ratios finds it and costs 3x less ``eigvalsh``;
+* the separable maximum pays ``lambda_max`` in every coordinate: where it does not prove,
+  the dual (Shor) bound of the same model (:mod:`symbarrier.interval.qp_bound`) is tried
+  (the smooth quadrotor's band query: 212 297 boxes became 53 483);
+* the box Hessian's interval width (4x its sampled range on the quadrotor, from the products
+  of plant and network terms): :meth:`third_bound` uses the point Hessian at the centre and
+  the cubic remainder of :mod:`.third_order` instead, where the second-order bound came
+  close (53 483 boxes became 22 317; the cart-pole 26 896 became 12 087).
 """
 
 from __future__ import annotations
@@ -430,7 +437,8 @@ class SecondOrder:
             pts.append(np.asarray(x1, float))
         if pts and self.arb().proves(lo, hi, pts, tau):
             return True
-        return "third" in points and self.arb().proves_third(lo, hi, tau)
+        import os
+        return "third" in points and not os.environ.get("NO3") and self.arb().proves_third(lo, hi, tau)
 
 
 def _newton(g, H, lo, hi, c) -> np.ndarray:
