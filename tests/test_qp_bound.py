@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from symbarrier.interval.qp_bound import choose_shifts, qp_bound
 from symbarrier.interval.quadratic import box_scales, quadratic_bound, scaled_lambdas
-from symbarrier.verifiers.second_order_arb import qp_bound_arb
+from symbarrier.verifiers.second_order_arb import ARB_STEPS, qp_bound_arb
 
 SETTINGS = dict(derandomize=True, deadline=None)
 
@@ -82,7 +82,13 @@ def test_dual_bound_is_an_upper_bound(seed, n, scale, curvature):
         grad = [arb(float(g[k, i]), float(gr[k, i])) for i in range(n)]
         ua = qp_bound_arb(arb(float(v[k])), grad, H, lo[k], hi[k], x0[k])
         assert ua.is_finite() and float(ua.upper()) >= ref
-        assert abs(float(ua.upper()) - ub[k]) <= 1e-5 * (abs(ub[k]) + abs(v[k]) + 1)
+        # the same shifts (the arb path's step count) give the same bound in floats
+        s = np.where(hi[k] > lo[k], 0.5 * (hi[k] - lo[k]), 1.0)
+        D = choose_shifts(g[k][None], M[k][None], (lo[k] - x0[k])[None],
+                          (hi[k] - x0[k])[None], s[None], ARB_STEPS)
+        same = qp_bound(v[k:k + 1], (g - gr)[k:k + 1], (g + gr)[k:k + 1], (M - R)[k:k + 1],
+                        (M + R)[k:k + 1], lo[k:k + 1], hi[k:k + 1], x0[k:k + 1], D=D)[0]
+        assert abs(float(ua.upper()) - same) <= 1e-5 * (abs(same) + abs(v[k]) + 1)
 
 
 def test_dual_bound_beats_the_separable_bound_on_anisotropic_models():

@@ -17,10 +17,10 @@ from symbarrier.verifiers.recheck import recheck_certificate
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the benchmarks that certify with the second-order test (measured; hi_ord_8 with the
-#: separation SDP candidate, synth/sdp.py; the quadrotor does not yet, see
-#: docs/verifier.md); the cart-pole's arb re-check takes 20-40 s on the shared 2-core
-#: machine (it was 4-5 minutes before the float triage, docs/verifier.md)
-CERTIFIED = ("hi_ord_4", "hi_ord_6", "hi_ord_8", "cartpole_tanh")
+#: separation SDP candidate, synth/sdp.py; the quadrotor with the dual bound and the
+#: third-order form, docs/verifier.md); the cart-pole's arb re-check takes 20-40 s on the
+#: shared 2-core machine, the quadrotor's several minutes (docs/benchmarks.md)
+CERTIFIED = ("hi_ord_4", "hi_ord_6", "hi_ord_8", "cartpole_tanh", "quadrotor2d_tanh")
 
 
 def _sample_region(q, rng, count=20000):
@@ -43,7 +43,7 @@ def _sample_region(q, rng, count=20000):
 def test_benchmark_certificate_rechecks_and_samples_clean(name, tmp_path):
     path = ROOT / "models/benchmarks" / f"{name}.yaml"
     out = tmp_path / "cert.json"
-    cert = symbarrier.verify(path, seed=0, seconds=120, certificate=out)
+    cert = symbarrier.verify(path, seed=0, seconds=300, certificate=out)
     assert cert.safe, cert.message
     spec = symbarrier.load_model(path)
     report = recheck_certificate(spec, Certificate.load(out))

@@ -34,7 +34,6 @@ X1_FLOATS = 16
 NAIVE, MEAN_VALUE, SECOND_C, SECOND_X1 = "naive", "mean-value", "second-c", "second-x1"
 #: the third-order form (:meth:`.SecondOrder.third_bound`), tried after the others
 THIRD = "third"
-import os as _os; _NO3 = bool(_os.environ.get("NO3"))
 #: the second-order arb test at ``x1`` tried without a float prediction (see
 #: :data:`X1_FLOATS`): when it fails, the other arb forms are not tried again
 TRY_X1 = "second-x1-try"
@@ -125,7 +124,7 @@ class Triage:
             for k, i in enumerate(todo):
                 hint[i] = (tau[k], x1[k])
                 test[i] = (SECOND_C if ub_c[k] < 0 else TRY_X1 if ub_x1[k] == -np.inf
-                           else SECOND_X1 if ub_x1[k] < 0 else THIRD if (ub_3[k] < 0 and not _NO3)
+                           else SECOND_X1 if ub_x1[k] < 0 else THIRD if ub_3[k] < 0
                            else None)
         return Plan(outside, test, sens, hint)
 

@@ -85,6 +85,9 @@ MIN_STATES = 3
 #: the cart-pole (4 states, 8 neurons) gets 2048 boxes a batch, the quadrotor (6 states, 64
 #: neurons) keeps the default 512
 BATCH_FLOATS = 2.7e5
+#: the re-check tries the third-order form on networks of at most this many hidden neurons
+#: (:meth:`SecondOrder.third_arb`)
+THIRD_ARB_NEURONS = 32
 #: coordinate-ascent sweeps towards the model's maximiser on the box (the expansion point)
 SWEEPS = 12
 
@@ -220,6 +223,17 @@ class SecondOrder:
         if not hasattr(self, "_third"):
             self._third = ThirdOrder.of(self.query) if self.mode == "chain" else None
         return self._third
+
+    def third_arb(self) -> bool:
+        """Whether the re-check uses the third-order form: its arb twin works neuron by
+        neuron on 56 cubic coefficients in Python, so only for networks of at most
+        :data:`THIRD_ARB_NEURONS` hidden neurons (measured per box: 2.4 ms for the
+        cart-pole's 8, 150 ms for the quadrotor's 128, against 30 ms for the arb
+        second-order terms; there splitting the box is cheaper)."""
+        if self.third() is None:
+            return False
+        hidden = sum(layer.weights.shape[0] for layer in self.factor.network.layers[:-1])
+        return hidden <= THIRD_ARB_NEURONS
 
     def third_bound(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray,
                     tau: np.ndarray) -> np.ndarray:
@@ -407,7 +421,7 @@ class SecondOrder:
                     ub2[k] = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
                                           tau[k], lam[k])[0]
             ub3 = np.full(len(lo), np.inf)
-            if self.mode == "chain" and second:
+            if self.mode == "chain" and second and self.third_arb():
                 ub3 = self._third_where(lo, hi, c, np.fmin(ub, ub2), tau, parts)
         return ub, ub2, tau, x1, ub3
 
@@ -437,8 +451,7 @@ class SecondOrder:
             pts.append(np.asarray(x1, float))
         if pts and self.arb().proves(lo, hi, pts, tau):
             return True
-        import os
-        return "third" in points and not os.environ.get("NO3") and self.arb().proves_third(lo, hi, tau)
+        return "third" in points and self.third_arb() and self.arb().proves_third(lo, hi, tau)
 
 
 def _newton(g, H, lo, hi, c) -> np.ndarray:

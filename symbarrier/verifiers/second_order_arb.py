@@ -69,13 +69,18 @@ SECOND = {"tanh": _tanh_dd, "linear": None}
 
 
 def enclose2(net: NetworkArb, x: list):
-    """``(u, Ju, Tu)`` as arb balls over the balls ``x``: lists ``u[k]``, ``Ju[k][i]`` and
-    ``Tu[k][i][j]``, by ``Jz = W J``, ``Tz = W T`` (``arb_mat`` products, ``T`` as a
-    ``neurons x n^2`` matrix), ``J' = act'(z) Jz``, ``T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j}
-    + act'(z_k) Tz_{k,ij}``.  The network inputs must be affine in ``x`` (zero Hessian)."""
+    """``(u, Ju, Tu, kink)`` as arb balls over the balls ``x``: lists ``u[k]``, ``Ju[k][i]``
+    and ``Tu[k][i][j]``, by ``Jz = W J``, ``Tz = W T`` (``arb_mat`` products, ``T`` as a
+    ``neurons x n(n+1)/2`` matrix of the upper triangles), ``J' = act'(z) Jz``,
+    ``T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j} + act'(z_k) Tz_{k,ij}``; ``kink``: a point
+    where an op of the network inputs ``y(x)`` is not C^1 may lie in ``x`` (they must be
+    affine in ``x``, zero Hessian, where it is False)."""
     n = len(x)
     mul, sq = fast.mul, fast.sq
-    upper = [(i, j, i * n + j, j * n + i) for i in range(n) for j in range(i, n)]
+    upper = [(i, j) for i in range(n) for j in range(i, n)]
+    where = {}
+    for p, (i, j) in enumerate(upper):
+        where[(i, j)] = where[(j, i)] = p
     v, J, kink = net.inputs(x, kinks=True)
     T = None                                  # the inputs are affine: zero Hessian
     for W, b, act in net.layers:
@@ -88,20 +93,19 @@ def enclose2(net: NetworkArb, x: list):
             a, d1 = act.arb(zc[r, 0] + b[r])
             jz = [Jz[r, i] for i in range(n)]
             J_rows.append([mul(d1, j) for j in jz])
-            row = [_ZERO] * (n * n)
+            row = [_ZERO] * len(upper)
             if second is not None:
                 d2 = second(a)
-                for i, j, ij, ji in upper:
-                    row[ij] = row[ji] = mul(d2, sq(jz[i]) if i == j else mul(jz[i], jz[j]))
+                row = [mul(d2, sq(jz[i]) if i == j else mul(jz[i], jz[j])) for i, j in upper]
             if Tz is not None:
-                for i, j, ij, ji in upper:
-                    row[ij] = row[ji] = row[ij] + mul(d1, Tz[r, ij])
+                row = [row[p] + mul(d1, Tz[r, p]) for p in range(len(upper))]
             v.append(a)
             T_rows.append(row)
         J, T = arb_mat(J_rows), arb_mat(T_rows)
     u, Ju = net.outputs(v, J, n)
     og = net.out_gain
-    Tu = [[[T[k, i * n + j] * og[k] for j in range(n)] for i in range(n)] for k in range(len(v))]
+    Tu = [[[T[k, where[(i, j)]] * og[k] for j in range(n)] for i in range(n)]
+          for k in range(len(v))]
     return u, Ju, Tu, kink
 
 
