@@ -145,7 +145,7 @@ def _lambda_min_lower(Klo: np.ndarray, Khi: np.ndarray) -> np.ndarray:
         fin = np.all(np.isfinite(Kr.reshape(B, -1)), axis=1)
         ev = np.linalg.eigvalsh(np.where(fin[:, None, None], Kc, np.eye(n)))[:, 0]
         slack = frobenius_up(np.where(fin[:, None, None], Kr, 0.0))
-        for frac in (0.5, 0.9):
+        for frac in (0.5,):     # one LDL^T (a second one at 0.9 cost time on hi_ord_8)
             mu0 = frac * ev
             todo = fin & (mu0 > 0) & ~(out > 0)
             if not todo.any():
