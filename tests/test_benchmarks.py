@@ -1,8 +1,9 @@
 """The shipped dimension benchmarks (models/benchmarks/, scripts/make_benchmarks.py) load,
 have the documented shapes, and no simulated trajectory from X0 reaches U.
 
-These are SAFE systems meant for scripts/bench_dimension.py; certifying them is not tested
-here (issue 14 future work).
+These are SAFE systems meant for scripts/bench_dimension.py; certifying them, the re-check
+and a sampling check of their certificates are tested in tests/test_second_order_benchmarks.py
+(slow).
 """
 
 from __future__ import annotations

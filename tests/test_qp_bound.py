@@ -144,3 +144,9 @@ def test_shifts_are_a_hint_only():
     for k in range(20):
         ref = _sampled_max(rng, lo[k], hi[k], x0[k], g[k], gr[k], M[k], R[k], v[k])
         assert ub[k] >= ref and best[k] >= ref
+
+
+def test_an_empty_batch_gives_an_empty_result():
+    z = np.zeros((0, 3))
+    assert qp_bound(np.zeros(0), z, z, np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), z, z,
+                    z).shape == (0,)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -240,3 +241,20 @@ def test_network_inputs_with_a_jump_never_use_the_chain_forms():
                     goal_xu_sx=goal_xu - top - 0.1)
     t2 = SecondOrder.of(shifted)        # the arb chain terms refuse the box too
     assert t2.arb().box_terms(lo, hi) is None
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_third_order_form_in_one_and_two_states(n):
+    """The monomial tables of 1 and 2 states have empty slots (found by review: they were
+    float arrays and indexing with them raised); the bound is finite and above the samples."""
+    rng = np.random.default_rng(0)
+    x, u, factor, goal_xu, goal, _, _ = _problem(rng, n, ["tansig", "tanh", "purelin"], 1.0)
+    q = Query("q", x, goal, ((-np.ones(n), np.ones(n)),), factor=factor, u=u,
+              goal_xu_sx=goal_xu)
+    lo = np.full((1, n), 0.1)
+    hi = lo + 0.05
+    so = SecondOrder.of(q, min_states=1)
+    ub3 = so.third_bound(lo, hi, 0.5 * (lo + hi), np.zeros((1, 0)))[0]
+    X = rng.uniform(lo[0], hi[0], size=(3000, n))
+    top = float(np.max(np.asarray(ca.Function("g", [x], [goal])(X.T))))
+    assert np.isfinite(ub3) and ub3 >= top

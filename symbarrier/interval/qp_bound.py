@@ -165,9 +165,11 @@ def qp_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, Mlo: np.ndarray
     v_hi``, ``G'(x0) in [glo, ghi]`` and ``G''(x) in [Mlo, Mhi]`` on the box (``x0`` in the
     box), by the dual bound of the module docstring with shifts ``D`` (``(B, n)``, chosen
     by :func:`choose_shifts` when ``None``); ``inf`` where it is not certified."""
+    B, n = lo.shape
+    if not B:
+        return np.zeros(0)
     a = iv.sub(iv.const(lo), iv.const(x0))[0]
     b = iv.sub(iv.const(hi), iv.const(x0))[1]
-    B, n = lo.shape
     Mc, Mr = symmetric_mid_rad(Mlo, Mhi)
     with np.errstate(all="ignore"):
         if D is None:

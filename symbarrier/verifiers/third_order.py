@@ -179,7 +179,7 @@ class Monomials:
                     ts.append(t)
                     es.append(distinct[slot])
                     ps.append(pos[tuple(rest)])
-            self.splits.append((np.array(ts), np.array(es), np.array(ps)))
+            self.splits.append((np.array(ts, int), np.array(es, int), np.array(ps, int)))
         #: the Taylor coefficient of ``d^t`` is ``G_t / fact_t`` (``G_t`` the derivative)
         self.fact = np.where(self.kind == 0, 6.0, np.where(self.kind == 1, 2.0, 1.0))
 
