@@ -40,6 +40,6 @@ synthesis:
   template: quadratic
   seed_traces: 100
   horizon: 10.0
-  # each linearisation candidate gets a quarter of this: the first one's band Lie query takes
-  # 20-40 s on a 2-core machine (docs/benchmarks.md), over the default's 30 s
-  verifier_budget: {seconds: 240}
+  # each linearisation candidate gets a quarter (100 s): the first one's band Lie query takes
+  # 40-50 s on a 2-core machine (docs/benchmarks.md), over the default's 30 s
+  verifier_budget: {seconds: 400}
