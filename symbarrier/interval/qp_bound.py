@@ -197,13 +197,9 @@ def qp_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, Mlo: np.ndarray
         ab = iv.mul(iv.const(a), iv.const(b))
         t4 = iv.mul(_dot(iv.const(D), ab), iv.const(-0.5))
         sb = np.maximum(-a, b)
-        rad = iv.mul(_dot(iv.const(sb), _matvec_abs(Mr, sb)), iv.const(0.5))
+        rad = iv.mul(_dot(iv.const(sb), _matvec(iv.const(Mr), sb)), iv.const(0.5))
         total = iv.add(iv.add(iv.sub(t1, t2), iv.add(t3, t4)), rad)
         ub = iv.add(iv.const(v_hi), total)[1]
     good = ok & np.isfinite(ub) & np.all(np.isfinite(Mr.reshape(B, -1)), axis=1)
     return np.where(good, ub, np.inf)
 
-
-def _matvec_abs(R: np.ndarray, s: np.ndarray):
-    """Interval ``R s`` for nonnegative float ``R`` ``(B, n, n)`` and ``s`` ``(B, n)``."""
-    return _matvec(iv.const(R), s)

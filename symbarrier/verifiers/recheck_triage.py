@@ -3,9 +3,10 @@
 The float bounds of the verifier (outward-rounded interval arithmetic over many boxes at
 once: about 0.1 ms per box in batches of a few hundred) predict which arb test will prove a
 box, so that arb runs that one test only: the naive form, the mean-value form, the
-second-order form at the centre or at its second expansion point, or the third-order form.  A box that no float form
-proves is split without any arb work (in the cart-pole's Lie query that is half of all
-boxes), and the float region test says which boxes are worth the arb region test.
+second-order form at the centre or at its second expansion point, or the third-order form.
+A box that no float form proves is split without any arb work (in the cart-pole's Lie query
+that is half of all boxes), and the float region test says which boxes are worth the arb
+region test.
 
 Nothing here decides anything: a box is proved only by an arb bound, and removed from the
 region only by an arb region test (:class:`.recheck._Rigorous`).  A wrong prediction costs

@@ -263,6 +263,24 @@ def _square(flat: list, n: int) -> list[list]:
     return [list(flat[i * n:(i + 1) * n]) for i in range(n)]
 
 
+def _symmetric(H: list[list]) -> list[list] | None:
+    """The ball matrix ``H`` met with its transpose (both enclose the same symmetric
+    Hessian), or ``None`` when an entry is not finite or the two do not overlap."""
+    n = len(H)
+    S = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            e = H[i][j]
+            if j != i:
+                if not e.overlaps(H[j][i]):
+                    return None
+                e = e.intersection(H[j][i])
+            if not e.is_finite():
+                return None
+            S[i][j] = S[j][i] = e
+    return S
+
+
 def scaled_lambdas(H: list[list], lo: np.ndarray, hi: np.ndarray) -> list[arb] | None:
     """Exact arbs ``lam_i`` with ``d^T H' d <= sum_i lam_i d_i^2`` for every symmetric ``H'``
     in the ball matrix ``H`` (``None`` when not certified): with ``S = diag(s)`` (the half
@@ -271,16 +289,14 @@ def scaled_lambdas(H: list[list], lo: np.ndarray, hi: np.ndarray) -> list[arb] |
     n = len(H)
     w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
     s = [arb(float(v)) if v > 0 else arb(1) for v in w]
+    sym = _symmetric(H)
+    if sym is None:
+        return None
     Hc = np.empty((n, n))
     E = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(i, n):
-            e = H[i][j]
-            if j != i:
-                if not e.overlaps(H[j][i]):
-                    return None
-                e = e.intersection(H[j][i])
-            e = e * s[i] * s[j]
+            e = sym[i][j] * s[i] * s[j]
             if not e.is_finite():
                 return None
             Hc[i, j] = Hc[j, i] = float(e.mid())
@@ -344,17 +360,10 @@ def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0) -> arb:
     n = len(H)
     a = [arb(float(l)) - arb(float(c)) for l, c in zip(lo, x0)]
     b = [arb(float(h)) - arb(float(c)) for h, c in zip(hi, x0)]
-    Mc = np.empty((n, n))
-    for i in range(n):
-        for j in range(i, n):
-            e = H[i][j]
-            if j != i:
-                if not e.overlaps(H[j][i]):
-                    return arb("nan")
-                e = e.intersection(H[j][i])
-            if not e.is_finite():
-                return arb("nan")
-            Mc[i, j] = Mc[j, i] = float(e.mid())
+    H = _symmetric(H)
+    if H is None:
+        return arb("nan")
+    Mc = np.array([[float(e.mid()) for e in row] for row in H])
     if not (value.is_finite() and all(g.is_finite() for g in grad)):
         return arb("nan")
     gm = np.array([float(g.mid()) for g in grad])
