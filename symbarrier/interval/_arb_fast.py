@@ -108,6 +108,28 @@ def tanh(a: arb) -> arb:
     return a.lower().tanh().lower().union(a.upper().tanh().upper())
 
 
+_ONE = arb(1)
+
+
+def tanh_pair(z: arb) -> tuple[arb, arb]:
+    """``(tanh z, 1 - tanh^2 z)``: arb's own for an accurate ball; else from the ends,
+    ``t = [tanh lo, tanh hi]`` (increasing) and ``1 - t^2`` decreasing in ``|t|`` (its top
+    is 1 where ``t`` straddles 0): the same balls as :func:`tanh` and ``1 - sq``, ~3x faster."""
+    if z.rel_accuracy_bits() > ACCURATE:
+        a = z.tanh()
+        return a, 1 - a * a
+    if not z.is_finite():
+        a = rg.tanh(z)
+        return a, 1 - rg.sq(a)
+    tl, th = z.lower().tanh(), z.upper().tanh()
+    a = tl.lower().union(th.upper())
+    if tl >= _ZERO:
+        return a, (1 - th * th).lower().union((1 - tl * tl).upper())
+    if th <= _ZERO:
+        return a, (1 - tl * tl).lower().union((1 - th * th).upper())
+    return a, (1 - (tl * tl).max(th * th)).lower().union(_ONE)
+
+
 def div(a: arb, b: arb) -> arb:
     """``a / b``: arb's quotient when the divisor is accurate and certainly not 0 (an
     accurate ball over ``b`` is tight: ``1/b`` hardly varies on it), else the

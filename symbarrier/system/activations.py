@@ -94,9 +94,7 @@ _FAST = None
 def _tanh_arb(z):
     """``(tanh z, 1 - tanh^2 z)`` by the fast endpoint rules (arb's own ``1 - a * a`` of a
     wide ball is up to twice as wide: ``a * a`` treats the two factors as independent)."""
-    fast = _FAST or _fast()
-    a = fast.tanh(z)
-    return a, 1 - fast.sq(a)
+    return (_FAST or _fast()).tanh_pair(z)
 
 
 # -- sigmoid: s' = s (1 - s) in [0, 1/4] ------------------------------------------------

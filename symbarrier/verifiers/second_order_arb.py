@@ -68,45 +68,69 @@ def _tanh_dd(t: arb) -> arb:
 SECOND = {"tanh": _tanh_dd, "linear": None}
 
 
-def enclose2(net: NetworkArb, x: list):
-    """``(u, Ju, Tu, kink)`` as arb balls over the balls ``x``: lists ``u[k]``, ``Ju[k][i]``
-    and ``Tu[k][i][j]``, by ``Jz = W J``, ``Tz = W T`` (``arb_mat`` products, ``T`` as a
-    ``neurons x n(n+1)/2`` matrix of the upper triangles), ``J' = act'(z) Jz``,
-    ``T'_{k,ij} = act''(z_k) Jz_{k,i} Jz_{k,j} + act'(z_k) Tz_{k,ij}``; ``kink``: a point
-    where an op of the network inputs ``y(x)`` is not C^1 may lie in ``x`` (they must be
-    affine in ``x``, zero Hessian, where it is False)."""
+def network_tape(net: NetworkArb, x: list):
+    """``(u, Ju, tape, kink)`` over the balls ``x``: the network output and its Jacobian
+    (lists ``u[k]``, ``Ju[k][i]``), the ``tape`` that :func:`network_curvature` reads (per
+    layer: ``W^T``, ``Jz = dz/dx`` as an ``arb_mat``, the balls of ``act'(z)`` and
+    ``act''(z)``, ``None`` for a linear layer), and ``kink``: a point where an op of the
+    network inputs ``y(x)`` is not C^1 may lie in ``x`` (they must be affine in ``x``, zero
+    Hessian, where it is False).  ``Jz = W J`` and ``W v`` are ``arb_mat`` products; ``J' =
+    act'(z) Jz`` row by row with arb's ball product (``act'`` is one ball per row)."""
     n = len(x)
-    mul, sq = fast.mul, fast.sq
-    upper = [(i, j) for i in range(n) for j in range(i, n)]
-    where = {}
-    for p, (i, j) in enumerate(upper):
-        where[(i, j)] = where[(j, i)] = p
     v, J, kink = net.inputs(x, kinks=True)
-    T = None                                  # the inputs are affine: zero Hessian
-    for W, b, act in net.layers:
-        zc = W * arb_mat([[a] for a in v])
+    tape = []
+    for (W, _, act), b, WT in zip(net.layers, net.bias_cols, net.transposed):
         Jz = W * J
-        Tz = None if T is None else W * T
         second = SECOND[act.name]
-        v, J_rows, T_rows = [], [], []
-        for r in range(len(b)):
-            a, d1 = act.arb(zc[r, 0] + b[r])
-            jz = [Jz[r, i] for i in range(n)]
-            J_rows.append([mul(d1, j) for j in jz])
-            row = [_ZERO] * len(upper)
-            if second is not None:
-                d2 = second(a)
-                row = [mul(d2, sq(jz[i]) if i == j else mul(jz[i], jz[j])) for i, j in upper]
-            if Tz is not None:
-                row = [row[p] + mul(d1, Tz[r, p]) for p in range(len(upper))]
-            v.append(a)
-            T_rows.append(row)
-        J, T = arb_mat(J_rows), arb_mat(T_rows)
+        pairs = [act.arb(z) for z in (W * arb_mat([[a] for a in v]) + b).entries()]
+        v = [a for a, _ in pairs]
+        if act.name == "linear":               # act' = 1, act'' = 0
+            J = Jz
+            tape.append((WT, (Jz, None), None, None))
+            continue
+        d1 = [d for _, d in pairs]
+        rows = Jz.tolist()
+        J = arb_mat([[d * e for e in row] for d, row in zip(d1, rows)])
+        d2 = [second(a) for a in v] if second is not None else None
+        tape.append((WT, (Jz, rows), d1, d2))
     u, Ju = net.outputs(v, J, n)
+    return u, Ju, tape, kink
+
+
+def network_curvature(net: NetworkArb, tape: list, weights: list, n: int) -> list[list]:
+    """``sum_k w_k u_k''`` over the box of the ``tape`` (:func:`network_tape`), ``n x n``
+    balls, for balls ``w`` (``d goal/du`` over the box): ``sum_k w_k [u_k'']`` with each
+    ``[u_k'']`` from :func:`_output_curvature`.  Each output's Hessian is enclosed on its
+    own and the balls ``w_k`` enter only at the end: carried through the layers (one
+    adjoint of ``w``), a ``w_k`` that straddles 0 met every sign of the cancelling
+    weights, 1.5-5.9x wider on the cart-pole."""
+    Cs = [_output_curvature(net, tape, k, n) for k in range(len(weights))]
+    return [[sum((fast.mul(w, C[i][j]) for w, C in zip(weights, Cs)), _ZERO)
+             for j in range(n)] for i in range(n)]
+
+
+def _output_curvature(net: NetworkArb, tape: list, k: int, n: int) -> list[list]:
+    """``u_k''`` over the box, by the second-order adjoint of ``u_k``: with ``abar_L =
+    gain_k e_k``, ``zbar_l = act'(z_l) abar_l`` and ``abar_{l-1} = W_l^T zbar_l``,
+
+        u_k'' = sum_l Jz_l^T diag(act''(z_l) abar_l) Jz_l
+
+    (``d^2 a_l = act''(z_l) Jz_l Jz_l^T + act'(z_l) W_l d^2 a_{l-1}`` row by row; the inputs
+    ``y(x)`` are affine).  ``Jz^T M`` is an ``arb_mat`` product; the rows of ``M`` are arb's
+    ball products (as tight as the endpoint rule here, measured on the benchmarks)."""
     og = net.out_gain
-    Tu = [[[T[k, where[(i, j)]] * og[k] for j in range(n)] for i in range(n)]
-          for k in range(len(v))]
-    return u, Ju, Tu, kink
+    abar = [og[j] if j == k else _ZERO for j in range(len(og))]
+    H = None
+    for WT, (Jz, rows), d1, d2 in reversed(tape):
+        if d1 is not None:
+            if d2 is not None:
+                M = arb_mat([[c * e for e in row] for c, row in
+                             zip((s * a for s, a in zip(d2, abar)), rows)])
+                term = Jz.transpose() * M
+                H = term if H is None else H + term
+            abar = [d * a for d, a in zip(d1, abar)]
+        abar = (WT * arb_mat([[a] for a in abar])).entries()
+    return [[_ZERO] * n for _ in range(n)] if H is None else H.tolist()
 
 
 class SecondOrderArb:
@@ -154,19 +178,20 @@ class SecondOrderArb:
             U, Ju, jump = self.net.enclose_balls(box)
             gu, bad = self._eval("gu")([box, U])
             return None if (jump or bad) else (box, None, None, (gu[0], Ju))
-        U, Ju, Tu, y_kink = enclose2(self.net, box)
+        U, Ju, tape, y_kink = network_tape(self.net, box)
         outs, bad = self._eval("box")([box, U])
         if bad or y_kink:
             return None
         (gxx, gu, gxu, guu), cons = outs[:4], outs[4:]
         m = len(U)
         H = _square(gxx, n)
+        C = network_curvature(self.net, tape, gu, n)        # sum_k g_uk Tu_k
         for i in range(n):
             for j in range(i, n):
-                h = H[i][j]
+                h = H[i][j] + C[i][j]
                 for k in range(m):
                     h = h + fast.mul(gxu[i + n * k], Ju[k][j]) \
-                        + fast.mul(gxu[j + n * k], Ju[k][i]) + fast.mul(gu[k], Tu[k][i][j])
+                        + fast.mul(gxu[j + n * k], Ju[k][i])
                     for q in range(m):
                         h = h + fast.mul(guu[k + m * q], fast.mul(Ju[k][i], Ju[q][j]))
                 H[i][j] = H[j][i] = h
