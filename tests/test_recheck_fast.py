@@ -180,6 +180,37 @@ def test_arb_network_hessian_contains_the_true_one_and_is_tight(seed, scale, log
         assert width <= 1.6 * float(np.sum(Thi[0, k] - Tlo[0, k])) + 1e-12
 
 
+@settings(max_examples=30, **SETTINGS)
+@given(seed=st.integers(0, 10 ** 6), log_width=st.sampled_from([-300, -6, -2, 0]),
+       m=st.sampled_from([1, 2]))
+def test_arb_network_vjp_contains_the_true_one(seed, log_width, m):
+    """``NetworkArb.vjp`` (the adjoint gradient the second-order bound takes at its point)
+    contains ``w^T du/dx`` for every point of the box and every ``w`` of the weight balls,
+    and at a point it overlaps the forward Jacobian's ``w^T Ju``."""
+    n = 3
+    rng, factor, f = network_derivatives(seed, 1.0, m, n)
+    net = NetworkArb(factor)
+    c = rng.uniform(-2, 2, n)
+    w = 10.0 ** log_width * rng.uniform(0.1, 1, n)
+    wlo = rng.normal(size=m)
+    whi = wlo + rng.uniform(0, 1, m)
+    u, tape = net.value_tape([rg.to_arb(a, b) for a, b in zip(c - w, c + w)])
+    g = net.vjp(tape, [rg.to_arb(a, b) for a, b in zip(wlo, whi)])
+    for p in np.concatenate([c[None], c - w + 2 * w * rng.uniform(size=(10, n))]):
+        vals = [np.asarray(v) for v in f(p)]
+        for k in range(m):
+            assert u[k].lower() - 1e-12 <= vals[0].ravel()[k] <= u[k].upper() + 1e-12
+        for wt in np.concatenate([[wlo, whi], rng.uniform(wlo, whi, (3, m))]):
+            true = wt @ vals[1]
+            for i in range(n):
+                assert g[i].lower() - 1e-11 <= true[i] <= g[i].upper() + 1e-11
+    point = [arb(float(v)) for v in c]
+    _, Ju, _ = net.enclose_balls(point)
+    wp = [arb(float(v)) for v in wlo]
+    ref = [sum((wp[k] * Ju[k][i] for k in range(m)), arb(0)) for i in range(n)]
+    assert all(a.overlaps(b) for a, b in zip(net.vjp(net.value_tape(point)[1], wp), ref))
+
+
 def test_arb_network_hessian_is_as_tight_as_the_float_one_on_small_boxes():
     """Over 30 random networks on boxes of half width up to 1e-2 (where the re-check proves
     boxes), the median total width of the adjoint ``u_k''`` is within 5 % of the float

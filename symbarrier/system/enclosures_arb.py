@@ -77,6 +77,27 @@ class NetworkArb:
         u, Ju = self.outputs(v, J if jacobian else None, n)
         return u, Ju, jump or not self.continuous
 
+    def value_tape(self, x: list):
+        """``(u, tape)``: the output over the balls ``x`` and, for :meth:`vjp`, the inputs'
+        Jacobian (an ``arb_mat``) and every layer's ``act'(z)`` balls."""
+        v, J0, _ = self.inputs(x)
+        tape = [J0]
+        for (W, _, act), b in zip(self.layers, self.bias_cols):
+            pairs = [act.arb(z) for z in (W * _column(v) + b).entries()]
+            v = [a for a, _ in pairs]
+            tape.append([d for _, d in pairs])
+        u, _ = self.outputs(v, None, len(x))
+        return u, tape
+
+    def vjp(self, tape: list, w: list) -> list:
+        """``sum_k w_k du_k/dx`` (``n`` balls) from :meth:`value_tape`, by the adjoint:
+        ``abar = w * gain``, then per layer from the last ``abar <- W^T (act'(z) abar)``,
+        and ``J0^T abar`` (``n + neurons`` products instead of ``n`` per neuron)."""
+        abar = [a * g for a, g in zip(w, self.out_gain)]
+        for WT, d1 in zip(reversed(self.transposed), reversed(tape[1:])):
+            abar = (WT * _column([d * a for d, a in zip(d1, abar)])).entries()
+        return (tape[0].transpose() * _column(abar)).entries()
+
     def enclose(self, box: list[tuple[float, float]], jacobian: bool = True,
                 jumps: bool = False):
         """``(u, Ju)``: lists of balls ``u[k]`` and ``Ju[k][i]`` (``du_k/dx_i``) over the box;

@@ -206,19 +206,19 @@ class SecondOrderArb:
         mode = self._mode
         if mode == "plain":
             outs, _ = self._eval("point")([p])
-        else:
-            up, Jp, _ = self.net.enclose_balls(p)
-            if mode == "split":     # second order in x at fixed u(x0), so H is taken there
-                hb, bad = self._eval("box")([box, up])
-                if bad:
-                    return arb("nan")
-                H, cons_H = _square(hb[0], n), [_square(o, n) for o in hb[1:]]
+        elif mode == "chain":
+            up, tape = self.net.value_tape(p)
+            outs, _ = self._eval("point")([p, up])
+        else:                       # split: second order in x at fixed u(x0), H taken there
+            up, _, _ = self.net.enclose_balls(p, jacobian=False)
+            hb, bad = self._eval("box")([box, up])
+            if bad:
+                return arb("nan")
+            H, cons_H = _square(hb[0], n), [_square(o, n) for o in hb[1:]]
             outs, _ = self._eval("point")([p, up])
         value, grad = outs[0][0], list(outs[1])
-        if mode == "chain":
-            gu_p = outs[2]
-            grad = [grad[i] + sum((gu_p[k] * Jp[k][i] for k in range(len(up))), arb(0))
-                    for i in range(n)]
+        if mode == "chain":         # + u'(x0)^T d goal/du (x0), by the adjoint
+            grad = [g + e for g, e in zip(grad, self.net.vjp(tape, outs[2]))]
         elif mode == "split":       # the network's slope over the box (Lebourg)
             gu, Ju = extra
             grad = [grad[i] + sum((fast.mul(gu[k], Ju[k][i]) for k in range(len(gu))),
