@@ -150,3 +150,27 @@ def test_an_empty_batch_gives_an_empty_result():
     z = np.zeros((0, 3))
     assert qp_bound(np.zeros(0), z, z, np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), z, z,
                     z).shape == (0,)
+
+
+def test_arb_shift_hints_are_checked_and_any_valid_one_is_sound():
+    """``qp_bound_arb(shifts=...)`` takes the float path's ``D`` as a hint only: a hint with
+    a negative, NaN or infinite entry, or of the wrong length, is replaced by its own
+    choice (the same bound as without a hint); a valid random ``D >= 0`` gives a bound above
+    the sampled maximum or none (a negative ``D_i`` would not be sound: the bound uses
+    ``D_i (d_i - a_i)(d_i - b_i) <= 0``)."""
+    rng = np.random.default_rng(6)
+    lo, hi, x0, g, gr, M, R, v = _problem(rng, 12, 4, 1.0, "indefinite")
+    top = np.linalg.eigvalsh(M)[:, -1] + np.abs(R).sum(axis=(1, 2))
+    for k in range(len(lo)):
+        H = [[arb(float(M[k, i, j]), float(R[k, i, j])) for j in range(4)] for i in range(4)]
+        grad = [arb(float(g[k, i]), float(gr[k, i])) for i in range(4)]
+        val = arb(float(v[k]))
+        own = qp_bound_arb(val, grad, H, lo[k], hi[k], x0[k])
+        for bad in ([-1.0, 5, 5, 5], [np.nan, 5, 5, 5], [np.inf, 5, 5, 5], [5, 5, 5]):
+            got = qp_bound_arb(val, grad, H, lo[k], hi[k], x0[k], np.array(bad))
+            assert got.is_finite() and float(got.upper()) == float(own.upper())
+        ref = _sampled_max(rng, lo[k], hi[k], x0[k], g[k], gr[k], M[k], R[k], v[k])
+        D = max(top[k], 0) * rng.uniform(1.01, 5, size=4)
+        got = qp_bound_arb(val, grad, H, lo[k], hi[k], x0[k], D)
+        assert not got.is_finite() or float(got.upper()) >= ref
+        assert float(own.upper()) >= ref

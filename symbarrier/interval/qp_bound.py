@@ -158,6 +158,19 @@ def _lambda_min_lower(Klo: np.ndarray, Khi: np.ndarray) -> np.ndarray:
     return np.where(out > 0, out, -np.inf)
 
 
+def default_shifts(glo: np.ndarray, ghi: np.ndarray, Mlo: np.ndarray, Mhi: np.ndarray,
+                   lo: np.ndarray, hi: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """The shifts :func:`qp_bound` uses when given none (:func:`choose_shifts` on the float
+    centres of the data, the box seen from ``x0``, scaled by its half widths)."""
+    a = iv.sub(iv.const(lo), iv.const(x0))[0]
+    b = iv.sub(iv.const(hi), iv.const(x0))[1]
+    Mc, _ = symmetric_mid_rad(Mlo, Mhi)
+    with np.errstate(all="ignore"):
+        s = 0.5 * (hi - lo)
+        s = np.where(s > 0, s, 1.0)
+        return choose_shifts(0.5 * glo + 0.5 * ghi, Mc, a, b, s)
+
+
 def qp_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, Mlo: np.ndarray,
              Mhi: np.ndarray, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray,
              D: np.ndarray | None = None) -> np.ndarray:
@@ -173,9 +186,7 @@ def qp_bound(v_hi: np.ndarray, glo: np.ndarray, ghi: np.ndarray, Mlo: np.ndarray
     Mc, Mr = symmetric_mid_rad(Mlo, Mhi)
     with np.errstate(all="ignore"):
         if D is None:
-            s = 0.5 * (hi - lo)
-            s = np.where(s > 0, s, 1.0)
-            D = choose_shifts(0.5 * glo + 0.5 * ghi, Mc, a, b, s)
+            D = default_shifts(glo, ghi, Mlo, Mhi, lo, hi, x0)
         D = np.where(np.isfinite(D) & (D >= 0), D, 0.0)
         eye = np.eye(n, dtype=bool)
         Dm = np.where(eye, D[:, :, None], 0.0)

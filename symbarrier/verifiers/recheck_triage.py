@@ -44,7 +44,7 @@ TRY_X1 = "second-x1-try"
 class Plan:
     """Per box of a batch: ``outside`` (the float region test says it misses the region),
     ``test`` (the arb test predicted to prove it, ``None``: none), ``sens`` (``|J_i| w_i``,
-    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``)."""
+    for the split), ``hint`` (the second-order ``(tau, x1, D_c, D_x1)``, or ``None``)."""
 
     outside: np.ndarray
     test: list
@@ -120,10 +120,10 @@ class Triage:
         # the second-order floats only where needed: not on boxes the region test drops
         todo = np.flatnonzero([t is None and not out for t, out in zip(test, outside)])
         if self.second is not None and len(todo):
-            ub_c, ub_x1, tau, x1, ub_3 = self.second.triage(lo[todo], hi[todo],
-                                                            len(todo) >= X1_FLOATS)
+            ub_c, ub_x1, tau, x1, ub_3, Dc, Dx = self.second.triage(lo[todo], hi[todo],
+                                                                    len(todo) >= X1_FLOATS)
             for k, i in enumerate(todo):
-                hint[i] = (tau[k], x1[k])
+                hint[i] = (tau[k], x1[k], Dc[k], Dx[k])
                 test[i] = (SECOND_C if ub_c[k] < 0 else TRY_X1 if ub_x1[k] == -np.inf
                            else SECOND_X1 if ub_x1[k] < 0 else THIRD if ub_3[k] < 0
                            else None)

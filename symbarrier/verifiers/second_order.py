@@ -72,7 +72,7 @@ import numpy as np
 from .. import interval as iv
 from ..conditions.query import Query
 from ..graph.program import Program, compile_function
-from ..interval.qp_bound import qp_bound
+from ..interval.qp_bound import default_shifts, qp_bound
 from ..interval.quadratic import box_scales, quadratic_bound, scaled_lambdas
 from . import network_hessian
 from .multipliers import choose_multipliers
@@ -300,14 +300,14 @@ class SecondOrder:
                                                      (Jx[0][:, q], Jx[1][:, q])))
         return out
 
-    def _bound_at(self, lo, hi, c, tau):
+    def _bound_at(self, lo, hi, c, tau, shifts=None):
         """``(ub, tau, x1, (parts, lam))`` of the expansion at the points ``c`` of the boxes
         (``x1``: the next expansion point, ``parts``: the function data, ``lam``: the
         certified curvatures of :meth:`_finish`, which depend on the box and ``tau`` only)."""
         B = len(lo)
         Ju, bad = None, np.zeros(B, bool)
         if self.mode == "chain":
-            return self._bound_chain(lo, hi, c, tau)
+            return self._bound_chain(lo, hi, c, tau, shifts)
         if self.factor is None:
             X = ([np.concatenate([lo, c]).T], [np.concatenate([hi, c]).T])
         else:   # columns: (box, u(c)) for the Hessian, (c, u(c)), (box, U(box)) for du
@@ -317,17 +317,17 @@ class SecondOrder:
                  [np.concatenate([hi, c, hi]).T, np.concatenate([uchi, uchi, Uhi]).T])
         outs, kink = self.program.interval_kinks(*X)
         parts = self._parts(outs, B, lo, hi, c, Ju)
-        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau, shifts=shifts)
         bad |= kink.reshape(-1, B).any(axis=0)
         return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
 
-    def _bound_chain(self, lo, hi, c, tau):
+    def _bound_chain(self, lo, hi, c, tau, shifts=None):
         """The factored goal ``g(x, u(x))`` with the network's Hessian in matrix form
         (:mod:`.network_hessian`): on the box ``H = g_xx + g_xu Ju + (g_xu Ju)^T +
         Ju^T g_uu Ju + sum_k g_uk Tu_k`` (every term over ``(box, U(box))``), and at the centre
         ``grad = g_x + Ju^T g_u``."""
         parts, bad, _ = self._chain_parts(lo, hi, c)
-        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau)
+        ub, tau, x1, lam = self._finish(parts, lo, hi, c, tau, shifts=shifts)
         return np.where(bad, np.inf, ub), tau, x1, (parts, lam)
 
     def _chain_parts(self, lo, hi, c):
@@ -381,12 +381,14 @@ class SecondOrder:
                           (hlo[:, :B].T.reshape(B, n, n), hhi[:, :B].T.reshape(B, n, n))])
         return parts
 
-    def _finish(self, parts, lo, hi, c, tau=None, lam=None):
+    def _finish(self, parts, lo, hi, c, tau=None, lam=None, shifts=None):
         """``(ub, tau, x1, lam)``: the multipliers (chosen when ``tau`` is None), the quadratic
         bound of ``G = goal - sum tau_j c_j`` expanded at ``c`` with the curvatures ``lam``
         (:func:`scaled_lambdas` of ``G``'s box Hessian, computed when None), and the float
         Newton point ``x1 = c - Hc^-1 g`` of ``G``'s model clamped into the box (``c`` where
-        the model's Hessian centre is not negative definite; only computed with ``lam``)."""
+        the model's Hessian centre is not negative definite; only computed with ``lam``).
+        ``shifts`` (``(B, n)``, optional) gets the dual bound's shifts where it ran (hints
+        for the arb re-check)."""
         if tau is None:
             tau = choose_multipliers(self.kinds, parts, lo - c, hi - c)
         again = lam is not None
@@ -399,42 +401,49 @@ class SecondOrder:
         # the quadrotor's band query: all 5 319 boxes it proved, in 79 % of the evaluations)
         k = np.flatnonzero(~(ub < 0) & (v[1] < 0) & (ub < -QP_GATE * v[1]))
         if len(k):
-            ub2 = qp_bound(v[1][k], g[0][k], g[1][k], H[0][k], H[1][k], lo[k], hi[k], c[k])
+            D = default_shifts(g[0][k], g[1][k], H[0][k], H[1][k], lo[k], hi[k], c[k])
+            ub2 = qp_bound(v[1][k], g[0][k], g[1][k], H[0][k], H[1][k], lo[k], hi[k], c[k], D)
             ub[k] = np.fmin(ub[k], ub2)
+            if shifts is not None:
+                shifts[k] = D
         return ub, tau, (c if again else _newton(g, H, lo, hi, c)), lam
 
     # -- arb (the re-check) -----------------------------------------------------------------
     def triage(self, lo: np.ndarray, hi: np.ndarray, second: bool = True):
         """Float hints for the arb re-check, for many boxes at once: ``(ub_c, ub_x1, tau,
-        x1, ub_3)``, the float bounds expanded at the centre and at the second point ``x1`` (as
-        in :meth:`bound`; ``inf`` where not computed; without ``second``, ``-inf`` wherever
-        :meth:`bound` would compute it: "try it in arb"), the multipliers, ``x1`` and the
-        third-order bound (:meth:`_third_where`, where neither of the first two proves)."""
+        x1, ub_3, D_c, D_x1)``, the float bounds expanded at the centre and at the second
+        point ``x1`` (as in :meth:`bound`; ``inf`` where not computed; without ``second``,
+        ``-inf`` wherever :meth:`bound` would compute it: "try it in arb"), the multipliers,
+        ``x1``, the third-order bound (:meth:`_third_where`, where neither of the first two
+        proves) and the dual bound's shifts at both points (NaN where it did not run)."""
         c = 0.5 * (lo + hi)
+        shifts_c, shifts_x1 = np.full(lo.shape, np.nan), np.full(lo.shape, np.nan)
         with np.errstate(all="ignore"):
-            ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None)
+            ub, tau, x1, (parts, lam) = self._bound_at(lo, hi, c, None, shifts_c)
             ub2 = np.full(len(lo), np.inf)
             moved = np.any(x1 != c, axis=1) & ~(ub < 0) & np.isfinite(ub)
             if moved.any() and not second:
                 ub2[moved] = -np.inf
             elif moved.any():
                 k = np.flatnonzero(moved)
+                D = np.full((len(k), lo.shape[1]), np.nan)
                 if self.mode == "split":
-                    ub2[k] = self._bound_at(lo[k], hi[k], x1[k], tau[k])[0]
+                    ub2[k] = self._bound_at(lo[k], hi[k], x1[k], tau[k], D)[0]
                 else:
                     sub = [[tuple(a[k] for a in pair) for pair in part] for part in parts]
                     ub2[k] = self._finish(self._at_points(x1[k], sub), lo[k], hi[k], x1[k],
-                                          tau[k], lam[k])[0]
+                                          tau[k], lam[k], D)[0]
+                shifts_x1[k] = D
             ub3 = np.full(len(lo), np.inf)
             if self.mode == "chain" and second and self.third_arb():
                 ub3 = self._third_where(lo, hi, c, np.fmin(ub, ub2), tau, parts)
-        return ub, ub2, tau, x1, ub3
+        return ub, ub2, tau, x1, ub3, shifts_c, shifts_x1
 
-    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per box ``(tau, x1)``: the float path's multipliers and second expansion point, for
-        many boxes at once (see :meth:`triage`)."""
-        _, _, tau, x1, _ = self.triage(lo, hi, second=False)
-        return list(zip(tau, x1))
+    def hints(self, lo: np.ndarray, hi: np.ndarray) -> list[tuple]:
+        """Per box ``(tau, x1, D_c, D_x1)``: the float path's multipliers, second expansion
+        point and dual shifts, for many boxes at once (see :meth:`triage`)."""
+        _, _, tau, x1, _, Dc, Dx = self.triage(lo, hi, second=False)
+        return list(zip(tau, x1, Dc, Dx))
 
     def arb(self):
         """The arb form of the test (:class:`.second_order_arb.SecondOrderArb`), built once."""
@@ -450,10 +459,12 @@ class SecondOrder:
         third-order form (``"third"``), with the float path's multipliers (``hint = (tau,
         x1)``, from :meth:`hints`; any multipliers are sound, only the arb bound decides)."""
         c = 0.5 * (lo + hi)
-        tau, x1 = hint if hint is not None else self.hints(lo[None], hi[None])[0]
-        pts = [c] if "c" in points else []
+        hint = hint if hint is not None else self.hints(lo[None], hi[None])[0]
+        tau, x1 = hint[:2]
+        Dc, Dx = hint[2:] if len(hint) == 4 else (None, None)
+        pts = [(c, Dc)] if "c" in points else []
         if "x1" in points and np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)):
-            pts.append(np.asarray(x1, float))
+            pts.append((np.asarray(x1, float), Dx))
         if pts and self.arb().proves(lo, hi, pts, tau):
             return True
         return "third" in points and self.third_arb() and self.arb().proves_third(lo, hi, tau)

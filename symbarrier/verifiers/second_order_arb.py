@@ -197,9 +197,11 @@ class SecondOrderArb:
                 H[i][j] = H[j][i] = h
         return box, H, [_square(o, n) for o in cons], None
 
-    def bound(self, terms, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, tau) -> arb:
+    def bound(self, terms, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, tau,
+              shifts=None) -> arb:
         """The arb upper bound of ``G`` on the box expanded at the double point ``x0`` (in
-        the box), from :meth:`box_terms`; a non-finite ball where the test does not apply."""
+        the box), from :meth:`box_terms`; a non-finite ball where the test does not apply.
+        ``shifts``: a float hint for the dual bound (:func:`qp_bound_arb`)."""
         n, nc = self.t.n, len(self.t.kinds)
         box, H, cons_H, extra = terms
         p = [arb(float(v)) for v in x0]
@@ -239,11 +241,12 @@ class SecondOrderArb:
         ub = arb("nan") if lam is None else quadratic_bound(value, grad, lo, hi, x0, lam)
         if ub < 0:
             return ub
-        dual = qp_bound_arb(value, grad, H, lo, hi, x0)
+        dual = qp_bound_arb(value, grad, H, lo, hi, x0, shifts)
         return dual if (dual < 0 or not ub.is_finite()) else ub
 
     def proves(self, lo: np.ndarray, hi: np.ndarray, points, tau) -> bool:
-        """Whether the bound is certainly negative at one of the expansion ``points``.
+        """Whether the bound is certainly negative at one of the expansion ``points``
+        (``(x0, shifts)`` pairs: a point and the float dual shifts there, or ``None``).
 
         ``tau`` is a float hint and is not trusted: ``G = goal - sum_j tau_j c_j >= goal`` on
         the region needs ``tau_j >= 0`` for every ``c_j <= 0`` ("le") constraint (any real
@@ -255,7 +258,7 @@ class SecondOrderArb:
         terms = self.box_terms(lo, hi)
         if terms is None:
             return False
-        return any(bool(self.bound(terms, lo, hi, x0, tau) < 0) for x0 in points)
+        return any(bool(self.bound(terms, lo, hi, x0, tau, D) < 0) for x0, D in points)
 
     def _trusted(self, tau):
         """``tau`` as a float vector, or ``None`` for a hint of the wrong shape, not finite,
@@ -376,12 +379,15 @@ def quadratic_bound(value: arb, grad: list, lo, hi, x0, lam: list) -> arb:
     return total
 
 
-def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0) -> arb:
+def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0, shifts=None) -> arb:
     """The dual (Shor) bound of :mod:`symbarrier.interval.qp_bound` in arb: ``G <= G(x0) +
     gt . y - y^T K y / 2 + |gt - K y|^2 / (2 mu) - sum D_i a_i b_i / 2 + sb^T Mr sb / 2`` with
     ``K = D - Mc``, ``gt = g + D (a + b) / 2``, ``Mc`` the double midpoints of ``H`` and
     ``|H - Mc| <= Mr``; ``D`` (shifts), ``y`` and ``mu`` are float hints, and ``mu`` is
-    certified by an arb LDL^T of ``K - mu I`` (``K`` exact); a non-finite ball where not."""
+    certified by an arb LDL^T of ``K - mu I`` (``K`` exact); a non-finite ball where not.
+    ``shifts``: the float path's ``D`` for this box and point (a hint: any ``D >= 0`` with
+    ``K`` positive definite is valid, so one that is not finite and ``>= 0`` everywhere is
+    ignored and ``D`` is chosen here)."""
     n = len(H)
     a = [arb(float(l)) - arb(float(c)) for l, c in zip(lo, x0)]
     b = [arb(float(h)) - arb(float(c)) for h, c in zip(hi, x0)]
@@ -396,7 +402,9 @@ def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0) -> arb:
     bf = np.array([float(v.mid()) for v in b])
     w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
     w = np.where(w > 0, w, 1.0)
-    D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None], ARB_STEPS)[0]
+    D = None if shifts is None else np.asarray(shifts, float).reshape(-1)
+    if D is None or len(D) != n or not np.all(np.isfinite(D) & (D >= 0)):
+        D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None], ARB_STEPS)[0]
     K = [[arb(float(D[i]) if i == j else 0.0) - arb(Mc[i, j]) for j in range(n)]
          for i in range(n)]
     Kf = np.diag(D) - Mc
