@@ -229,8 +229,12 @@ class Search:
             test, hint = plan.test[i], plan.hint[i]
             if test is not None and rig.check(test, lo, hi, hint):
                 continue
-            tried = (test is not None and test != triage.TRY_X1) or plan.outside[i]
-            if tried and rig.proves(lo, hi, hint):    # a wrong prediction: every arb form
+            # a wrong prediction: every arb form, except after the third-order form (the
+            # floats said that no other form proves; on the cart-pole 22 of 381 such
+            # retries proved, for 3.1 s of a 43 s re-check)
+            tried = (test is not None and test not in (triage.TRY_X1, triage.THIRD)) \
+                or plan.outside[i]
+            if tried and rig.proves(lo, hi, hint):
                 continue
             point = bad_at[i] if i in bad_at else tri.violations(lo[None], hi[None])[0]
             if point is not None:
