@@ -1,16 +1,25 @@
 """The third-order remainder bound of :mod:`.third_order` in arb balls, one box (the re-check).
 
 The same math: the degree-3 Taylor polynomial in ``dx`` of the network output with ball
-coefficients valid for every ``xi`` of the box (``arb_mat`` layer products, per-neuron
-rules ``a1 = s1 L``, ``a2 = s1 Q + s2 L^2``, ``a3 = s1 C + 2 s2 L Q + s3 L^3`` with ``s_k =
-tanh^(k) / k!`` as exact ranges of polynomials in ``t = tanh z0``: ends and turning
-points), the plant's and the constraints' third derivatives from their programs
+coefficients valid for every ``xi`` of the box (per-neuron rules ``a1 = s1 L``, ``a2 = s1 Q
++ s2 L^2``, ``a3 = s1 C + 2 s2 L Q + s3 L^3`` with ``s_k = tanh^(k) / k!`` as exact ranges
+of polynomials in ``t = tanh z0``: ends and turning points), the plant's and the
+constraints' third derivatives from their programs
 (:class:`~symbarrier.graph.arb_eval.ArbEval`, with the kink tests of every output), the
 plant's box enclosure met with its centred form around the box midpoint (the network's
 ``u0, c1, c2`` at the point, the slope program on the box), and ``R3 = sum_t C_t d^t`` over
 the cubic monomials of ``d in box - c``.  Nothing is taken from floats but the box, its
-midpoint, the expansion point and the multipliers (exact doubles).  About 0.1 s per box on
-the 6-64-64-2 quadrotor network; the upper end agrees with the float bound to ~1e-7.
+midpoint, the expansion point and the multipliers (exact doubles).
+
+The network's ``c2, c3`` are summed over the neurons by each output's adjoint
+(:meth:`ThirdOrderArb.network_taylor`, ``arb_mat`` products) instead of carried neuron by
+neuron as the float path does: the same sums in another order, so the two bounds differ by
+rounding and dependency only (measured arb / float R3 on random networks: 0.99-1.01 on
+boxes of half width 1e-3, 0.84-1.44 at 0.1; 1.000-1.007 on the benchmarks' boxes).  Cost
+per box, measured on a shared machine: 1.7 ms on the cart-pole's network (1.8 ms neuron by
+neuron; its re-check 16.5 -> 15.6 s, mean of two runs each), 34 ms on the 6-64-64-2
+quadrotor's (108 ms), of which the plant's programs take about half; so the re-check uses
+it up to :data:`~.second_order.THIRD_ARB_NEURONS` hidden neurons only.
 """
 
 from __future__ import annotations
@@ -93,64 +102,92 @@ class ThirdOrderArb:
                 split.append((e, pos[tuple(rest)]))
             self.splits.append(split)
         self.fact = [arb(float(f)) for f in mono.fact]
-
-    def _powers(self, L: list):
-        """The monomial coefficients of ``(L . dx)^2`` and ``(L . dx)^3``."""
-        sq = [fast.sq(L[i]) if i == j else 2 * fast.mul(L[i], L[j]) for i, j in self.pairs]
-        cube = []
-        for t, (i, j, k) in enumerate(self.triples):
-            kind = self.kind[t]
-            if kind == 0:
-                cube.append(_cube(L[i]))
-            elif kind == 1:
-                cube.append(3 * fast.mul(fast.sq(L[self.rep[t]]), L[self.oth[t]]))
-            else:
-                cube.append(6 * fast.mul(fast.mul(L[i], L[j]), L[k]))
-        return sq, cube
+        self.pos = pos
+        self.pf = [1 if i == j else 2 for i, j in self.pairs]      # (L dx)^2: L_i^2, 2 L_i L_j
+        self.mult = [(1, 3, 6)[k] for k in self.kind]               # (L dx)^3 by the kind
 
     def network_taylor(self, x: list):
         """``(u0, c1, c2, c3, bad)``: lists of balls (per output) of the Taylor coefficients of
         ``u(xi + dx)`` for every ``xi`` in the balls ``x``; ``bad``: a kink of ``y`` may lie
-        there."""
+        there.  Forward: per layer the linear and quadratic coefficients ``L = W J``, ``Q =
+        W a2`` of ``z`` and the products ``P_r = L_ri L_rj``; backward, per output ``k``,
+        its adjoint ``abar`` (``gain_k e_k`` at the top, ``W^T (s1 abar)`` below) collects
+
+            c2 = sum_l (abar s2)^T P f,    c3_t = sum_l m_t (V3^T P)[i, jk] + sum_{e, p in t}
+            (V2^T Q)[e, p],    V3 = diag(abar s3) L,  V2 = diag(2 abar s2) L
+
+        (``f``: 1 on squares, 2 off them; ``m_t``: 1, 3, 6 by the triple's kind): the same
+        sums as the forward recursion ``a3 = s1 C + 2 s2 L Q + s3 L^3`` taken neuron by
+        neuron, with ``arb_mat`` products for the sums over neurons."""
         n, net = len(x), self.net
         (y, dy), bad = self.y_eval([x])
         q, gain = len(net.in_gain), net.in_gain
         v = [(y[j] - net.in_offset[j]) * gain[j] for j in range(q)]
-        c1 = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
-        c2 = c3 = None
-        for W, b, act in net.layers:
-            zc = W * arb_mat([[a] for a in v])
-            L, Q = W * c1, None if c2 is None else W * c2
-            C = None if c3 is None else W * c3
-            v, r1, r2, r3 = [], [], [], []
-            for r in range(len(b)):
-                a, s1 = act.arb(zc[r, 0] + b[r])
-                v.append(a)
-                Lr = [L[r, i] for i in range(n)]
-                r1.append([fast.mul(s1, e) for e in Lr])
-                row2 = [_ZERO] * len(self.pairs)
-                row3 = [_ZERO] * len(self.triples)
-                if act.name == "tanh":
-                    s2, s3 = tanh_taylor_arb(a)
-                    sq, cube = self._powers(Lr)
-                    row2 = [fast.mul(s2, e) for e in sq]
-                    row3 = [fast.mul(s3, e) for e in cube]
-                    if Q is not None:
-                        for t, split in enumerate(self.splits):
-                            lq = sum((fast.mul(Lr[e], Q[r, p]) for e, p in split), _ZERO)
-                            row3[t] = row3[t] + 2 * fast.mul(s2, lq)
-                if Q is not None:
-                    row2 = [row2[p] + fast.mul(s1, Q[r, p]) for p in range(len(row2))]
-                if C is not None:
-                    row3 = [row3[t] + fast.mul(s1, C[r, t]) for t in range(len(row3))]
-                r2.append(row2)
-                r3.append(row3)
-            c1, c2, c3 = arb_mat(r1), arb_mat(r2), arb_mat(r3)
+        J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
+        a2, tape, last = None, [], len(net.layers) - 1
+        for depth, ((W, _, act), bias, WT) in enumerate(zip(net.layers, net.bias_cols,
+                                                            net.transposed)):
+            zs = (W * arb_mat([[a] for a in v]) + bias).entries()
+            Lm = W * J
+            Qm = None if a2 is None else W * a2
+            if act.name == "linear":
+                v, J, a2 = zs, Lm, Qm
+                tape.append((WT, None))
+                continue
+            L = Lm.tolist()
+            pairs = [act.arb(z) for z in zs]
+            v, s1 = [a for a, _ in pairs], [d for _, d in pairs]
+            s23 = [tanh_taylor_arb(a) for a in v]
+            P = [[fast.sq(row[i]) if i == j else row[i] * row[j] for i, j in self.pairs]
+                 for row in L]
+            J = arb_mat([[fast.mul(d, e) for e in row] for d, row in zip(s1, L)])
+            if depth < last:        # a2 = s1 Q + s2 (L dx)^2, for the next layer's Q
+                Qr = Qm.tolist() if Qm is not None else [[_ZERO] * len(self.pairs)] * len(L)
+                a2 = arb_mat([[s2 * (p * f) + d * qq for p, f, qq in zip(Prow, self.pf, Qrow)]
+                              for d, (s2, _), Prow, Qrow in zip(s1, s23, P, Qr)])
+            tape.append((WT, (Lm, L, arb_mat(P), Qm, s1, s23)))
         og, oo = net.out_gain, net.out_offset
-        rows = lambda M, k: [M[k, i] * og[k] for i in range(M.ncols())]   # noqa: E731
-        u0 = [v[k] * og[k] + oo[k] for k in range(len(v))]
-        return (u0, [rows(c1, k) for k in range(len(v))], [rows(c2, k) for k in range(len(v))],
-                [rows(c3, k) for k in range(len(v))], bad)
+        m = len(v)
+        u0 = [v[k] * og[k] + oo[k] for k in range(m)]
+        Jt = J.tolist()
+        c1 = [[e * og[k] for e in Jt[k]] for k in range(m)]
+        c2, c3 = zip(*(self._output_taylor(tape, k, n) for k in range(m)))
+        return u0, c1, list(c2), list(c3), bad
+
+    def _output_taylor(self, tape: list, k: int, n: int):
+        """``(c2, c3)`` of output ``k`` by its adjoint (:meth:`network_taylor`; the output
+        gain is in ``abar``)."""
+        og = self.net.out_gain
+        abar = [og[j] if j == k else _ZERO for j in range(len(og))]
+        A2 = A3 = B3 = None
+        add = lambda acc, M: M if acc is None else acc + M     # noqa: E731
+        for WT, data in reversed(tape):
+            if data is not None:
+                Lm, L, P, Qm, s1, s23 = data
+                w2 = [a * s2 for a, (s2, _) in zip(abar, s23)]
+                w3 = [a * s3 for a, (_, s3) in zip(abar, s23)]
+                A2 = add(A2, arb_mat([w2]) * P)
+                A3 = add(A3, arb_mat([[fast.mul(w, e) for e in row] for w, row in zip(w3, L)])
+                         .transpose() * P)
+                if Qm is not None:
+                    B3 = add(B3, arb_mat([[2 * fast.mul(w, e) for e in row] for w, row in zip(w2, L)])
+                             .transpose() * Qm)
+                abar = [d * a for d, a in zip(s1, abar)]
+            abar = (WT * arb_mat([[a] for a in abar])).entries()
+        npairs = len(self.pairs)
+        if A2 is None:
+            return [_ZERO] * npairs, [_ZERO] * len(self.triples)
+        a2 = A2.entries()
+        c2 = [a2[p] * f for p, f in enumerate(self.pf)]
+        a3 = A3.tolist()
+        b3 = B3.tolist() if B3 is not None else None
+        c3 = []
+        for t, (i, j, kk) in enumerate(self.triples):
+            e = self.mult[t] * a3[i][self.pos[(j, kk)]]
+            if b3 is not None:
+                e = e + sum((b3[r][p] for r, p in self.splits[t]), _ZERO)
+            c3.append(e)
+        return c2, c3
 
     def coefficients(self, box: list, mid: list, tau,
                      meet: bool = True) -> tuple[list, bool]:
