@@ -167,11 +167,11 @@ class ThirdOrderArb:
                 w2 = [a * s2 for a, (s2, _) in zip(abar, s23)]
                 w3 = [a * s3 for a, (_, s3) in zip(abar, s23)]
                 A2 = add(A2, arb_mat([w2]) * P)
-                A3 = add(A3, arb_mat([[fast.mul(w, e) for e in row] for w, row in zip(w3, L)])
-                         .transpose() * P)
+                V3 = arb_mat([[fast.mul(w, e) for e in row] for w, row in zip(w3, L)])
+                A3 = add(A3, V3.transpose() * P)
                 if Qm is not None:
-                    B3 = add(B3, arb_mat([[2 * fast.mul(w, e) for e in row] for w, row in zip(w2, L)])
-                             .transpose() * Qm)
+                    V2 = arb_mat([[2 * fast.mul(w, e) for e in row] for w, row in zip(w2, L)])
+                    B3 = add(B3, V2.transpose() * Qm)
                 abar = [d * a for d, a in zip(s1, abar)]
             abar = (WT * arb_mat([[a] for a in abar])).entries()
         npairs = len(self.pairs)
