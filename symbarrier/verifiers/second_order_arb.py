@@ -6,10 +6,12 @@ expansion point ``x0`` in ``B``,
     G(x) <= G(x0) + G'(x0) . d + sum_i lam_i d_i^2 / 2,   d = x - x0,
 
 with ``lam_i = lambda_max(S [G''](B) S) / s_i^2`` (``s``: the half widths).  Every quantity
-is an arb ball: ``G(x0)`` and ``G'(x0)`` from the program at the point (the network at the
-point by ``arb_mat`` products), ``[G''](B)`` from the program over ``(B, U(B))`` and, in
-``chain`` mode, the network's ``u, Ju, Tu`` over ``B`` (:func:`enclose2`: the recursion of
-:mod:`.network_hessian` with ``arb_mat`` layer products and tight per-neuron rules).
+is an arb ball: ``G(x0)`` and ``G'(x0)`` from the program at the point (the network's
+value at the point by ``arb_mat`` products, its part of the gradient by the adjoint
+:meth:`~symbarrier.system.enclosures_arb.NetworkArb.vjp`), ``[G''](B)`` from the program
+over ``(B, U(B))`` and, in ``chain`` mode, the network's ``u, Ju`` over ``B`` and its
+curvature ``sum_k g_uk u_k''`` (:func:`network_tape`, :func:`network_curvature`: each
+output's second-order adjoint, ``arb_mat`` products for the sums over neurons).
 ``lambda_max`` is bounded by Weyl's inequality around a symmetric double matrix ``Hc`` (the
 midpoints): ``lambda_max(H) <= mu + ||H - Hc||_F`` once an arb LDL^T shows ``mu I - Hc``
 positive definite (``mu``: numpy's ``eigvalsh`` plus a margin, only a guess that arb checks).
@@ -25,7 +27,11 @@ rules on every op, doubles in and out between the network and the program, the H
 recomputed for the second expansion point, ``tanh'`` and ``tanh''`` of wide balls by arb's
 own ball arithmetic, which made the Hessian ~2.4x wider than the float one); this one takes
 the fast rules of :mod:`symbarrier.interval._arb_fast`, only the program rows each part
-needs (:class:`~symbarrier.graph.arb_eval.ArbEval`), and the box terms once per box.
+needs (:class:`~symbarrier.graph.arb_eval.ArbEval`), and the box terms once per box.  On the
+6-64-64-2 quadrotor's network the neuron-by-neuron Hessian recursion (21 upper-triangle
+entries per neuron, ~9 000 endpoint products per box) took 10.7-12.3 ms per box; the adjoint
+takes 2.4-2.8 ms with the same enclosure (total width ratio 1.000, at most 1.007, on 20 boxes
+of h/4..h/32), and the re-check went from 130 to about 290 boxes per second.
 """
 
 from __future__ import annotations
