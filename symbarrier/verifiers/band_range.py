@@ -48,7 +48,9 @@ class BandRange:
         self.program: Program = compile_function(ca.Function(
             "band_range", [x], [query.band_sx, g, Hv]))
         self.convex: tuple[np.ndarray, np.ndarray] | None = None
-        if ca.jacobian(Hv, x).nnz() == 0:
+        #: the band's Hessian is structurally constant (it reads no ``x``)
+        self.constant = ca.jacobian(Hv, x).nnz() == 0
+        if self.constant:
             self.convex = self._constant_convex(query)
 
     def _constant_convex(self, query: Query):
@@ -63,7 +65,9 @@ class BandRange:
         Hlo, Hhi = hlo[:, 0].reshape(1, n, n), hhi[:, 0].reshape(1, n, n)
         if kink.any() or not (np.all(np.isfinite(Hlo)) and np.all(np.isfinite(Hhi))):
             return None
-        if not lambda_upper(-Hhi, -Hlo)[0] <= 0:
+        with np.errstate(all="ignore"):
+            psd = lambda_upper(-Hhi, -Hlo)[0] <= 0
+        if not psd:
             return None
         return 0.5 * (Hlo[0] + Hhi[0]), np.maximum(np.abs(Hlo[0]), np.abs(Hhi[0]))
 
@@ -77,6 +81,11 @@ class BandRange:
     def misses(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """``(B,)``: True where the band is certainly nonzero on the whole box ``[lo, hi]``
         (``B ∩ {b = 0}`` is empty); False where it may meet it or the test does not apply."""
+        return self.misses_at(lo, hi)[0]
+
+    def misses_at(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(misses, y)``: :meth:`misses` and the expansion points ``y`` ``(B, n)`` of the
+        lower bound (in the boxes; the hints of the arb twin, :mod:`.band_range_arb`)."""
         if self.convex is not None:
             return self._misses_convex(lo, hi)
         from .second_order import _newton
@@ -93,13 +102,14 @@ class BandRange:
             negH = iv.neg(H)
             mu = scaled_lambdas(*negH, s)
             y = _newton(iv.neg(g), negH, lo, hi, c)
+            y = np.where(np.all(np.isfinite(y), axis=1)[:, None], np.clip(y, lo, hi), c)
             (ylo, yhi), (gylo, gyhi), _ = self.program.interval([y.T], [y.T])
             # -b(x) <= -b(y) + (-g(y)) . e + sum mu_i / 2 e_i^2
             lower = -quadratic_bound(-ylo[0], -gyhi.T, -gylo.T, lo, hi, y, mu)
         bad = kink.reshape(-1, B).any(axis=0)
-        return ~bad & ((lower > 0) | (upper < 0))
+        return ~bad & ((lower > 0) | (upper < 0)), y
 
-    def _misses_convex(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def _misses_convex(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`misses` for a band with a constant positive semidefinite Hessian ``P``:
         ``b(x) = b(c) + g(c) . d + d^T P d / 2 <= b(c) + |g(c)| . r + r^T |P| r / 2`` with
         ``|d| <= r``, and by convexity ``b(x) >= b(y) + g(y) . (x - y)`` at the float minimiser
@@ -133,4 +143,5 @@ class BandRange:
             half = ru(0.5 * ru(quad * (1.0 + 2.0 * n * n * EPS)))
             upper = iv.add(upper, (half, half))[1]
             lower = lower[0]
-        return (np.nan_to_num(lower, nan=-np.inf) > 0) | (np.nan_to_num(upper, nan=np.inf) < 0)
+        miss = (np.nan_to_num(lower, nan=-np.inf) > 0) | (np.nan_to_num(upper, nan=np.inf) < 0)
+        return miss, y

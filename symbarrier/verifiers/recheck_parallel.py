@@ -50,7 +50,7 @@ def _parts(key: str, source: str) -> tuple[Rigorous, Triage]:
             query = pickle.load(f)
         _CACHE.clear()                       # one condition at a time per worker
         rig = Rigorous(query)
-        _CACHE[key] = (rig, Triage(query, rig.gg, rig.band, rig.second))
+        _CACHE[key] = (rig, Triage(query, rig.gg, rig.band, rig.second, rig.band_range))
     return _CACHE[key]
 
 

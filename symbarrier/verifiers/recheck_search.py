@@ -26,7 +26,9 @@ from ..graph.program import compile_function
 from ..interval import rigorous as rg
 from ..system.enclosures_arb import NetworkArb
 from . import recheck_triage as triage
-from .second_order import SecondOrder
+from .band_range import BandRange
+from .band_range_arb import BandRangeArb
+from .second_order import MIN_STATES, SecondOrder
 
 #: boxes taken from the stack at once for the float triage (:mod:`.recheck_triage`)
 BATCH = 256
@@ -58,6 +60,7 @@ class Rigorous:
         self.g_eval = ArbEval.of(self.g)
         self.band_eval = ArbEval.of(self.band) if self.band is not None else None
         self._second: list = []
+        self._band_range: list = []
 
     def second(self) -> SecondOrder | None:
         """The second-order test in arb (:meth:`SecondOrder.proves_arb`), built on first use."""
@@ -65,7 +68,20 @@ class Rigorous:
             self._second.append(SecondOrder.of(self.q))
         return self._second[0]
 
-    def outside_region(self, lo, hi) -> bool:
+    def band_range(self) -> BandRange | None:
+        """The float band range test (as the verifier's, :mod:`.band_range`: queries with a
+        band and at least :data:`~.second_order.MIN_STATES` states), built on first use; its
+        arb twin :attr:`band_range_arb` shares its program."""
+        if not self._band_range:
+            test = BandRange.of(self.q, MIN_STATES)
+            self._band_range.append(test)
+            self._band_range.append(None if test is None else BandRangeArb(test, self.q))
+        return self._band_range[0]
+
+    def outside_region(self, lo, hi, band_y=None) -> bool:
+        """The arb region test: the box certainly misses a set, or the band is certainly
+        nonzero on it (its naive ball, then the arb band range test, :mod:`.band_range_arb`,
+        with the float hint ``band_y`` of its expansion point)."""
         for s in self.q.include:
             if s.classify_rigorous(lo, hi)[1]:
                 return True
@@ -74,7 +90,10 @@ class Rigorous:
                 return True
         if self.band_eval is not None:
             b = self.band_eval([_box_arb(lo, hi)])[0][0][0]
-            return bool(b > 0) or bool(b < 0)
+            if bool(b > 0) or bool(b < 0):
+                return True
+            if self.band_range() is not None:
+                return self._band_range[1].misses(lo, hi, band_y)
         return False
 
     def _goal_and_gradient(self, box):
@@ -192,8 +211,8 @@ class Search:
     @classmethod
     def of(cls, query: Query, boxes, scale: np.ndarray, **kw) -> Search:
         rig = Rigorous(query)
-        return cls(rig, triage.Triage(query, rig.gg, rig.band, rig.second), Stack(boxes),
-                   scale, **kw)
+        return cls(rig, triage.Triage(query, rig.gg, rig.band, rig.second, rig.band_range),
+                   Stack(boxes), scale, **kw)
 
     def run(self, until: Callable[[], bool] | None = None):
         while len(self.stack):
@@ -224,7 +243,8 @@ class Search:
             if self.deadline is not None and time.perf_counter() > self.deadline:
                 return ("undecided", f"time limit {self.seconds:.3g} s reached (raise "
                         "--seconds)")
-            if plan.outside[i] and rig.outside_region(lo, hi):
+            band_y = plan.band_y[i] if plan.band_y is not None else None
+            if plan.outside[i] and rig.outside_region(lo, hi, band_y):
                 continue
             test, hint = plan.test[i], plan.hint[i]
             if test is not None and rig.check(test, lo, hi, hint):

@@ -44,22 +44,27 @@ TRY_X1 = "second-x1-try"
 class Plan:
     """Per box of a batch: ``outside`` (the float region test says it misses the region),
     ``test`` (the arb test predicted to prove it, ``None``: none), ``sens`` (``|J_i| w_i``,
-    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``)."""
+    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``), ``band_y`` (the hint of the arb band
+    range test, :meth:`Triage.outside_hints`)."""
 
     outside: np.ndarray
     test: list
     sens: np.ndarray
     hint: list
+    #: per box, the float expansion point of the band range test's lower bound (or None)
+    band_y: list | None = None
 
 
 class Triage:
     """The float side of one query's re-check (programs shared with :class:`._Rigorous`)."""
 
-    def __init__(self, query: Query, gg, band, second) -> None:
+    def __init__(self, query: Query, gg, band, second, band_range=None) -> None:
         """``second``: the :class:`~.second_order.SecondOrder` test, ``None``, or a
         no-argument callable that builds it on first use (a query the first-order forms
-        decide never compiles its Hessian programs)."""
+        decide never compiles its Hessian programs); ``band_range`` likewise for the float
+        :class:`~.band_range.BandRange` of the band (the verifier's region test)."""
         self.q, self.gg, self.band, self._second = query, gg, band, second
+        self._band_range = band_range
         self.goal = query.goal()
         self.band_grad = (band_and_gradient(query.x, query.band_sx)
                           if query.band_sx is not None else None)
@@ -101,18 +106,40 @@ class Triage:
             sens = np.maximum(np.abs(jl), np.abs(jh)).T * (hi - lo)
         return np.where(np.isnan(naive), np.inf, naive), mv, sens
 
+    @property
+    def band_range(self):
+        if callable(self._band_range):
+            self._band_range = self._band_range()
+        return self._band_range
+
     def outside(self, lo, hi) -> np.ndarray:
         """The float region test: True where the box certainly misses the region."""
+        return self.outside_hints(lo, hi)[0]
+
+    def outside_hints(self, lo, hi) -> tuple[np.ndarray, list]:
+        """``(outside, band_y)``: the float region test of the verifier (the sets, the naive
+        band interval, then the band range test :meth:`.BandRange.misses_at` on the boxes
+        still kept) and, per box that the range test alone drops, its expansion point (the
+        hint of the arb test, :mod:`.band_range_arb`; ``None`` elsewhere)."""
         keep = self.q.may_meet_sets(lo, hi)
+        band_y: list = [None] * len(lo)
         if self.band is not None and keep.any():
             with np.errstate(all="ignore"):
                 blo, bhi = self.band.interval([lo.T], [hi.T])[0]
             keep &= ~((blo[0] > 0) | (bhi[0] < 0))
-        return ~keep
+            test = self.band_range if keep.any() else None
+            if test is not None:
+                k = np.flatnonzero(keep)
+                with np.errstate(all="ignore"):
+                    miss, y = test.misses_at(lo[k], hi[k])
+                keep[k[miss]] = False
+                for i, yi in zip(k[miss], y[miss]):
+                    band_y[i] = yi
+        return ~keep, band_y
 
     def plan(self, lo: np.ndarray, hi: np.ndarray) -> Plan:
         """The predictions for the boxes ``(B, n)`` (module docstring)."""
-        outside = self.outside(lo, hi)
+        outside, band_y = self.outside_hints(lo, hi)
         naive, mv, sens = self._first_order(lo, hi)
         test: list = [NAIVE if a < 0 else MEAN_VALUE if b < 0 else None
                       for a, b in zip(naive, mv)]
@@ -127,7 +154,7 @@ class Triage:
                 test[i] = (SECOND_C if ub_c[k] < 0 else TRY_X1 if ub_x1[k] == -np.inf
                            else SECOND_X1 if ub_x1[k] < 0 else THIRD if ub_3[k] < 0
                            else None)
-        return Plan(outside, test, sens, hint)
+        return Plan(outside, test, sens, hint, band_y)
 
     def violations(self, lo: np.ndarray, hi: np.ndarray) -> list:
         """Per box: ``(point, goal)`` when its centre (projected onto the band, if any, and
