@@ -259,3 +259,20 @@ def test_a_lying_float_band_test_proves_nothing(seed, monkeypatch):
     assert not r.ok
     if r.outcome == "counterexample":
         assert r.value is not None and not r.value < 0
+
+
+def test_a_derivative_program_that_folded_to_zero_is_refused():
+    """``1e-150 ((x / 1e150)^T P (x / 1e150) - 1)``: CasADi folds the Hessian's constant
+    ``2e-450`` to 0, so the upper bound at the centre of ``[-0.9, 0.9]^3 * 1e150`` would be
+    ``b(0) < 0`` although ``b > 0`` at its corners; the consistency check of the derivative
+    programs refuses the test for the query (and accepts the same band at unit scale)."""
+    x = ca.SX.sym("x", 3)
+    P = np.diag([1.0, 3.0, 10.0])
+    for s, t, ok in ((1e-150, 1e150, False), (1.0, 1.0, True)):
+        band = s * (ca.mtimes([(x / t).T, ca.DM(P), x / t]) - 1.0)
+        q = _query(x, band, 2 * t * np.ones(3))
+        arb_test = BandRangeArb(BandRange(q), q)
+        assert arb_test.ok == ok
+        assert not arb_test.misses(-0.9 * t * np.ones(3), 0.9 * t * np.ones(3))
+        assert arb_test.misses(np.full(3, 0.01 * t), np.full(3, 0.02 * t)) == ok
+    assert float(ca.hessian(1e-150 * (x[0] / 1e150) ** 2, x)[0][0, 0]) == 0.0

@@ -29,6 +29,18 @@ tiny ``mu`` when it is singular; no convexity is assumed, it only makes the boun
 The upper bound is ``b(c) + |g(c)| . r + r^T |P| r / 2`` with ``|d_i| <= r_i``.  A box
 outside that hull takes the per-box path.
 
+The derivative programs are CasADi's symbolic derivatives of the band, with constants folded
+in doubles: ``ca.hessian(1e-150 (x / 1e150)^2, x)`` is exactly 0 (``2e-450`` underflows), so
+``[b'']`` then encloses no Hessian of the band that arb evaluates, and the upper bound would
+claim ``b < 0`` on boxes that cross the band.  :meth:`BandRangeArb.consistent` checks, once
+per query at :data:`CHECKS` point pairs ``c, x`` of the hull (the centre with the corners,
+then seeded random pairs), that ``b(x)`` meets ``b(c) + g(c) . d + d^T [b''](hull{c, x}) d /
+2`` and ``g(x)`` meets ``g(c) + [b''] d`` (Taylor with the Lagrange remainder), up to
+:data:`SLACK` times the size of the terms (the folded constants are rounded); if one does
+not, the test never removes a box.  That catches a grossly wrong derivative program,
+not one wrong within rounding: the same trust in CasADi's derivatives as the mean-value and
+second-order forms of the re-check.
+
 What is a float hint and what decides: ``y`` (the float minimiser of the band's model, from
 :meth:`.BandRange.misses_at`, clipped into the box) and the Weyl centres are floats; the box
 is removed only when the arb bound is certainly of one sign.  Non-finite boxes and values
@@ -46,6 +58,11 @@ from ..interval import rigorous as rg
 from .band_range import BandRange
 from .second_order_arb import quadratic_bound, scaled_lambdas
 
+#: point pairs of :meth:`BandRangeArb.consistent` (up to 8 corners, then random pairs)
+CHECKS = 16
+#: relative disagreement of :meth:`BandRangeArb.consistent` taken as rounding of constants
+SLACK = 1e-8
+
 
 def _square(flat: list, n: int) -> list[list]:
     return [list(flat[i * n:(i + 1) * n]) for i in range(n)]
@@ -62,15 +79,51 @@ class BandRangeArb:
         self.t, self.n = test, test.n
         self.point = ArbEval.of(test.program, [0, 1])                # b, b' at a point
         self.box = ArbEval.of(test.program, [2], checks="kinks")     # b'' over a box
-        self.constant = self._constant(query) if test.constant else None
-
-    def _constant(self, query: Query):
-        """``(hull_lo, hull_hi, mu, |P|)`` for a structurally constant band Hessian on the
-        hull of the search boxes, or ``None`` (a kink may lie in the hull, an entry is not
-        finite, or ``mu`` is not certified); ``mu`` and ``|P|`` are exact arbs."""
-        n = self.n
         lo = np.min([a for a, _ in query.search], axis=0).astype(float)
         hi = np.max([b for _, b in query.search], axis=0).astype(float)
+        self.ok = self.consistent(lo, hi)
+        self.constant = self._constant(lo, hi) if (test.constant and self.ok) else None
+
+    def consistent(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Whether the derivative programs agree with the band at :data:`CHECKS` point pairs
+        of the box ``[lo, hi]`` (module docstring); pairs whose hull may hold a kink or gives
+        non-finite balls are skipped.  False for a box with a non-finite end."""
+        n = self.n
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return False
+        rng = np.random.default_rng(0)
+        c = np.clip(0.5 * lo + 0.5 * hi, lo, hi)
+        corners = np.array(np.meshgrid(*[[0, 1]] * n, indexing="ij")).reshape(n, -1).T[:8]
+        pairs = [(c, np.where(k == 0, lo, hi)) for k in corners]
+        while len(pairs) < CHECKS:
+            pairs.append(tuple(np.clip(rng.uniform(lo, hi, (2, n)), lo, hi)))
+        for a, b in pairs:
+            H = self._box_hessian(np.minimum(a, b), np.maximum(a, b))
+            (ba, ga), _ = self.point([[arb(float(v)) for v in a]])
+            (bb, gb), _ = self.point([[arb(float(v)) for v in b]])
+            if H is None:
+                continue
+            d = [arb(float(v)) - arb(float(u)) for u, v in zip(a, b)]
+            Hd = [sum((H[i][j] * d[j] for j in range(n)), arb(0)) for i in range(n)]
+            Hd_abs = [sum((H[i][j].abs_upper() * d[j].abs_upper() for j in range(n)), arb(0))
+                      for i in range(n)]
+            value = ba[0] + sum((ga[i] * d[i] + Hd[i] * d[i] / 2 for i in range(n)), arb(0))
+            size = ba[0].abs_upper() + sum((ga[i].abs_upper() * d[i].abs_upper() + Hd_abs[i]
+                                            * d[i].abs_upper() / 2 for i in range(n)), arb(0))
+            # the folded constants are rounded: agreement within SLACK of the terms' size
+            tests = [(value, bb[0], size)] + [(ga[i] + Hd[i], gb[i], ga[i].abs_upper()
+                                               + Hd_abs[i]) for i in range(n)]
+            if not all(u.is_finite() and v.is_finite() and w.is_finite() for u, v, w in tests):
+                continue
+            if not all((u - v).abs_lower() <= SLACK * w for u, v, w in tests):
+                return False
+        return True
+
+    def _constant(self, lo: np.ndarray, hi: np.ndarray):
+        """``(lo, hi, mu, |P|)`` for a structurally constant band Hessian on the hull
+        ``[lo, hi]`` of the search boxes, or ``None`` (a kink may lie in the hull, an entry
+        is not finite, or ``mu`` is not certified); ``mu`` and ``|P|`` are exact arbs."""
+        n = self.n
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return None
         outs, bad = self.box([[rg.to_arb(a, b) for a, b in zip(lo, hi)]])
@@ -91,7 +144,7 @@ class BandRangeArb:
         arrays); ``y``: the float hint of the lower bound's expansion point (any value, or
         ``None``: computed here by the float test)."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
+        if not self.ok or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
             return False
         c = np.clip(0.5 * lo + 0.5 * hi, lo, hi)
         (bc, gc), _ = self.point([[arb(float(v)) for v in c]])
