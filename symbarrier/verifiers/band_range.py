@@ -15,7 +15,8 @@ of ``b``'s quadratic model on the box (:func:`~.second_order._newton` on the con
 ``-b``): for a convex quadratic ``W`` (the linearisation candidates) the slope there points
 into the box, so the bound is the exact minimum up to rounding, where the naive interval of
 ``x^T P x`` loses the correlations of the cross terms.  The upper bound is expanded at the
-centre.  ``b > 0`` or ``b < 0`` on the whole box means the box misses the band.
+centre.  ``b > 0`` or ``b < 0`` on the whole box means the box misses the band.  The
+re-check's arb twin is :mod:`.band_range_arb` (its hints: :meth:`BandRange.misses_at`).
 
 Measured on the cart-pole's band Lie query (seed 0): the naive band interval keeps 47 597
 of the 48 523 boxes the search pops, of which 15 195 cannot meet the band (exact float range:

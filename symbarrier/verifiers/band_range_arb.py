@@ -144,7 +144,8 @@ class BandRangeArb:
         arrays); ``y``: the float hint of the lower bound's expansion point (any value, or
         ``None``: computed here by the float test)."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        if not self.ok or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
+        finite = np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)
+        if not (self.ok and finite):
             return False
         c = np.clip(0.5 * lo + 0.5 * hi, lo, hi)
         (bc, gc), _ = self.point([[arb(float(v)) for v in c]])

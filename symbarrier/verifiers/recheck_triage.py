@@ -14,7 +14,10 @@ time (the re-check then tries every arb form) or boxes (an arb form that would h
 the box is not tried, and the box is split), never soundness.  The split coordinate is
 chosen from the float ``|J_i| w_i`` (as the verifier does, so the re-check follows its
 cover), and the centres of the boxes predicted unproved are tested as counterexamples in
-one vectorised float call (:meth:`Triage.violations`).
+one vectorised float call (:meth:`Triage.violations`).  The float region test is the
+verifier's (:meth:`.search._Search.prune`: the sets, the naive band interval, then the band
+range test :mod:`.band_range` on queries of at least ``MIN_STATES`` states); its arb twin
+(:mod:`.band_range_arb`) runs only on the boxes it drops, with its expansion points.
 """
 
 from __future__ import annotations
@@ -44,8 +47,8 @@ TRY_X1 = "second-x1-try"
 class Plan:
     """Per box of a batch: ``outside`` (the float region test says it misses the region),
     ``test`` (the arb test predicted to prove it, ``None``: none), ``sens`` (``|J_i| w_i``,
-    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``), ``band_y`` (the hint of the arb band
-    range test, :meth:`Triage.outside_hints`)."""
+    for the split), ``hint`` (the second-order ``(tau, x1)``, or ``None``), ``band_y`` (the
+    hint of the arb band range test, :meth:`Triage.outside_hints`)."""
 
     outside: np.ndarray
     test: list
