@@ -23,9 +23,10 @@ box-independent terms, computed ONCE per query over the hull of the search boxes
 tests, the enclosure ``[P]``, the magnitudes ``|P|_ij`` (upper ends) and ``mu >= max(0,
 lambda_max(-P'))`` for every symmetric ``P'`` in ``[P]`` (Weyl around the midpoints with an
 arb LDL^T, :func:`~.second_order_arb.scaled_lambdas` with unit scales).  For positive
-semidefinite ``P`` this certifies ``mu = 0`` when ``P`` is definite (then the lower bound is
-the convexity bound ``b(x) >= b(y) + g(y) . (x - y)``, exact at the minimiser ``y``) and a
-tiny ``mu`` when it is singular; no convexity is assumed, it only makes the bound tight.
+semidefinite ``P`` this certifies ``mu = 0`` when ``P`` is definite with a condition number
+below ~1e9 (the margin of the Weyl centre; then the lower bound is the convexity bound
+``b(x) >= b(y) + g(y) . (x - y)``, exact at the minimiser ``y``) and a tiny ``mu`` when it
+is singular; no convexity is assumed, it only makes the bound tight.
 The upper bound is ``b(c) + |g(c)| . r + r^T |P| r / 2`` with ``|d_i| <= r_i``.  A box
 outside that hull takes the per-box path.
 
