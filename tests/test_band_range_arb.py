@@ -276,3 +276,26 @@ def test_a_derivative_program_that_folded_to_zero_is_refused():
         assert not arb_test.misses(-0.9 * t * np.ones(3), 0.9 * t * np.ones(3))
         assert arb_test.misses(np.full(3, 0.01 * t), np.full(3, 0.02 * t)) == ok
     assert float(ca.hessian(1e-150 * (x[0] / 1e150) ** 2, x)[0][0, 0]) == 0.0
+
+
+@pytest.mark.slow
+def test_the_cartpole_certificate_rechecks_close_to_the_verify_cover(tmp_path):
+    """The cart-pole's certificate (seed 0) is re-proved, and its Lie query takes at most
+    10 % more boxes than verify's own cover (measured: 12 315 against 12 091; 16 725 before
+    the arb band range test).  About 20 s."""
+    import json
+
+    import symbarrier
+    from symbarrier.api import model_spec
+    from symbarrier.certificate import Certificate
+    from symbarrier.verifiers.recheck import recheck_certificate
+
+    from .conftest import MODELS
+    model = MODELS / "benchmarks/cartpole_tanh.yaml"
+    path = tmp_path / "cp.json"
+    assert symbarrier.verify(model, certificate=path).safe
+    verify_boxes = json.loads(path.read_text())["conditions"]["lie"]["boxes"]
+    report = recheck_certificate(model_spec(model), Certificate.load(path))
+    assert report.ok
+    lie = [r for r in report.results if r.query == "lie"][0]
+    assert lie.boxes <= 1.1 * verify_boxes, (lie.boxes, verify_boxes)
