@@ -70,13 +70,17 @@ class Rigorous:
 
     def band_range(self) -> BandRange | None:
         """The float band range test (as the verifier's, :mod:`.band_range`: queries with a
-        band and at least :data:`~.second_order.MIN_STATES` states), built on first use; its
-        arb twin :attr:`band_range_arb` shares its program."""
+        band and at least :data:`~.second_order.MIN_STATES` states), built on first use with
+        its arb twin (:meth:`band_range_arb`, which shares its program)."""
         if not self._band_range:
             test = BandRange.of(self.q, MIN_STATES)
             self._band_range.append(test)
             self._band_range.append(None if test is None else BandRangeArb(test, self.q))
         return self._band_range[0]
+
+    def band_range_arb(self) -> BandRangeArb | None:
+        """The arb band range test (:mod:`.band_range_arb`), or ``None`` where there is none."""
+        return None if self.band_range() is None else self._band_range[1]
 
     def outside_region(self, lo, hi, band_y=None) -> bool:
         """The arb region test: the box certainly misses a set, or the band is certainly
@@ -92,8 +96,9 @@ class Rigorous:
             b = self.band_eval([_box_arb(lo, hi)])[0][0][0]
             if bool(b > 0) or bool(b < 0):
                 return True
-            if self.band_range() is not None:
-                return self._band_range[1].misses(lo, hi, band_y)
+            test = self.band_range_arb()
+            if test is not None:
+                return test.misses(lo, hi, band_y)
         return False
 
     def _goal_and_gradient(self, box):
