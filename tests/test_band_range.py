@@ -74,17 +74,22 @@ def test_a_pruned_box_never_meets_the_band(seed, n, kind, log_cond, log_width):
     _check(test, f, grad, rng, np.clip(c - w, -top, top), np.clip(c + w, -top, top))
 
 
+def ill_conditioned_ellipsoid():
+    """``(rng, x, band, top, P)``: ``x^T P x - 1`` in 4 states, ``P``'s eigenvalues 1 to 300
+    in a random basis, on the box ``[-top, top]`` (shared with test_band_range_arb.py)."""
+    rng = np.random.default_rng(3)
+    x = ca.SX.sym("x", 4)
+    Q, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    P = Q @ np.diag([1.0, 4.0, 30.0, 300.0]) @ Q.T
+    return rng, x, ca.mtimes([x.T, ca.DM(P), x]) - 1.0, np.ones(4), P
+
+
 def test_it_prunes_boxes_the_naive_interval_keeps():
     """An ill-conditioned ellipsoid in 4 states: of the boxes of a 6^4 grid that the naive
     interval of ``W - l`` keeps, many miss the ellipsoid's surface; the test finds them
     (and never prunes a box that holds a sampled band point)."""
-    rng = np.random.default_rng(3)
+    rng, x, band, top, P = ill_conditioned_ellipsoid()
     n = 4
-    x = ca.SX.sym("x", n)
-    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    P = Q @ np.diag([1.0, 4.0, 30.0, 300.0]) @ Q.T
-    band = ca.mtimes([x.T, ca.DM(P), x]) - 1.0
-    top = np.ones(n)
     q = Query("q", x, band, ((-top, top),), band_sx=band)
     test = BandRange(q)
     assert test.convex is not None

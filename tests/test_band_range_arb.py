@@ -22,6 +22,7 @@ from symbarrier.verifiers.band_range import BandRange
 from symbarrier.verifiers.band_range_arb import BandRangeArb
 from symbarrier.verifiers.recheck import recheck_query
 
+from .test_band_range import ill_conditioned_ellipsoid
 from .test_second_order import _band_problem
 
 SETTINGS = dict(derandomize=True, deadline=None)
@@ -112,13 +113,8 @@ def test_a_removed_box_never_meets_the_band(seed, n, kind, log_width):
 def test_it_removes_what_the_float_test_prunes():
     """The ill-conditioned ellipsoid of test_band_range.py on a 6^4 grid: of the boxes the
     float band range test prunes, arb removes (soundly) nearly all."""
-    rng = np.random.default_rng(3)
+    rng, x, band, top, P = ill_conditioned_ellipsoid()
     n = 4
-    x = ca.SX.sym("x", n)
-    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    P = Q @ np.diag([1.0, 4.0, 30.0, 300.0]) @ Q.T
-    band = ca.mtimes([x.T, ca.DM(P), x]) - 1.0
-    top = np.ones(n)
     test = BandRange(_query(x, band, top))
     arb_test = BandRangeArb(test, _query(x, band, top))
     assert arb_test.constant is not None
