@@ -228,11 +228,11 @@ class SecondOrder:
         return self._third
 
     def third_arb(self) -> bool:
-        """Whether the re-check uses the third-order form: its arb twin works neuron by
-        neuron on 56 cubic coefficients in Python, so only for networks of at most
-        :data:`THIRD_ARB_NEURONS` hidden neurons (measured per box: 2.4 ms for the
-        cart-pole's 8, 150 ms for the quadrotor's 128, against 30 ms for the arb
-        second-order terms; there splitting the box is cheaper)."""
+        """Whether the re-check uses the third-order form: only for networks of at most
+        :data:`THIRD_ARB_NEURONS` hidden neurons.  Measured per box: 1.7 ms for the
+        cart-pole's 8, 34 ms for the quadrotor's 128 (against about 3 ms for the arb
+        second-order form); allowed there, the quadrotor's re-check needed 67 723 boxes
+        instead of 129 989 but took 988 s instead of 685 s: splitting is cheaper."""
         if self.third() is None:
             return False
         hidden = sum(layer.weights.shape[0] for layer in self.factor.network.layers[:-1])
