@@ -117,3 +117,23 @@ def test_no_constant_hessian_shortcut_through_a_kink():
     assert test.convex is None
     lo, hi = np.array([[-0.2, 0.6, 0.6]]), np.array([[0.2, 0.9, 0.9]])
     assert not test.misses(lo, hi)[0]       # kink at x_0 = 0 inside: not decided
+
+
+def test_a_singular_band_hessian_at_a_large_scale_does_not_raise():
+    """Review finding: a rank-1 band Hessian at scale 1e5 made ``_newton`` take ``Hc`` as
+    negative definite (its top eigenvalue a tiny negative number) and ``np.linalg.solve``
+    raise "Singular matrix" in the float range test (verify's prune and the re-check's
+    triage); now such a box keeps its centre as the expansion point."""
+    P = np.array([[0.03318595479694595, -0.10755818634997102, -0.14323366835442677],
+                  [-0.10755818634997102, 0.34860420686042, 0.4642311389477685],
+                  [-0.14323366835442677, 0.4642311389477685, 0.618209838342634]])
+    x0 = np.array([38335.15032669699, -41816.84732995069, -57673.409627628345])
+    S = 1e5
+    lo = np.array([106461.87924821503, -138344.10973840568, -156515.5130071002])
+    hi = np.array([106465.31547476098, -138341.21341154422, -156514.79094791523])
+    x = ca.SX.sym("x", 3)
+    d = (x - ca.DM(x0)) / S
+    q = Query("q", x, x[0], ((x0 - 3 * S, x0 + 3 * S),),
+              band_sx=ca.mtimes([d.T, ca.DM(P), d]) - 1.0)
+    miss, y = BandRange.of(q, 3).misses_at(lo[None], hi[None])
+    assert miss.shape == (1,) and np.all((lo <= y[0]) & (y[0] <= hi))

@@ -295,3 +295,32 @@ def test_the_cartpole_certificate_rechecks_close_to_the_verify_cover(tmp_path):
     assert report.ok
     lie = [r for r in report.results if r.query == "lie"][0]
     assert lie.boxes <= 1.1 * verify_boxes, (lie.boxes, verify_boxes)
+
+
+def test_folded_derivative_constants_do_not_remove_a_crossed_box():
+    """Review finding: CasADi folds the Hessian of ``(0.7 x0)^2`` into the double 0.98, 4.4e-18
+    below ``2 * 0.7^2``; with ``l`` one ulp above half of it and a zero-width ``x1 = t``, the
+    band crosses the box ``x0 in [-1, 1]`` by 1.1e-18 (exact rationals), which the arb test
+    removed before the :data:`~band_range_arb.FOLD` slack."""
+    from fractions import Fraction as Fr
+
+    from symbarrier.verifiers import band_range_arb
+    u = ca.SX.sym("u")
+    folded = Fr(float(ca.Function("h", [u], [ca.hessian((u * 0.7) ** 2, u)[0]])(0.0))) / 2
+    exact = Fr(0.7) ** 2
+    assert folded < exact
+    level = float(np.nextafter(float(folded), 1.0))
+    t2 = (Fr(level) - exact + Fr(level) - folded) / 2      # t^2 between the two
+    t = float(np.sqrt(float(t2)))
+    assert Fr(level) - exact < Fr(t) ** 2 < Fr(level) - folded
+    assert exact + Fr(t) ** 2 - Fr(level) > 0             # b(1, t, 0) > 0 > b(0, t, 0)
+    x = ca.SX.sym("x", 3)
+    band = (x[0] * 0.7) ** 2 + x[1] ** 2 + x[2] ** 2 - level
+    q = _query(x, band, np.ones(3))
+    arb_test = BandRangeArb(BandRange.of(q, 3), q)
+    lo, hi = np.array([-1.0, t, 0.0]), np.array([1.0, t, 0.0])
+    assert arb_test.constant is not None and arb_test._inside_hull(lo, hi)
+    assert band_range_arb.FOLD > 0
+    assert not arb_test.misses(lo, hi)
+    # and the slack costs nothing where the band is clearly missed
+    assert arb_test.misses(np.array([0.0, 0.9, 0.9]), np.array([0.1, 1.0, 1.0]))

@@ -174,3 +174,29 @@ def test_arb_shift_hints_are_checked_and_any_valid_one_is_sound():
         got = qp_bound_arb(val, grad, H, lo[k], hi[k], x0[k], D)
         assert not got.is_finite() or float(got.upper()) >= ref
         assert float(own.upper()) >= ref
+
+
+def test_arb_expansion_points_outside_the_box_and_non_numeric_shifts_prove_nothing():
+    """Review findings: ``SecondOrderArb.proves`` took an expansion point outside the box
+    (``x0 = (10, 0, 0)`` proved ``x0^3 - 0.5 < 0`` on ``[0.9, 1] x [0, 0.1]^2``, where it
+    reaches 0.5), and a non-numeric shift hint raised ``ValueError``."""
+    import casadi as ca
+
+    from symbarrier.conditions.query import Query
+    from symbarrier.verifiers.second_order import SecondOrder
+    x = ca.SX.sym("x", 3)
+    q = Query("q", x, x[0] ** 3 - 0.5 + 0 * x[1] + 0 * x[2],
+              ((-20 * np.ones(3), 20 * np.ones(3)),))
+    so = SecondOrder.of(q)
+    lo, hi = np.array([0.9, 0.0, 0.0]), np.array([1.0, 0.1, 0.1])
+    for bad in (np.array([10.0, 0, 0]), np.array([np.nan, 0, 0]), np.array([0.95, 0.05])):
+        assert not so.arb().proves(lo, hi, [(bad, None)], np.zeros(0))
+        assert not so.proves_arb(lo, hi, (np.zeros(0), bad, None, None))
+    assert not so.proves_arb(lo, hi)
+    H = [[arb(-1.0), arb(0.0)], [arb(0.0), arb(-1.0)]]
+    grad = [arb(0.1), arb(-0.2)]
+    lo2, hi2, x02 = np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.zeros(2)
+    own = qp_bound_arb(arb(-1.0), grad, H, lo2, hi2, x02)
+    for hint in ("ab", [None, None], object()):
+        got = qp_bound_arb(arb(-1.0), grad, H, lo2, hi2, x02, hint)
+        assert float(got.upper()) == float(own.upper())

@@ -38,9 +38,11 @@ per query at :data:`CHECKS` point pairs ``c, x`` of the hull (the centre with th
 then seeded random pairs), that ``b(x)`` meets ``b(c) + g(c) . d + d^T [b''](hull{c, x}) d /
 2`` and ``g(x)`` meets ``g(c) + [b''] d`` (Taylor with the Lagrange remainder), up to
 :data:`SLACK` times the size of the terms (the folded constants are rounded); if one does
-not, the test never removes a box.  That catches a grossly wrong derivative program,
-not one wrong within rounding: the same trust in CasADi's derivatives as the mean-value and
-second-order forms of the re-check.
+not, the test never removes a box.  That catches a grossly wrong derivative program; an
+error within rounding is covered by giving up :data:`FOLD` (2^-40) times the magnitude of
+the derivative terms in both bounds (:func:`_fold_slack`): the folded constants may then be
+off by that much relative to their terms.  (The mean-value and second-order forms of the
+re-check and of verify trust CasADi's derivative programs without such a slack.)
 
 What is a float hint and what decides: ``y`` (the float minimiser of the band's model, from
 :meth:`.BandRange.misses_at`, clipped into the box) and the Weyl centres are floats; the box
@@ -63,6 +65,10 @@ from .second_order_arb import quadratic_bound, scaled_lambdas
 CHECKS = 16
 #: relative disagreement of :meth:`BandRangeArb.consistent` taken as rounding of constants
 SLACK = 1e-8
+#: relative error allowed to the constants CasADi folded in doubles in the derivative
+#: programs (2^-40: about 8 000 rounded operations): both bounds give up ``FOLD`` times the
+#: magnitude of their derivative terms (:func:`_fold_slack`)
+FOLD = 2.0 ** -40
 
 
 def _square(flat: list, n: int) -> list[list]:
@@ -71,6 +77,21 @@ def _square(flat: list, n: int) -> list[list]:
 
 def _neg(H: list[list]) -> list[list]:
     return [[-e for e in row] for row in H]
+
+
+def _fold_slack(g: list, Habs: list[list], lo, hi, x0) -> arb:
+    """``FOLD (sum_i |g_i| r_i + r^T |H| r / 2)`` with ``r_i >= |x_i - x0_i|`` on the box: the
+    most that derivative programs whose folded constants are off by a relative ``FOLD`` can
+    move a second-order bound expanded at ``x0`` (found by review: ``(0.7 x)^2`` has the
+    folded Hessian 0.98, 4.4e-18 below ``2 * 0.7^2``, and a box that the band crosses by
+    1.1e-18 was removed)."""
+    r = [(arb(float(h)) - arb(float(m))).abs_upper().max(
+        (arb(float(m)) - arb(float(l))).abs_upper()) for l, h, m in zip(lo, hi, x0)]
+    n = len(r)
+    total = sum((g[i].abs_upper() * r[i] for i in range(n)), arb(0))
+    for i in range(n):
+        total = total + sum((Habs[i][j] * r[j] for j in range(n)), arb(0)) * r[i] / 2
+    return (total * FOLD).abs_upper()
 
 
 class BandRangeArb:
@@ -179,15 +200,17 @@ class BandRangeArb:
         apply): ``-quadratic_bound`` of ``-b`` expanded at ``y`` (in the box)."""
         n = self.n
         if self._inside_hull(lo, hi):
-            mu = [self.constant[2]] * n
+            mu, Habs = [self.constant[2]] * n, self.constant[3]
         else:
             H = self._box_hessian(lo, hi)
             with np.errstate(all="ignore"):
                 mu = None if H is None else scaled_lambdas(_neg(H), lo, hi)
             if mu is None:
                 return arb("nan")
+            Habs = [[e.abs_upper() for e in row] for row in H]
         (by, gy), _ = self.point([[arb(float(v)) for v in y]])
-        return -quadratic_bound(-by[0], [-g for g in gy], lo, hi, y, mu)
+        lower = -quadratic_bound(-by[0], [-g for g in gy], lo, hi, y, mu)
+        return lower - _fold_slack(gy, Habs, lo, hi, y)
 
     def _upper(self, lo: np.ndarray, hi: np.ndarray, c: np.ndarray, bc: arb, gc: list) -> arb:
         """A ball whose upper end bounds ``b`` above on the box (NaN where the test does not
@@ -197,7 +220,10 @@ class BandRangeArb:
             H = self._box_hessian(lo, hi)
             with np.errstate(all="ignore"):
                 lam = None if H is None else scaled_lambdas(H, lo, hi)
-            return arb("nan") if lam is None else quadratic_bound(bc, gc, lo, hi, c, lam)
+            if lam is None:
+                return arb("nan")
+            Habs = [[e.abs_upper() for e in row] for row in H]
+            return quadratic_bound(bc, gc, lo, hi, c, lam) + _fold_slack(gc, Habs, lo, hi, c)
         Pabs = self.constant[3]
         # |d_i| <= r_i on the box, d = x - c
         r = [(arb(float(h)) - arb(float(m))).abs_upper().max(
@@ -207,4 +233,4 @@ class BandRangeArb:
             total = total + gc[i].abs_upper() * r[i]
             row = sum((Pabs[i][j] * r[j] for j in range(n)), arb(0))
             total = total + row * r[i] / 2
-        return total
+        return total + _fold_slack(gc, Pabs, lo, hi, c)

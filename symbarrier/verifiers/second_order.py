@@ -457,14 +457,16 @@ class SecondOrder:
         """Whether the test proves ``goal < 0`` on ``box ∩ region`` in arb arithmetic, at the
         centre and/or (``points``) at the float path's second expansion point, or by the
         third-order form (``"third"``), with the float path's multipliers (``hint = (tau,
-        x1)``, from :meth:`hints`; any multipliers are sound, only the arb bound decides)."""
+        x1, D_c, D_x1)``, from :meth:`hints`; any multipliers are sound, only the arb bound
+        decides)."""
         c = 0.5 * (lo + hi)
         hint = hint if hint is not None else self.hints(lo[None], hi[None])[0]
         tau, x1 = hint[:2]
         Dc, Dx = hint[2:] if len(hint) == 4 else (None, None)
         pts = [(c, Dc)] if "c" in points else []
-        if "x1" in points and np.any(x1 != c) and np.all((x1 >= lo) & (x1 <= hi)):
-            pts.append((np.asarray(x1, float), Dx))
+        x1 = np.asarray(x1, float).reshape(-1)
+        if "x1" in points and x1.shape == c.shape and np.any(x1 != c):
+            pts.append((x1, Dx))            # checked to lie in the box by the arb test
         if pts and self.arb().proves(lo, hi, pts, tau):
             return True
         return "third" in points and self.third_arb() and self.arb().proves_third(lo, hi, tau)
@@ -479,10 +481,17 @@ def _newton(g, H, lo, hi, c) -> np.ndarray:
         gc = 0.5 * (g[0] + g[1])
         ok = np.all(np.isfinite(Hc), axis=(1, 2)) & np.all(np.isfinite(gc), axis=1)
         Hc = np.where(ok[:, None, None], 0.5 * (Hc + np.swapaxes(Hc, 1, 2)), -np.eye(Hc.shape[1]))
-        ok &= np.linalg.eigvalsh(Hc)[:, -1] < 0
+        # negative definite with a condition number below ~1e12 (found by review: a
+        # rank-1 -Hc whose top eigenvalue came out as a tiny negative number made the
+        # solve below raise "Singular matrix")
+        size = np.sqrt(np.sum(Hc * Hc, axis=(1, 2)))
+        ok &= np.linalg.eigvalsh(Hc)[:, -1] < -1e-12 * size
         Hc = np.where(ok[:, None, None], Hc, -np.eye(Hc.shape[1]))
         gc = np.where(ok[:, None], gc, 0.0)
-        step = np.linalg.solve(Hc, gc[:, :, None])[:, :, 0]
+        try:
+            step = np.linalg.solve(Hc, gc[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:       # only an expansion point: the centres then
+            return c.copy()
         x1 = np.clip(c - step, lo, hi)
         # then coordinate ascent on the concave model, towards its maximiser on the box
         # (where the bound is tight: there the model's slope points out of the box)

@@ -264,7 +264,8 @@ class SecondOrderArb:
         terms = self.box_terms(lo, hi)
         if terms is None:
             return False
-        return any(bool(self.bound(terms, lo, hi, x0, tau, D) < 0) for x0, D in points)
+        return any(_in_box(x0, lo, hi) and bool(self.bound(terms, lo, hi, x0, tau, D) < 0)
+                   for x0, D in points)
 
     def _trusted(self, tau):
         """``tau`` as a float vector, or ``None`` for a hint of the wrong shape, not finite,
@@ -291,6 +292,14 @@ class SecondOrderArb:
             return False
         total = self.bound(terms, lo, hi, c, tau) + third.remainder_arb(lo, hi, c, tau)
         return bool(total < 0)
+
+
+def _in_box(x0, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the expansion point hint ``x0`` is a finite point of the box (Taylor's
+    expansion is valid on the box only around a point of it; found by review: a point
+    outside proved a box where ``x0^3 - 0.5`` reaches 0.5)."""
+    x0 = np.asarray(x0, float).reshape(-1)
+    return x0.shape == np.shape(lo) and bool(np.all((lo <= x0) & (x0 <= hi)))
 
 
 def _square(flat: list, n: int) -> list[list]:
@@ -408,7 +417,10 @@ def qp_bound_arb(value: arb, grad: list, H: list[list], lo, hi, x0, shifts=None)
     bf = np.array([float(v.mid()) for v in b])
     w = 0.5 * (np.asarray(hi, float) - np.asarray(lo, float))
     w = np.where(w > 0, w, 1.0)
-    D = None if shifts is None else np.asarray(shifts, float).reshape(-1)
+    try:
+        D = None if shifts is None else np.asarray(shifts, float).reshape(-1)
+    except (TypeError, ValueError):      # not numbers: a hint is never trusted
+        D = None
     if D is None or len(D) != n or not np.all(np.isfinite(D) & (D >= 0)):
         D = choose_shifts(gm[None], Mc[None], af[None], bf[None], w[None], ARB_STEPS)[0]
     K = [[arb(float(D[i]) if i == j else 0.0) - arb(Mc[i, j]) for j in range(n)]
