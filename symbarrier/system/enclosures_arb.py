@@ -70,7 +70,8 @@ class NetworkArb:
             pairs = [act.arb(z) for z in (W * _column(v) + b).entries()]
             v = [a for a, _ in pairs]
             # J' = act'(z) Jz by arb's ball product: wider than the interval product by
-            # rad(act') rad(Jz) per entry (0.15 % on the benchmarks' h/8 boxes), 10x faster
+            # rad(act') rad(Jz) per entry (0.15 % on the benchmarks' h/8 boxes), 12x faster
+            # per product
             if jacobian:
                 J = arb_mat([[d * e for e in row]
                              for (_, d), row in zip(pairs, (W * J).tolist())])
