@@ -62,33 +62,41 @@ class NetworkArb:
                                      for k in range(len(v))]
         return u, Ju
 
-    def enclose_balls(self, x: list, jacobian: bool = True):
-        """``(u, Ju, jump)`` over the arb balls ``x`` (see :meth:`enclose`)."""
-        n = len(x)
-        v, J, jump = self.inputs(x)
+    def forward(self, x: list, jacobian: bool = True, kinks: bool = False):
+        """``(v, J, J0, layers, jump)`` over the arb balls ``x``: the last layer's outputs
+        (before the output gain and offset), their Jacobian ``J`` (an ``arb_mat``, ``None``
+        without ``jacobian``), the inputs' Jacobian ``J0``, per layer ``(Jz, rows, pairs)``
+        (``Jz = W J`` as an ``arb_mat`` and as rows, ``None`` without ``jacobian``; ``pairs``
+        the balls ``(act(z), act'(z))`` of its neurons) and the inputs' jump flag
+        (:meth:`inputs`)."""
+        v, J0, jump = self.inputs(x, kinks=kinks)
+        J, layers = J0, []
         for (W, _, act), b in zip(self.layers, self.bias_cols):
             pairs = [act.arb(z) for z in (W * _column(v) + b).entries()]
             v = [a for a, _ in pairs]
+            Jz = rows = None
             # J' = act'(z) Jz by arb's ball product: wider than the interval product by
             # rad(act') rad(Jz) per entry (0.15 % on the benchmarks' h/8 boxes), 12x faster
             # per product
             if jacobian:
-                J = arb_mat([[d * e for e in row]
-                             for (_, d), row in zip(pairs, (W * J).tolist())])
-        u, Ju = self.outputs(v, J if jacobian else None, n)
+                Jz = W * J
+                rows = Jz.tolist()
+                J = arb_mat([[d * e for e in row] for (_, d), row in zip(pairs, rows)])
+            layers.append((Jz, rows, pairs))
+        return v, (J if jacobian else None), J0, layers, jump
+
+    def enclose_balls(self, x: list, jacobian: bool = True):
+        """``(u, Ju, jump)`` over the arb balls ``x`` (see :meth:`enclose`)."""
+        v, J, _, _, jump = self.forward(x, jacobian)
+        u, Ju = self.outputs(v, J, len(x))
         return u, Ju, jump or not self.continuous
 
     def value_tape(self, x: list):
         """``(u, tape)``: the output over the balls ``x`` and, for :meth:`vjp`, the inputs'
         Jacobian (an ``arb_mat``) and every layer's ``act'(z)`` balls."""
-        v, J0, _ = self.inputs(x)
-        tape = [J0]
-        for (W, _, act), b in zip(self.layers, self.bias_cols):
-            pairs = [act.arb(z) for z in (W * _column(v) + b).entries()]
-            v = [a for a, _ in pairs]
-            tape.append([d for _, d in pairs])
+        v, _, J0, layers, _ = self.forward(x, jacobian=False)
         u, _ = self.outputs(v, None, len(x))
-        return u, tape
+        return u, [J0] + [[d for _, d in pairs] for _, _, pairs in layers]
 
     def vjp(self, tape: list, w: list) -> list:
         """``sum_k w_k du_k/dx`` (``n`` balls) from :meth:`value_tape`, by the adjoint:

@@ -213,9 +213,7 @@ class SecondOrder:
         out = np.full(len(lo), np.inf)
         if self.third() is None:
             return out
-        v = parts[0][0]
-        for j, part in enumerate(parts[1:]):
-            v = iv.sub(v, iv.mul(iv.const(tau[:, j]), part[0]))
+        v = self._value(parts, tau)
         t = np.flatnonzero(~(ub < 0) & (v[1] < 0) & (ub < -v[1]))
         if len(t):
             out[t] = self.third_bound(lo[t], hi[t], c[t], tau[t])
@@ -256,12 +254,19 @@ class SecondOrder:
             ub = iv.add(iv.const(q), iv.const(test.remainder(lo, hi, c, tau)))[1]
         return np.where(bad | np.isnan(ub), np.inf, ub)
 
+    @staticmethod
+    def _value(parts, tau):
+        """``G(c) = goal - sum_j tau_j c_j`` at the expansion points, from the parts."""
+        v = parts[0][0]
+        for j, part in enumerate(parts[1:]):
+            v = iv.sub(v, iv.mul(iv.const(tau[:, j]), part[0]))
+        return v
+
     def _combine(self, parts, tau):
         """``(v, g, H)`` of ``G = goal - sum_j tau_j c_j`` from the per-function parts."""
-        (v, g, H) = parts[0]
-        for j, (cv, cg, cH) in enumerate(parts[1:]):
+        v, (_, g, H) = self._value(parts, tau), parts[0]
+        for j, (_, cg, cH) in enumerate(parts[1:]):
             t = iv.const(tau[:, j])
-            v = iv.sub(v, iv.mul(t, cv))
             g = iv.sub(g, iv.mul((t[0][:, None], t[1][:, None]), cg))
             H = iv.sub(H, iv.mul((t[0][:, None, None], t[1][:, None, None]), cH))
         return v, g, H

@@ -80,25 +80,17 @@ def network_tape(net: NetworkArb, x: list):
     layer: ``W^T``, ``Jz = dz/dx`` as an ``arb_mat``, the balls of ``act'(z)`` and
     ``act''(z)``, ``None`` for a linear layer), and ``kink``: a point where an op of the
     network inputs ``y(x)`` is not C^1 may lie in ``x`` (they must be affine in ``x``, zero
-    Hessian, where it is False).  ``Jz = W J`` and ``W v`` are ``arb_mat`` products; ``J' =
-    act'(z) Jz`` row by row with arb's ball product (``act'`` is one ball per row)."""
+    Hessian, where it is False), from :meth:`.NetworkArb.forward`."""
     n = len(x)
-    v, J, kink = net.inputs(x, kinks=True)
+    v, J, _, layers, kink = net.forward(x, kinks=True)
     tape = []
-    for (W, _, act), b, WT in zip(net.layers, net.bias_cols, net.transposed):
-        Jz = W * J
-        second = SECOND[act.name]
-        pairs = [act.arb(z) for z in (W * arb_mat([[a] for a in v]) + b).entries()]
-        v = [a for a, _ in pairs]
+    for (_, _, act), WT, (Jz, rows, pairs) in zip(net.layers, net.transposed, layers):
         if act.name == "linear":               # act' = 1, act'' = 0
-            J = Jz
             tape.append((WT, (Jz, None), None, None))
             continue
-        d1 = [d for _, d in pairs]
-        rows = Jz.tolist()
-        J = arb_mat([[d * e for e in row] for d, row in zip(d1, rows)])
-        d2 = [second(a) for a in v] if second is not None else None
-        tape.append((WT, (Jz, rows), d1, d2))
+        second = SECOND[act.name]
+        d2 = None if second is None else [second(a) for a, _ in pairs]
+        tape.append((WT, (Jz, rows), [d for _, d in pairs], d2))
     u, Ju = net.outputs(v, J, n)
     return u, Ju, tape, kink
 

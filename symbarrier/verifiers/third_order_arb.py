@@ -82,7 +82,6 @@ class ThirdOrderArb:
     def __init__(self, test) -> None:          # a third_order.ThirdOrder
         self.t = test
         self.net = NetworkArb(test.factor)
-        self.y_eval = ArbEval.of(test.factor._y_program(), checks="kinks")
         self.plant = ArbEval.of(test.plant, [1])                  # at the midpoint
         self.slope = ArbEval.of(test.plant_slope, [1, 2], checks="kinks")   # on the box
         self.cons = None if test.cons is None else ArbEval.of(
@@ -120,10 +119,7 @@ class ThirdOrderArb:
         sums as the forward recursion ``a3 = s1 C + 2 s2 L Q + s3 L^3`` taken neuron by
         neuron, with ``arb_mat`` products for the sums over neurons."""
         n, net = len(x), self.net
-        (y, dy), bad = self.y_eval([x])
-        q, gain = len(net.in_gain), net.in_gain
-        v = [(y[j] - net.in_offset[j]) * gain[j] for j in range(q)]
-        J = arb_mat([[dy[i * q + j] * gain[j] for i in range(n)] for j in range(q)])
+        v, J, bad = net.inputs(x, kinks=True)
         a2, tape, last = None, [], len(net.layers) - 1
         for depth, ((W, _, act), bias, WT) in enumerate(zip(net.layers, net.bias_cols,
                                                             net.transposed)):
